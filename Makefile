@@ -1,0 +1,47 @@
+# radpano — the two commands (`make run`, `make test`) do all set-up themselves.
+# Set-up steps are stamp files: a second run with nothing to do is fast.
+
+PYTHON  ?= python3
+VENV    := .venv
+VPY     := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+SMK     := $(VENV)/bin/snakemake
+CORES   ?= 2
+
+.PHONY: run test tools asan bench clean libtiff setup help
+
+help:
+	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
+	@echo "make test   set up, build the C tools (+ sanitizer build), run the whole test suite"
+	@echo "make tools  build the C tools into build/bin/"
+	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
+	@echo "make clean  remove build/, results/ and .snakemake/ (keeps .venv/)"
+
+$(STAMP): requirements.txt
+	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	@touch $@
+
+libtiff:
+	@sh scripts/ensure-libtiff
+
+setup: $(STAMP) libtiff
+
+tools: libtiff
+	$(MAKE) -C tools
+
+asan: libtiff
+	$(MAKE) -C tools asan
+
+run: setup tools
+	$(SMK) --cores $(CORES) all
+
+test: setup tools asan
+	$(VPY) -m pytest -q tests
+
+bench: setup tools
+	$(VPY) bench/run.py
+
+clean:
+	$(MAKE) -C tools clean
+	rm -rf results .snakemake

@@ -1,0 +1,75 @@
+"""Find Radiance and build the environment every rule and test runs it in.
+
+Radiance comes from the pinned `pyradiance` wheel (its bin/ and lib/), or from the
+user's PATH when the config says `radiance: system`. RAYPATH always starts with the
+project's own cal/ so our cal files are found first.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CAL_DIR = ROOT / "cal"
+
+
+class RadianceNotFound(RuntimeError):
+    """Radiance could not be found or does not answer `rtrace -version`."""
+
+
+def pyradiance_dirs() -> tuple[Path, Path]:
+    """bin/ and lib/ of the installed pyradiance wheel."""
+    try:
+        import pyradiance  # noqa: PLC0415 (imported only when Radiance is wanted)
+    except ImportError as exc:  # pragma: no cover - the venv always has it
+        raise RadianceNotFound(
+            "radiance: pyradiance is not installed in this Python "
+            f"({exc}); run `make run` or `make test`, which set up .venv/"
+        ) from exc
+    base = Path(pyradiance.__file__).resolve().parent
+    return base / "bin", base / "lib"
+
+
+def radiance_env(source: str = "pyradiance", base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment with Radiance's bin/ on PATH and cal/ + Radiance's lib/ on RAYPATH.
+
+    source: "pyradiance" (the wheel) or "system" (whatever `rtrace` is on PATH; its
+    lib/ is taken from RAYPATH if set, else from ../lib/ray beside the binary).
+    """
+    env = dict(os.environ if base is None else base)
+    if source == "pyradiance":
+        bindir, libdir = pyradiance_dirs()
+        env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"
+    elif source == "system":
+        rtrace = shutil.which("rtrace", path=env.get("PATH"))
+        if rtrace is None:
+            raise RadianceNotFound(
+                "radiance: config says `radiance: system` but no rtrace is on PATH; "
+                "put your Radiance bin/ on PATH or set `radiance: pyradiance`"
+            )
+        bindir = Path(rtrace).resolve().parent
+        libdir = bindir.parent / "lib" / "ray"
+    else:
+        raise RadianceNotFound(f"radiance: unknown source '{source}' (pyradiance | system)")
+    user = env.get("RAYPATH", "") if source == "system" else ""
+    parts = [".", str(CAL_DIR), *(p for p in user.split(os.pathsep) if p), str(libdir)]
+    env["RAYPATH"] = os.pathsep.join(dict.fromkeys(parts))
+    return env
+
+
+def check_radiance(env: dict[str, str]) -> str:
+    """The version line of `rtrace -version`, or RadianceNotFound with one clear message."""
+    try:
+        out = subprocess.run(
+            ["rtrace", "-version"], env=env, capture_output=True, text=True, timeout=30
+        )
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise RadianceNotFound(f"radiance: `rtrace -version` did not run: {exc}") from exc
+    line = out.stdout.strip() or out.stderr.strip()
+    if out.returncode != 0 or not line.startswith("RADIANCE"):
+        raise RadianceNotFound(
+            f"radiance: `rtrace -version` did not answer (exit {out.returncode}): {line[:200]}"
+        )
+    return line

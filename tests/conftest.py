@@ -1,0 +1,62 @@
+"""Shared fixtures: where the C tools are, Radiance's environment, tiny pictures."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import radenv  # noqa: E402
+import hdrio  # noqa: E402
+
+# Tests run the sanitizer build when it exists (make test builds it), else the plain one.
+ASAN_BIN = ROOT / "build" / "asan" / "bin"
+PLAIN_BIN = ROOT / "build" / "bin"
+BIN = Path(os.environ.get("RADPANO_BIN", ASAN_BIN if ASAN_BIN.is_dir() else PLAIN_BIN))
+
+
+@pytest.fixture(scope="session")
+def bin_dir() -> Path:
+    return BIN
+
+
+def tool(name: str) -> str:
+    path = BIN / name
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make tools asan` (make test does)")
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def rad_env() -> dict[str, str]:
+    env = radenv.radiance_env("pyradiance")
+    # sanitizer builds: fail loudly on the first error, no leak noise from Radiance
+    env.setdefault("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=1")
+    env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
+    radenv.check_radiance(env)
+    return env
+
+
+def run(cmd, env=None, input=None, check=True, **kw) -> subprocess.CompletedProcess:
+    """Run a command; on unexpected failure show its stderr in the assertion."""
+    p = subprocess.run(cmd, env=env, input=input, capture_output=True, **kw)
+    if check and p.returncode != 0:
+        err = p.stderr.decode(errors="replace") if isinstance(p.stderr, bytes) else p.stderr
+        raise AssertionError(f"{cmd} exited {p.returncode}:\n{err}")
+    return p
+
+
+def write_hdr(path: Path, rgb: np.ndarray, env: dict[str, str], header: list[str] | None = None):
+    """Write an H×W×3 float picture with Radiance's own pvalue (flat or RLE as it chooses)."""
+    hdrio.write_with_pvalue(path, rgb, env, header)
+
+
+def read_hdr(path: Path, env: dict[str, str]) -> np.ndarray:
+    """Decode a picture with Radiance's pvalue into H×W×3 float64 (values as stored)."""
+    return hdrio.read_with_pvalue(path, env)

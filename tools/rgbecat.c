@@ -1,0 +1,79 @@
+/* rgbecat — read a Radiance picture with radpano's RGBE library and write it again.
+ *
+ * The library's test driver, and a handy validator:
+ *   rgbecat [-flat] [-t | -i] [in.hdr]   > out
+ *   default  copy the picture (header kept, command line added, RLE scanlines)
+ *   -flat    write flat scanlines
+ *   -t       print each pixel's decoded R G B as text (%.9g), one pixel a line
+ *   -i       print "width height exposure xyze primaries..." and read every scanline
+ */
+#include "rgbe.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static void die(const char *msg)
+{
+    fprintf(stderr, "rgbecat: %s\n", msg);
+    exit(1);
+}
+
+int main(int argc, char **argv)
+{
+    int flat = 0, text = 0, info = 0, i;
+    for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
+        if (!strcmp(argv[i], "-flat")) flat = 1;
+        else if (!strcmp(argv[i], "-t")) text = 1;
+        else if (!strcmp(argv[i], "-i")) info = 1;
+        else {
+            fprintf(stderr, "rgbecat: unknown option '%s'\nusage: rgbecat [-flat] [-t|-i] "
+                            "[in.hdr]\n", argv[i]);
+            return 2;
+        }
+    }
+    if (argc - i > 1) die("more than one input file");
+    const char *name = i < argc ? argv[i] : "<stdin>";
+    FILE *in = i < argc ? fopen(argv[i], "rb") : stdin;
+    if (!in) {
+        fprintf(stderr, "rgbecat: cannot open '%s'\n", argv[i]);
+        return 1;
+    }
+    rgbe_reader r;
+    if (rgbe_open(&r, in, name) < 0) die(r.err);
+    int w = r.hdr.width, h = r.hdr.height;
+    unsigned char *raw = malloc((size_t)w * 4);
+    float *rgb = malloc((size_t)w * 3 * sizeof *rgb);
+    if (!raw || !rgb) die("out of memory");
+    if (info) {
+        for (int y = 0; y < h; y++)
+            if (rgbe_read_row_raw(&r, raw) < 0) die(r.err);
+        printf("%d %d %.9g %d %d", w, h, r.hdr.exposure, r.hdr.xyze, r.hdr.has_primaries);
+        for (int k = 0; k < 8 && r.hdr.has_primaries; k++) printf(" %.4f", r.hdr.primaries[k]);
+        printf("\n");
+    } else if (text) {
+        for (int y = 0; y < h; y++) {
+            if (rgbe_read_row(&r, rgb) < 0) die(r.err);
+            for (int x = 0; x < w; x++)
+                printf("%.9g %.9g %.9g\n", rgb[3 * x], rgb[3 * x + 1], rgb[3 * x + 2]);
+        }
+    } else {
+        /* read everything first: a bad input never leaves a partial picture on stdout */
+        unsigned char *all = malloc((size_t)w * h * 4);
+        if (!all) die("out of memory for the whole picture");
+        for (int y = 0; y < h; y++)
+            if (rgbe_read_row_raw(&r, all + (size_t)y * w * 4) < 0) die(r.err);
+        if (rgbe_header_add_args(&r.hdr, argc, argv) < 0) die("out of memory");
+        rgbe_writer wr;
+        if (rgbe_writer_open(&wr, stdout, &r.hdr, w, h) < 0) die(wr.err);
+        wr.flat = wr.flat || flat;
+        for (int y = 0; y < h; y++)
+            if (rgbe_write_row_raw(&wr, all + (size_t)y * w * 4) < 0) die(wr.err);
+        if (rgbe_writer_close(&wr) < 0) die(wr.err);
+        free(all);
+    }
+    free(raw);
+    free(rgb);
+    rgbe_close(&r);
+    if (in != stdin) fclose(in);
+    return 0;
+}
