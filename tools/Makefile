@@ -11,7 +11,9 @@ SANFLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-san
 TOP     := ..
 BIN     := $(TOP)/build/bin
 ASANBIN := $(TOP)/build/asan/bin
-TOOLS   := rgbecat
+# every .c file but the library is a tool; a tool's extra libraries go in EXTRA_LIBS_<tool>
+TOOLS   := $(filter-out rgbe,$(basename $(wildcard *.c)))
+EXTRA_LIBS_devtone := -ltiff
 LIBSRC  := rgbe.c
 LIBHDR  := rgbe.h
 
