@@ -1,0 +1,22 @@
+# The paper's parameters: 5760 x 5760 panorama (Quest 2), its rtrace options.
+# Use: snakemake --cores N --configfile config/paper.yaml all   (hours per stage)
+output:
+  width: 5760
+  height: 5760
+rtrace:
+  dt: 0.05
+  dj: 0
+  ds: 0.15
+  dc: 0.75
+  dr: 3
+  dp: 512
+  st: 0.15
+  ab: 3
+  aa: 0.1
+  ar: 512
+  ad: 4096
+  as: 2048
+  lr: 8
+  lw: 0.005
+validation:
+  max_rmse: 15.65

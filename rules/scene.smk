@@ -1,0 +1,63 @@
+# Scene preparation: luminaires from the IES file (nominal, then calibrated), octrees,
+# and the in-situ calibration of the luminaire flux against the measured points.
+
+RTRACE = wc.rtrace_options(config["rtrace"]).split()
+
+
+def calibration_input(wildcards):
+    return {"calibration": f"{RES}/calibration.json"} if wildcards.variant == "calibrated" else {}
+
+
+rule luminaires:
+    input:
+        unpack(calibration_input),
+        ies=f"{SC['dir']}/{SC['luminaire']['ies']}",
+    output:
+        rad=f"{RES}/scene/luminaires_{{variant}}.rad",
+        lum=f"{RES}/scene/luminaire_{{variant}}.rad",
+        dat=f"{RES}/scene/luminaire_{{variant}}.dat",
+    wildcard_constraints:
+        variant="nominal|calibrated",
+    params:
+        ies=f"{SC['dir']}/{SC['luminaire']['ies']}",
+        cct_k=SC["luminaire"]["cct_k"],
+        positions=SC["luminaire"]["positions"],
+        prefix=f"{RES}/scene/luminaire_{{variant}}",
+    log:
+        f"{RES}/logs/luminaires_{{variant}}.log",
+    script:
+        "../scripts/rule_luminaire.py"
+
+
+rule octree:
+    input:
+        lum=f"{RES}/scene/luminaires_{{variant}}.rad",
+        scene=SC["paths"],
+    output:
+        f"{RES}/scene/{{variant}}.oct",
+    wildcard_constraints:
+        variant="nominal|calibrated",
+    log:
+        f"{RES}/logs/octree_{{variant}}.log",
+    shell:
+        "oconv {input.lum} {input.scene} > {output} 2> {log}"
+
+
+rule calibrate:
+    input:
+        oct=f"{RES}/scene/nominal.oct",
+        points=f"{SC['dir']}/{SC['points']}",
+    output:
+        json=f"{RES}/calibration.json",
+        csv=f"{RES}/calibration.csv",
+    params:
+        viewpoint=SC["viewpoint"],
+        rtrace=RTRACE,
+        samples=config["calibration"]["samples"],
+        enabled=config["calibration"]["enabled"],
+    log:
+        f"{RES}/logs/calibrate.log",
+    benchmark:
+        f"{RES}/benchmarks/calibrate.tsv"
+    script:
+        "../scripts/rule_calibrate.py"

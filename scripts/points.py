@@ -1,0 +1,148 @@
+"""Reference points: reading points.csv, tracing their luminance, finding their pixel.
+
+Geometry follows view360stereo.cal (RADIANCE_SPEC.md §D): azimuth 0 at the image centre
+facing +X, Z up, over-under with the left eye (+IPD/2 to the left) on top; each half
+spans altitude −90…+90° at row centres.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import hdrio
+
+FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
+
+
+@dataclass(frozen=True)
+class Point:
+    name: str
+    pos: tuple[float, float, float]
+    measured: float
+    surface: str
+
+
+class PointsError(ValueError):
+    """A malformed points.csv."""
+
+
+def load_points(path: Path) -> list[Point]:
+    """The reference points of a scene, each with its measured luminance (cd/m²)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise PointsError(f"{path}: no reference points")
+    missing = set(FIELDS) - set(rows[0].keys())
+    if missing:
+        raise PointsError(f"{path}: missing column(s) {', '.join(sorted(missing))}")
+    pts = []
+    for i, r in enumerate(rows, start=2):
+        try:
+            pos = (float(r["x"]), float(r["y"]), float(r["z"]))
+            measured = float(r["measured_cd_m2"])
+        except ValueError as exc:
+            raise PointsError(f"{path}: line {i}: {exc}") from exc
+        if not all(map(math.isfinite, (*pos, measured))) or measured < 0:
+            raise PointsError(f"{path}: line {i}: bad value in {dict(r)}")
+        pts.append(Point(r["point"], pos, measured, r["surface"]))
+    return pts
+
+
+def spot_directions(d: np.ndarray, half_angle_deg: float, n: int) -> np.ndarray:
+    """n unit vectors spread evenly (Fibonacci spiral) over a cone of half_angle about d.
+
+    Models a spot luminance meter's acceptance angle; n = 1 gives d itself.
+    """
+    d = np.asarray(d, dtype=float)
+    d = d / np.linalg.norm(d)
+    if n == 1 or half_angle_deg <= 0:
+        return d[None, :]
+    # orthonormal basis (u, v, d)
+    a = np.array([1.0, 0, 0]) if abs(d[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.cross(d, a)
+    u /= np.linalg.norm(u)
+    v = np.cross(d, u)
+    k = np.arange(n) + 0.5
+    cos_max = math.cos(math.radians(half_angle_deg))
+    cos_t = 1 - (1 - cos_max) * k / n          # equal solid angle per sample
+    sin_t = np.sqrt(1 - cos_t**2)
+    phi = k * math.pi * (3 - math.sqrt(5))
+    dirs = (cos_t[:, None] * d + sin_t[:, None] * (np.cos(phi)[:, None] * u
+                                                   + np.sin(phi)[:, None] * v))
+    return dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
+
+def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points: list[Point],
+                    rtrace_opts: list[str], env: dict[str, str], spot_deg: float = 0.5,
+                    samples: int = 8) -> dict[str, float]:
+    """Mean luminance (cd/m²) seen from the viewpoint toward each point over a spot.
+
+    All rays go through one rtrace process, so they share its ambient cache.
+    """
+    vp = np.asarray(viewpoint, dtype=float)
+    rays = []
+    for p in points:
+        for d in spot_directions(np.asarray(p.pos) - vp, spot_deg, samples):
+            rays.append(f"{vp[0]:.9g} {vp[1]:.9g} {vp[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}")
+    out = subprocess.run(["rtrace", "-h", "-ov", "-faa", *rtrace_opts, str(octree)],
+                         input="\n".join(rays) + "\n", env=env, capture_output=True,
+                         text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {out.stderr.strip()}")
+    vals = np.array([[float(t) for t in line.split()] for line in out.stdout.splitlines()
+                     if line.strip()])
+    if vals.shape != (len(rays), 3):
+        raise RuntimeError(f"rtrace returned {vals.shape} values for {len(rays)} rays")
+    lum = hdrio.luminance(vals)
+    return {p.name: float(lum[i * samples:(i + 1) * samples].mean())
+            for i, p in enumerate(points)}
+
+
+def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, float],
+              width: int, height: int, ipd: float, ex: float = 0.0, ez: float = 0.0,
+              eye: str = "left") -> tuple[int, int]:
+    """(row, column) of the over-under picture whose ray passes closest to the point.
+
+    The eye position depends on the ray's direction (it sits on a circle round the neck),
+    so the direction is found by fixed-point iteration from the neck's.
+    """
+    vp = np.asarray(viewpoint, dtype=float)
+    p = np.asarray(point, dtype=float)
+    ey = ipd / 2 if eye == "left" else -ipd / 2
+    d = p - vp
+    for _ in range(20):
+        d /= np.linalg.norm(d)
+        az = math.atan2(d[1], d[0])
+        alt = math.asin(max(-1.0, min(1.0, d[2])))
+        origin = (vp + ex * d + ey * np.array([-math.sin(az), math.cos(az), 0])
+                  + ez * np.array([-math.cos(az) * math.sin(alt), -math.sin(az) * math.sin(alt),
+                                   math.cos(alt)]))
+        d = p - origin
+    d /= np.linalg.norm(d)
+    az = math.atan2(d[1], d[0])
+    alt = math.asin(max(-1.0, min(1.0, d[2])))
+    half = height // 2
+    # az = 2π((W−1)/2 − c)/W  →  c = (W−1)/2 − az·W/2π   (wraps at the −X seam)
+    col = round((width - 1) / 2 - az * width / (2 * math.pi)) % width
+    # within a half: alt = ((half − 0.5 − r_in)/half − 0.5)·π  →  r_in = half − 0.5 − (alt/π + .5)·half
+    r_in = round(half - 0.5 - (alt / math.pi + 0.5) * half)
+    r_in = min(max(r_in, 0), half - 1)
+    return (r_in if eye == "left" else half + r_in), col
+
+
+def image_luminance(picture: Path, points: list[Point], viewpoint, ipd: float, ex: float,
+                    ez: float, env: dict[str, str], eye: str = "left") -> dict[str, float]:
+    """Luminance (cd/m²) of each point's pixel in a stage picture (EXPOSURE undone)."""
+    info = hdrio.header_info(picture, env)
+    rgb = hdrio.read_with_pvalue(picture, env)
+    h, w, _ = rgb.shape
+    out = {}
+    for p in points:
+        r, c = eye_pixel(p.pos, viewpoint, w, h, ipd, ex, ez, eye)
+        out[p.name] = float(hdrio.luminance(rgb[r, c], info["exposure"]))
+    return out

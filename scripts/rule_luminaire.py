@@ -1,0 +1,46 @@
+"""Rule script: the scene's luminaires via ies2rad (colour from the CCT), placed by xform.
+
+snakemake.params: ies, cct_k, positions, prefix; input.calibration (optional JSON with k).
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from cct import cct_to_rgb  # noqa: E402
+
+
+def make_luminaires(ies: str, cct_k: float, positions: list[list[float]], prefix: str,
+                    multiplier: float, out_rad: str, log) -> None:
+    r, g, b = cct_to_rgb(cct_k)
+    cmd = ["ies2rad", "-dm", "-c", f"{r:.6f}", f"{g:.6f}", f"{b:.6f}", "-m", f"{multiplier:.9g}",
+           "-o", prefix, ies]
+    print(" ".join(cmd), file=log, flush=True)
+    subprocess.run(cmd, check=True, stderr=log, env=os.environ)
+    placed = []
+    for x, y, z in positions:
+        # each instance repeats the luminaire's brightdata/light with its own transform;
+        # Radiance binds a surface to the latest definition of its modifier, so the
+        # repeated names are correct and oconv accepts them silently
+        xcmd = ["xform", "-t", str(x), str(y), str(z), f"{prefix}.rad"]
+        print(" ".join(xcmd), file=log, flush=True)
+        placed.append(subprocess.run(xcmd, check=True, capture_output=True, text=True,
+                                     env=os.environ).stdout)
+    Path(out_rad).write_text("".join(placed))
+
+
+def main(sm) -> None:
+    k = 1.0
+    if sm.input.get("calibration"):
+        k = float(json.loads(Path(sm.input.calibration).read_text())["k"])
+    with open(sm.log[0], "w") as log:
+        make_luminaires(sm.params.ies, sm.params.cct_k, sm.params.positions, sm.params.prefix,
+                        k, sm.output.rad, log)
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821
