@@ -122,81 +122,104 @@ static double pole_fade(const options *o, double alt)
     return 1.0 - t * t * (3.0 - 2.0 * t);
 }
 
-/* The ray of pixel (row, col), view360stereo.cal's expressions in its own order. */
-static void compat_ray(const options *o, long row, long col, ray *r)
+/* Pixel position of (row, col) in pixels, jittered: px from the picture centre
+ * (azimuth), py from the bottom of the band (altitude). Then the angles. */
+static void pixel_angles(const options *o, long row, long col, double *az, double *alt)
 {
-    const double XD = (double)o->width, YD = (double)o->height;
+    const double XD = (double)o->width;
     const double c = (double)col, rr = (double)row;
-    double px = (XD - 1) / 2 - c;
-    double py = YD - .5 - rr;
-    if (o->jitter > 0) {
-        double J = o->jitter / 2;
-        double recno = rr * XD + c + 1;  /* exact: < 2^53 */
-        double a = 3.5381 * recno;
-        a = a + 17.385;
-        double b = -1.568 * recno;
-        b = b + 4.2874;
-        px = px + J * (1 - 2 * rcalc_rand(a));
-        py = py + J * (1 - 2 * rcalc_rand(b));
+    if (o->compat) {  /* the cal files' expressions, operation by operation */
+        const double YD = (double)o->height;
+        double px = (XD - 1) / 2 - c;
+        double py = YD - .5 - rr;
+        if (o->jitter > 0) {
+            double J = o->jitter / 2;
+            double recno = rr * XD + c + 1;  /* exact: < 2^53 */
+            double a = 3.5381 * recno;
+            a = a + 17.385;
+            double b = -1.568 * recno;
+            b = b + 4.2874;
+            px = px + J * (1 - 2 * rcalc_rand(a));
+            py = py + J * (1 - 2 * rcalc_rand(b));
+        }
+        if (o->mono) {
+            *alt = (py / YD - 0.5) * RCALC_PI;
+        } else {
+            double q = py / (YD / 2);
+            *alt = ((q - floor(q)) - 0.5) * RCALC_PI;
+        }
+        *az = 2 * RCALC_PI / XD * px;
+        return;
     }
-    double alt;
-    if (o->mono) {
-        alt = (py / YD - 0.5) * RCALC_PI;
-    } else {
-        double q = py / (YD / 2);
-        alt = ((q - floor(q)) - 0.5) * RCALC_PI;
-    }
-    double az = 2 * RCALC_PI / XD * px;
-    double sinazi = sin(az), cosazi = cos(az);
-    double sinalt = sin(alt), cosalt = cos(alt);
-    double xdir = cosazi * cosalt, ydir = sinazi * cosalt, zdir = sinalt;
-    double EY = 0;
-    if (!o->mono) EY = (rr - YD / 2 > 0) ? -0.5 * o->ipd : 0.5 * o->ipd;
-    const double EX = o->ex, EZ = o->ez;
-    if (o->mono) {
-        r->org[0] = o->vp[0] + xdir * EX - cosazi * sinalt * EZ;
-        r->org[1] = o->vp[1] + ydir * EX - sinazi * sinalt * EZ;
-        r->org[2] = o->vp[2] + zdir * EX + cosalt * EZ;
-    } else {
-        r->org[0] = o->vp[0] + xdir * EX - sinazi * EY - cosazi * sinalt * EZ;
-        r->org[1] = o->vp[1] + ydir * EX + cosazi * EY - sinazi * sinalt * EZ;
-        r->org[2] = o->vp[2] + zdir * EX + 0 * EY + cosalt * EZ;
-    }
-    r->dir[0] = xdir;
-    r->dir[1] = ydir;
-    r->dir[2] = zdir;
-}
-
-/* radpano's default: exact eye split, jitter kept in its eye's band (reflected at the
- * poles), deterministic per (seed, row, col). */
-static void default_ray(const options *o, long row, long col, ray *r)
-{
-    const double W = (double)o->width;
+    /* default: each eye's band of h rows is its own full panorama */
     long band = o->mono ? o->height : o->height / 2;
-    long local = row % band;
-    int right = !o->mono && row >= band;
     double h = (double)band;
-    double px = (W - 1) / 2 - (double)col;
-    double py = h - 0.5 - (double)local;
+    double px = (XD - 1) / 2 - c;
+    double py = h - 0.5 - (double)(row % band);
     if (o->jitter > 0) {
         px += o->jitter * (hash_uniform(o->seed, row, col, 0) - 0.5);
         py += o->jitter * (hash_uniform(o->seed, row, col, 1) - 0.5);
         if (py > h) py = 2 * h - py;   /* beyond the zenith: back into this band */
         if (py < 0) py = -py;          /* beyond the nadir */
     }
-    double alt = (py / h - 0.5) * RCALC_PI;
-    double az = 2 * RCALC_PI / W * px;
-    double sinazi = sin(az), cosazi = cos(az);
-    double sinalt = sin(alt), cosalt = cos(alt);
-    double d[3] = {cosazi * cosalt, sinazi * cosalt, sinalt};
-    double EY = o->mono ? 0 : (right ? -0.5 : 0.5) * o->ipd;
-    if (o->pole && EY != 0) EY *= pole_fade(o, alt);
-    double up[3] = {-cosazi * sinalt, -sinazi * sinalt, cosalt};
-    double side[3] = {-sinazi, cosazi, 0};
-    for (int k = 0; k < 3; k++) {
-        r->org[k] = o->vp[k] + o->ex * d[k] + EY * side[k] + o->ez * up[k];
-        r->dir[k] = d[k];
+    *alt = (py / h - 0.5) * RCALC_PI;
+    *az = 2 * RCALC_PI / XD * px;
+}
+
+/* The eye's sideways offset EY of a row (stereo): +IPD/2 left eye, −IPD/2 right eye. */
+static double eye_offset(const options *o, long row, double alt)
+{
+    if (o->mono) return 0;
+    double rr = (double)row, YD = (double)o->height;
+    if (o->compat)  /* the cal's test: row H/2 still gets the left eye */
+        return (rr - YD / 2 > 0) ? -0.5 * o->ipd : 0.5 * o->ipd;
+    double ey = (row >= o->height / 2 ? -0.5 : 0.5) * o->ipd;
+    if (o->pole) ey *= pole_fade(o, alt);
+    return ey;
+}
+
+/* Origin and direction from the angles' sines and cosines, in the cal's order. */
+static void assemble(const options *o, double saz, double caz, double salt, double calt,
+                     double EY, ray *r)
+{
+    const double EX = o->ex, EZ = o->ez;
+    double xdir = caz * calt, ydir = saz * calt, zdir = salt;
+    if (o->mono) {
+        r->org[0] = o->vp[0] + xdir * EX - caz * salt * EZ;
+        r->org[1] = o->vp[1] + ydir * EX - saz * salt * EZ;
+        r->org[2] = o->vp[2] + zdir * EX + calt * EZ;
+    } else {
+        r->org[0] = o->vp[0] + xdir * EX - saz * EY - caz * salt * EZ;
+        r->org[1] = o->vp[1] + ydir * EX + caz * EY - saz * salt * EZ;
+        r->org[2] = o->vp[2] + zdir * EX + 0 * EY + calt * EZ;
     }
+    r->dir[0] = xdir;
+    r->dir[1] = ydir;
+    r->dir[2] = zdir;
+}
+
+/* Without jitter, azimuth depends on the column only and altitude on the row only:
+ * their sines and cosines are computed once (same values, so still exact). */
+typedef struct {
+    double *saz, *caz;   /* per column, when not jittered */
+} trig_cache;
+
+static void make_row(const options *o, const trig_cache *tc, long row, ray *rays)
+{
+    if (o->jitter > 0) {
+        for (long col = 0; col < o->width; col++) {
+            double az, alt;
+            pixel_angles(o, row, col, &az, &alt);
+            assemble(o, sin(az), cos(az), sin(alt), cos(alt), eye_offset(o, row, alt),
+                     &rays[col]);
+        }
+        return;
+    }
+    double az, alt;
+    pixel_angles(o, row, 0, &az, &alt);
+    double salt = sin(alt), calt = cos(alt), EY = eye_offset(o, row, alt);
+    for (long col = 0; col < o->width; col++)
+        assemble(o, tc->saz[col], tc->caz[col], salt, calt, EY, &rays[col]);
 }
 
 /* ----------------------------------------------------------- command line */
@@ -371,13 +394,21 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": out of memory for one row of %zu rays\n", w);
         return 1;
     }
+    trig_cache tc = {malloc(w * sizeof(double)), malloc(w * sizeof(double))};
+    if (!tc.saz || !tc.caz) {
+        fprintf(stderr, PROG ": out of memory for one row of %zu rays\n", w);
+        return 1;
+    }
+    for (long col = 0; col < o.width; col++) {
+        double az, alt;
+        pixel_angles(&o, 0, col, &az, &alt);  /* unjittered: az depends on col only */
+        tc.saz[col] = sin(az);
+        tc.caz[col] = cos(az);
+    }
     static char obuf[1 << 16];
     setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
     for (long row = o.row0; row < o.row1; row++) {
-        for (long col = 0; col < o.width; col++) {
-            if (o.compat) compat_ray(&o, row, col, &rays[col]);
-            else default_ray(&o, row, col, &rays[col]);
-        }
+        make_row(&o, &tc, row, rays);
         if (write_row(stdout, o.format, rays, o.width, buf) < 0) {
             fprintf(stderr, PROG ": write error on stdout at row %ld: %s\n", row,
                     strerror(errno));
@@ -390,5 +421,7 @@ int main(int argc, char **argv)
     }
     free(rays);
     free(buf);
+    free(tc.saz);
+    free(tc.caz);
     return 0;
 }
