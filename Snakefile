@@ -9,12 +9,13 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
-sys.path.insert(0, str(Path(workflow.basedir) / "scripts"))
+BASE = Path(workflow.basedir)      # sources live here; results go to the working directory
+sys.path.insert(0, str(BASE / "scripts"))
 import radenv  # noqa: E402
 import workflow_config as wc  # noqa: E402
 
-configfile: "config/config.yaml"
-validate(config, "config/schema.json")
+configfile: str(BASE / "config" / "config.yaml")
+validate(config, str(BASE / "config" / "schema.json"))
 
 # Radiance for every rule: bin/ on PATH, cal/ + lib/ on RAYPATH; fail now if it is not there.
 try:
@@ -24,9 +25,14 @@ except radenv.RadianceNotFound as exc:
     raise WorkflowError(str(exc))
 
 SCENE = config["scene"]
-SC = wc.load_scene(SCENE)          # scenes/<scene>/scene.yaml, checked
+try:
+    SC = wc.load_scene(SCENE, BASE)  # scenes/<scene>/scene.yaml, every file it names checked
+except wc.SceneError as exc:
+    raise WorkflowError(str(exc))
+# the scene's own folder is on RAYPATH too (its cal files, data files)
+os.environ["RAYPATH"] = os.pathsep.join([os.environ["RAYPATH"], SC["dir"]])
 RES = f"results/{SCENE}"
-TOOLS = str(Path(workflow.basedir) / "build" / "bin")
+TOOLS = str(BASE / "build" / "bin")
 
 include: "rules/scene.smk"
 include: "rules/render.smk"

@@ -39,8 +39,12 @@ rule octree:
         variant="nominal|calibrated",
     log:
         f"{RES}/logs/octree_{{variant}}.log",
+    params:
+        scene_dir=SC["dir"],
     shell:
-        "oconv {input.lum} {input.scene} > {output} 2> {log}"
+        # from the scene's folder, so inline commands and file names in it resolve there
+        "out=$PWD/{output}; lum=$PWD/{input.lum}; log=$PWD/{log}; "
+        "cd {params.scene_dir} && oconv $lum {input.scene} > $out 2> $log"
 
 
 rule calibrate:

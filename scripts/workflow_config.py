@@ -43,8 +43,8 @@ def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
     for f in files:
         if not (folder / f).is_file():
             raise SceneError(f"scene '{name}': file '{f}' named in {path} does not exist")
-    sc["dir"] = f"scenes/{name}"
-    sc["paths"] = [f"scenes/{name}/{f}" for f in sc["files"]]
+    sc["dir"] = str(folder)
+    sc["paths"] = [str(folder / f) for f in sc["files"]]
     return sc
 
 
