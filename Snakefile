@@ -15,7 +15,11 @@ import radenv  # noqa: E402
 import workflow_config as wc  # noqa: E402
 
 configfile: str(BASE / "config" / "config.yaml")
-validate(config, str(BASE / "config" / "schema.json"))
+try:
+    validate(config, str(BASE / "config" / "schema.json"))
+except WorkflowError:
+    # one line naming the key and the problem, instead of the whole schema dump
+    raise WorkflowError(wc.config_error(config, BASE / "config" / "schema.json"))
 
 # Radiance for every rule: bin/ on PATH, cal/ + lib/ on RAYPATH; fail now if it is not there.
 try:

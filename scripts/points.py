@@ -79,10 +79,11 @@ def spot_directions(d: np.ndarray, half_angle_deg: float, n: int) -> np.ndarray:
 
 def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points: list[Point],
                     rtrace_opts: list[str], env: dict[str, str], spot_deg: float = 0.5,
-                    samples: int = 8) -> dict[str, float]:
+                    samples: int = 8, cwd: Path | None = None) -> dict[str, float]:
     """Mean luminance (cd/m²) seen from the viewpoint toward each point over a spot.
 
-    All rays go through one rtrace process, so they share its ambient cache.
+    All rays go through one rtrace process, so they share its ambient cache. `cwd` is
+    where rtrace runs (data files of the scene may be named relative to it).
     """
     vp = np.asarray(viewpoint, dtype=float)
     rays = []
@@ -91,7 +92,7 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
             rays.append(f"{vp[0]:.9g} {vp[1]:.9g} {vp[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}")
     out = subprocess.run(["rtrace", "-h", "-ov", "-faa", *rtrace_opts, str(octree)],
                          input="\n".join(rays) + "\n", env=env, capture_output=True,
-                         text=True)
+                         text=True, cwd=cwd)
     if out.returncode != 0:
         raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {out.stderr.strip()}")
     vals = np.array([[float(t) for t in line.split()] for line in out.stdout.splitlines()

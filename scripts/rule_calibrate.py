@@ -4,7 +4,6 @@ Traces each point from the viewpoint (mean over a 1° meter spot) in the scene l
 nominal IES file, then k = Σ m·s / Σ s² (least squares; the picture is linear in the
 flux). Writes calibration.json (k, nominal and calibrated luminances, fit RMSE) and a CSV.
 """
-from __future__ import annotations
 
 import csv
 import json

@@ -2,7 +2,6 @@
 
 snakemake.params: ies, cct_k, positions, prefix; input.calibration (optional JSON with k).
 """
-from __future__ import annotations
 
 import json
 import os

@@ -1,5 +1,4 @@
 """Rule script: stage V for one stage picture — point luminances, RMSE, checked."""
-from __future__ import annotations
 
 import os
 import sys

@@ -48,6 +48,21 @@ def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
     return sc
 
 
+def config_error(config: dict[str, Any], schema_path: Path) -> str:
+    """A one-line description of the first schema violation: the key path and the problem."""
+    import json
+
+    import jsonschema
+
+    schema = json.loads(Path(schema_path).read_text())
+    err = jsonschema.exceptions.best_match(
+        jsonschema.Draft202012Validator(schema).iter_errors(config))
+    if err is None:
+        return "config: invalid (no schema error found)"
+    where = ".".join(str(p) for p in err.absolute_path) or "(top level)"
+    return f"config: ValidationError at {where}: {err.message}"
+
+
 def rtrace_options(opts: dict[str, Any]) -> str:
     """The config's rtrace block as a command-line fragment, in a stable order."""
     return " ".join(f"-{k} {v}" for k, v in opts.items())

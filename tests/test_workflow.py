@@ -1,0 +1,141 @@
+"""The workflow end to end on the office scene at a tiny size, and its start-up checks."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import hdrio
+from conftest import ROOT
+
+SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
+
+TINY = {
+    "output": {"width": 32, "height": 32},
+    "rtrace": {"ab": 1, "aa": 0.25, "ar": 32, "ad": 128, "as": 64, "lr": 6, "lw": 0.01},
+    "calibration": {"enabled": True, "samples": 2},
+    "validation": {"max_rmse": 1000.0},
+}
+
+
+def smk(workdir: Path, config: dict, *targets: str, extra: tuple[str, ...] = (),
+        env: dict | None = None) -> subprocess.CompletedProcess:
+    cfg = workdir / "test-config.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    # targets first: --configfile takes every argument after it
+    cmd = [SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--cores",
+           "2", *extra, "--configfile", str(cfg)]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    p.out = p.stdout + p.stderr       # snakemake prints some errors on stdout
+    return p
+
+
+def merged(**over) -> dict:
+    cfg = json.loads(json.dumps(TINY))
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+            cfg[k].update(v)
+        else:
+            cfg[k] = v
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    wd = tmp_path_factory.mktemp("tiny")
+    p = smk(wd, TINY, "all")
+    assert p.returncode == 0, p.stderr[-4000:]
+    return wd
+
+
+def test_stage_a_picture(tiny_run, rad_env):
+    pic = tiny_run / "results/office/A.hdr"
+    info = hdrio.header_info(pic, rad_env)
+    assert (info["width"], info["height"]) == (32, 32)
+    rgb = hdrio.read_with_pvalue(pic, rad_env)
+    assert np.isfinite(rgb).all() and (rgb >= 0).all()
+    lum = hdrio.luminance(rgb)
+    assert lum.mean() > 1.0                              # the room is lit
+    # the luminaire on the ceiling is the brightest thing: it sits in the upper rows of an eye
+    r, _ = np.unravel_index(np.argmax(lum[:16]), lum[:16].shape)
+    assert r < 8
+
+
+def test_validation_outputs(tiny_run):
+    rows = list(csv.DictReader(open(tiny_run / "results/office/validation_A.csv")))
+    assert [r["point"] for r in rows] == ["A", "B", "C", "D", "E"]
+    assert [float(r["measured"]) for r in rows] == [112, 108, 120, 161, 80]
+    for r in rows:
+        assert float(r["simulated"]) > 0 and float(r["traced"]) > 0
+        assert float(r["error"]) == pytest.approx(float(r["simulated"]) - float(r["measured"]),
+                                                  abs=0.011)
+    summary = json.loads((tiny_run / "results/office/validation_A.json").read_text())
+    assert summary["passed"] and summary["rmse"] > 0
+    cal = json.loads((tiny_run / "results/office/calibration.json").read_text())
+    assert cal["k"] > 0 and cal["rmse_fit"] <= cal["rmse_nominal"] + 1e-9
+
+
+def test_calibration_scales_the_luminaire(tiny_run, rad_env):
+    """The calibrated scene is the nominal one with the flux times k (same traces)."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import points as pts
+    res = tiny_run / "results/office"
+    cal = json.loads((res / "calibration.json").read_text())
+    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
+    plist = pts.load_points(ROOT / "scenes/office" / sc["points"])
+    env = dict(rad_env)
+    env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], str(ROOT / "scenes/office")])
+    opts = ["-ab", "0"]                      # direct light only: deterministic and linear
+    # run from the work directory: the luminaire's data file is named relative to it
+    nom = pts.trace_luminance(res / "scene/nominal.oct", sc["viewpoint"], plist, opts, env,
+                              samples=1, cwd=tiny_run)
+    calib = pts.trace_luminance(res / "scene/calibrated.oct", sc["viewpoint"], plist, opts,
+                                env, samples=1, cwd=tiny_run)
+    for n in nom:
+        assert calib[n] == pytest.approx(cal["k"] * nom[n], rel=0.01)
+
+
+def test_second_run_has_nothing_to_do(tiny_run):
+    p = smk(tiny_run, TINY, "all", extra=("-n",))
+    assert p.returncode == 0
+    assert "Nothing to be done" in p.stdout + p.stderr
+
+
+def test_threshold_fails_the_workflow(tmp_path):
+    p = smk(tmp_path, merged(validation={"max_rmse": 0.001}), "all")
+    assert p.returncode != 0
+    assert "exceeds validation.max_rmse = 0.001" in p.out
+    assert not (tmp_path / "results/office/validation_A.csv").exists()
+    assert (tmp_path / "results/office/A.hdr").exists()     # the render itself was fine
+
+
+@pytest.mark.parametrize("over,needle", [
+    ({"colour": "blue"}, "colour"),
+    ({"output": {"width": -3, "height": 32}}, "width"),
+    ({"output": {"width": 32, "height": 31}}, "height"),
+    ({"rtrace": {"ab": "many"}}, "ab"),
+    ({"raygen": "magic"}, "raygen"),
+])
+def test_schema_errors_name_the_key(tmp_path, over, needle):
+    p = smk(tmp_path, merged(**over), "all", extra=("-n",))
+    assert p.returncode != 0
+    assert needle in p.out and "ValidationError" in p.out, p.out[-2000:]
+
+
+def test_missing_scene(tmp_path):
+    p = smk(tmp_path, merged(scene="nosuch"), "all", extra=("-n",))
+    assert p.returncode != 0 and "scene 'nosuch'" in p.out and "does not exist" in p.out
+
+
+def test_radiance_missing_is_one_clear_message(tmp_path):
+    env = dict(os.environ)
+    env["PATH"] = "/usr/bin:/bin"
+    p = smk(tmp_path, merged(radiance="system"), "all", extra=("-n",), env=env)
+    assert p.returncode != 0 and "no rtrace is on PATH" in p.out
