@@ -107,6 +107,25 @@ def test_compat_jitter_equals_paper_cal(rad_env, W, H, vp, ipd, ex, ez):
     assert ref != rcalc("view360stereo.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_env)
 
 
+def test_jitter_cal_is_the_papers_equation(rad_env, tmp_path):
+    """cal/view360stereo_jitter.cal with its default J gives the rays of the paper's
+    equation (1) written literally (0.6 in place of J)."""
+    from conftest import ROOT
+    text = (ROOT / "cal" / "view360stereo_jitter.cal").read_text()
+    lines = text.splitlines()
+    px = [i for i, l in enumerate(lines) if l.startswith("px =")]
+    py = [i for i, l in enumerate(lines) if l.startswith("py =")]
+    assert len(px) == 1 and len(py) == 1
+    lines[px[0]] = "px = (XD-1)/2 - $2 + 0.6*(1-2*rand(3.5381*recno+17.385));"
+    lines[py[0]] = "py = YD-.5 - $1 + 0.6*(1-2*rand(-1.568*recno+4.2874));"
+    (tmp_path / "paper.cal").write_text("\n".join(lines) + "\n")
+    W, H = 20, 8
+    defs = "X:0.1;Y:0.2;Z:1.5;IPD:0.065;EX:0.06;EZ:0.1"
+    ours = rcalc("view360stereo_jitter.cal", W, H, defs, rad_env)
+    paper = rcalc(str(tmp_path / "paper.cal"), W, H, defs, rad_env)
+    assert ours == paper
+
+
 def test_paper_jitter_first_values(rad_env):
     """0.6(1 − 2 rand(3.5381 recno + 17.385)) for recno 1…5, as RADIANCE_SPEC §D lists
     them: recovered from the azimuth of the first five rays of -compat -j 1.2."""

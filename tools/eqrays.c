@@ -6,7 +6,8 @@
  * One ray per pixel, in rtrace's pixel order (rows top to bottom, columns left to
  * right), each ray "xorg yorg zorg xdir ydir zdir": text (-fa, %.9g tab-separated, one
  * ray a line, as rcalc prints), or binary native floats (-ff, the default) or doubles
- * (-fd) for `rtrace -iff` / `-ifd`. A ray stream has no header, so no command line is
+ * (-fd) for rtrace's float / double ray input (`rtrace -ffc` / `-fdc`: the first letter
+ * after -f is the input format). A ray stream has no header, so no command line is
  * recorded in it.
  *
  * Geometry (RADIANCE_SPEC.md §D, view360stereo.cal's conventions): Z up, the image
@@ -236,7 +237,6 @@ static int parse_options(int argc, char **argv, options *o, char *err)
     o->ipd = 0.06;
     o->format = OUT_FLOAT;
     o->width = o->height = -1;
-    int j_set = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v1 = i + 1 < argc ? argv[i + 1] : NULL;
@@ -267,7 +267,6 @@ static int parse_options(int argc, char **argv, options *o, char *err)
                          "(0..%g pixels)", v1, MAX_JITTER);
                 return -1;
             }
-            j_set = 1;
             i += 1;
         } else if (!strcmp(a, "-seed")) {
             if (rgbe_parse_int(a, v1, 0, 0x7fffffffL, &n, err) < 0) return -1;
@@ -304,7 +303,6 @@ static int parse_options(int argc, char **argv, options *o, char *err)
             return -1;
         }
     }
-    (void)j_set;
     if (o->width < 0 || o->height < 0) {
         snprintf(err, RGBE_ERRLEN, "%s is required (picture size)",
                  o->width < 0 ? "-x W" : "-y H");
