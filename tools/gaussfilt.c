@@ -451,17 +451,26 @@ static void run_default(const options *o, source *s, int argc, char **argv)
     axis_taps ax, ay;
     if (axis_build(&ax, W, (int)ncols, o->rad, o->wrap, err) < 0) die(err);
     if (axis_build(&ay, Hp, (int)nrp, o->rad, 0, err) < 0) die(err);
-    int S = ay.ntaps;
+    /* The vertical pass pushes: each filtered input row is added, with its weight, to
+     * the output rows whose windows hold it; a row goes out when its window is complete.
+     * Windows start and end in order, so the live rows are consecutive: A slots. */
+    int A = 1;
+    for (int ly = 0, lo = 0; ly < Hp; ly++) {
+        while (lo < nrp && ay.start[lo] + ay.count[lo] <= ly) lo++;
+        int n = 0;
+        for (int r = lo; r < nrp && ay.start[r] <= ly; r++) n++;
+        if (n > A) A = n;
+    }
     size_t rowd = 3 * (size_t)ncols;
-    if ((double)S * rowd * sizeof(double) > (double)MAX_RING_BYTES) {
-        snprintf(err, sizeof err, "the vertical window of %d rows of %ld pixels needs more "
-                 "than %lld bytes", S, ncols, MAX_RING_BYTES);
+    if ((double)(A + 1) * rowd * sizeof(double) > (double)MAX_RING_BYTES) {
+        snprintf(err, sizeof err, "the vertical window of %d output rows of %ld pixels needs "
+                 "more than %lld bytes", A, ncols, MAX_RING_BYTES);
         die(err);
     }
     int Wp = W + 2 * ax.pad;
     float *in = xmalloc(sizeof(float) * 3 * (size_t)Wp, "an input row");
-    double *ring = xmalloc(sizeof(double) * rowd * (size_t)S, "the row window");
-    double *acc = xmalloc(sizeof(double) * rowd, "an output row");
+    double *acc = xmalloc(sizeof(double) * rowd * (size_t)A, "the output rows in progress");
+    double *hrow = xmalloc(sizeof(double) * rowd, "a filtered row");
     unsigned char *raw = xmalloc((size_t)W * 4, "an input row");
     decoder dec;
     decoder_init(&dec);
@@ -477,56 +486,64 @@ static void run_default(const options *o, source *s, int argc, char **argv)
     double aspect = ((double)ncols / W) / ((double)nrp / Hp);
     write_header(&k, h, argc, argv, aspect, scale != 1.0, scale, (int)ncols, (int)(nrp * K));
 
-    int next_in = 0;  /* global input row to read next */
-    for (int gr = 0; gr < nrp * K; gr++) {
-        int p = gr / (int)nrp, lr = gr % (int)nrp;
-        int y0 = p * Hp + ay.start[lr], yn = ay.count[lr];
-        int need_end = y0 + yn;  /* exclusive */
-        if (gr == nrp * K - 1) need_end = H;  /* read all input before the last row */
-        while (next_in < need_end) {
+    int gy = 0;  /* global input rows read */
+    for (int p = 0; p < K; p++) {
+        int next_start = 0, next_emit = 0;  /* local output rows */
+        for (int ly = 0; ly < Hp && next_emit < nrp; ly++, gy++) {
             if (source_read_raw(s, raw) < 0) die(s->rd.err);
-            float *row = in + 3 * (size_t)ax.pad;
-            decode_row(&dec, raw, row, W);
-            if (ax.pad) {  /* periodic copies beside the row (only with -wrap) */
-                for (int x = 1; x <= ax.pad; x++) {
-                    int src = ((-x) % W + W) % W;
-                    memcpy(row - 3 * x, row + 3 * src, 3 * sizeof(float));
-                    int src2 = (W - 1 + x) % W;
-                    memcpy(row + 3 * (W - 1 + x), row + 3 * src2, 3 * sizeof(float));
+            while (next_start < nrp && ay.start[next_start] <= ly) {
+                memset(acc + rowd * (size_t)(next_start % A), 0, sizeof(double) * rowd);
+                next_start++;
+            }
+            if (next_start > next_emit) {  /* someone needs this row */
+                float *row = in + 3 * (size_t)ax.pad;
+                decode_row(&dec, raw, row, W);
+                for (int x = 1; x <= ax.pad; x++) {  /* periodic copies (only -wrap) */
+                    memcpy(row - 3 * x, row + 3 * (((-x) % W + W) % W), 3 * sizeof(float));
+                    memcpy(row + 3 * (W - 1 + x), row + 3 * ((W - 1 + x) % W),
+                           3 * sizeof(float));
+                }
+                for (int c = 0; c < ncols; c++) {
+                    const float *q = in + 3 * (size_t)ax.start[c];
+                    const double *w = ax.w + (size_t)c * ax.ntaps;
+                    double r = 0, g = 0, b = 0;
+                    for (int t = 0; t < ax.count[c]; t++) {
+                        r += w[t] * q[3 * t];
+                        g += w[t] * q[3 * t + 1];
+                        b += w[t] * q[3 * t + 2];
+                    }
+                    hrow[3 * c] = r;
+                    hrow[3 * c + 1] = g;
+                    hrow[3 * c + 2] = b;
+                }
+                for (int r = next_emit; r < next_start; r++) {
+                    int t = ly - ay.start[r];
+                    if (t >= ay.count[r]) continue;
+                    double wt = ay.w[(size_t)r * ay.ntaps + (size_t)t];
+                    double *dst = acc + rowd * (size_t)(r % A);
+                    for (size_t i = 0; i < rowd; i++) dst[i] += wt * hrow[i];
                 }
             }
-            double *dst = ring + rowd * (size_t)(next_in % S);
-            for (int c = 0; c < ncols; c++) {
-                const float *q = in + 3 * (size_t)ax.start[c];
-                const double *w = ax.w + (size_t)c * ax.ntaps;
-                double r = 0, g = 0, b = 0;
-                for (int t = 0; t < ax.count[c]; t++) {
-                    r += w[t] * q[3 * t];
-                    g += w[t] * q[3 * t + 1];
-                    b += w[t] * q[3 * t + 2];
-                }
-                dst[3 * c] = r;
-                dst[3 * c + 1] = g;
-                dst[3 * c + 2] = b;
+            while (next_emit < next_start &&
+                   ay.start[next_emit] + ay.count[next_emit] <= ly + 1) {
+                if (p == K - 1 && next_emit == nrp - 1)  /* all input read before the last row */
+                    for (int y = gy + 1; y < H; y++)
+                        if (source_read_raw(s, raw) < 0) die(s->rd.err);
+                const double *src = acc + rowd * (size_t)(next_emit % A);
+                for (int c = 0; c < ncols; c++)
+                    rgbe_from_float(src[3 * c] * scale, src[3 * c + 1] * scale,
+                                    src[3 * c + 2] * scale, k.raw + 4 * c);
+                if (rgbe_write_row_raw(&k.w, k.raw) < 0) die(k.w.err);
+                next_emit++;
             }
-            next_in++;
         }
-        memset(acc, 0, sizeof(double) * rowd);
-        const double *wy = ay.w + (size_t)lr * ay.ntaps;
-        for (int t = 0; t < yn; t++) {
-            const double *src = ring + rowd * (size_t)((y0 + t) % S);
-            double wt = wy[t];
-            for (size_t i = 0; i < rowd; i++) acc[i] += wt * src[i];
-        }
-        for (int c = 0; c < ncols; c++)
-            rgbe_from_float(acc[3 * c] * scale, acc[3 * c + 1] * scale, acc[3 * c + 2] * scale,
-                            k.raw + 4 * c);
-        if (rgbe_write_row_raw(&k.w, k.raw) < 0) die(k.w.err);
+        for (; gy < (p + 1) * Hp && p < K - 1; gy++)  /* rows below the panel's last window */
+            if (source_read_raw(s, raw) < 0) die(s->rd.err);
     }
     if (rgbe_writer_close(&k.w) < 0) die(k.w.err);
     free(k.raw);
     free(in);
-    free(ring);
+    free(hrow);
     free(acc);
     free(raw);
     axis_free(&ax);
