@@ -2,6 +2,7 @@
 # Set-up steps are stamp files: a second run with nothing to do is fast.
 
 PYTHON  ?= python3
+CC      ?= cc
 VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
@@ -39,8 +40,12 @@ run: setup tools
 test: setup tools asan
 	$(VPY) -m pytest -q tests
 
-bench: setup tools
+bench: setup tools build/bin/maxrss
 	$(VPY) bench/run.py
+
+build/bin/maxrss: bench/maxrss.c
+	@mkdir -p build/bin
+	$(CC) -O2 -Wall -Wextra -Werror -o $@ $<
 
 clean:
 	$(MAKE) -C tools clean

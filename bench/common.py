@@ -2,9 +2,9 @@
 
 Each benchmark runs our tool and the Radiance tool it replaces on the same input,
 alternating, and reports the median wall time, the ratio, and the peak resident memory
-of each (from wait4's ru_maxrss, which covers the whole process tree of a shell pipeline
-only for its largest process — pipelines are run as `sh -c` and the figure is that of the
-largest member).
+of each. Commands run under build/bin/maxrss (bench/maxrss.c, built by `make bench`): a
+tiny launcher whose wait4 ru_maxrss is the largest process of the shell pipeline. (From
+Python directly the figure would start at Python's own size: a forked child inherits it.)
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import platform
 import resource
 import statistics
 import subprocess
-import time
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,22 +27,26 @@ class Sample:
     max_rss_mib: float
 
 
+MAXRSS = ROOT / "build" / "bin" / "maxrss"
+
+
 def run_once(cmd: str, env: dict[str, str], stdout_path: Path | None = None) -> Sample:
     """Run `cmd` with sh -c; wall seconds and the peak RSS (MiB) of its largest process."""
+    if not MAXRSS.exists():
+        raise RuntimeError(f"{MAXRSS} is missing: run `make bench` (it builds it)")
     out = open(stdout_path, "wb") if stdout_path else subprocess.DEVNULL
-    try:
-        t0 = time.perf_counter()
-        p = subprocess.Popen(["sh", "-c", cmd], env=env, stdout=out, stderr=subprocess.PIPE)
-        _, status, ru = os.wait4(p.pid, 0)
-        dt = time.perf_counter() - t0
-        p.returncode = os.waitstatus_to_exitcode(status)
-        err = p.stderr.read().decode(errors="replace") if p.stderr else ""
-    finally:
-        if stdout_path:
-            out.close()
-    if p.returncode != 0:
+    with tempfile.NamedTemporaryFile("r", suffix=".maxrss") as fig:
+        try:
+            p = subprocess.run([str(MAXRSS), fig.name, cmd], env=env, stdout=out,
+                               stderr=subprocess.PIPE)
+        finally:
+            if stdout_path:
+                out.close()
+        figures = fig.read().split()
+    if p.returncode != 0 or len(figures) != 2:
+        err = p.stderr.decode(errors="replace")
         raise RuntimeError(f"benchmark command failed ({p.returncode}): {cmd}\n{err}")
-    return Sample(dt, ru.ru_maxrss / 1024.0)
+    return Sample(float(figures[0]), int(figures[1]) / 1024.0)
 
 
 def compare(ours: str, theirs: str, env: dict[str, str], repeats: int = 3) -> dict[str, float]:
