@@ -540,3 +540,18 @@ def test_memory_20000x10000_from_pipe(tmp_path, rad_env):
     result = tmp_path / "out.hdr"
     result.write_bytes(bytes(out))
     assert resolution(result) == (3334, 6667)
+
+
+@pytest.mark.parametrize("opts", [["-x", "/2", "-y", "/2", "-r", ".55"],
+                                  ["-x", "/3", "-y", "/3", "-r", ".6"]])
+def test_compat_equals_pfilt_larger(tmp_path, rad_env, opts):
+    """A 640×480 two-pass case. Rounding is rare at this size but does show: scaling the
+    pixels by the exposure in double instead of pfilt's float changed 2 values of the /2
+    case and 1 of the /3 case when this test was written."""
+    src = tmp_path / "in.hdr"
+    write_hdr(src, picture(480, 640, seed=21, hot=True), rad_env)
+    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
+    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
+    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
+    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+    assert values(ours, "EXPOSURE") == values(theirs, "EXPOSURE")

@@ -222,9 +222,12 @@ static long out_size(long n_in, double div, long abs_)
 
 /* The weights of one axis: output i takes input start[i] … start[i]+count[i]−1 (in the
  * padded coordinates of that axis: index p stands for input p − pad, wrapped when the
- * axis is periodic) with weights w[i·ntaps + k], which sum to 1. */
+ * axis is periodic) with weights that sum to 1: w[i·ntaps + k] when the table is kept
+ * (the horizontal axis, used for every row), else computed by axis_weights when an
+ * output row starts (the vertical axis: only the rows in progress hold weights). */
 typedef struct {
-    int     n_in, n_out, ntaps, pad;
+    int     n_in, n_out, ntaps, pad, wrap;
+    double  rad;
     int    *start, *count;
     double *w;
 } axis_taps;
@@ -236,45 +239,84 @@ static void axis_free(axis_taps *a)
     free(a->w);
 }
 
-/* Input index range [lo, hi] of output i, before clipping. */
-static void axis_range(int n_in, int n_out, double rad, int i, long *lo, long *hi)
+/* Input index range [lo, hi] of output i (clipped to the input unless periodic). */
+static void axis_range(const axis_taps *a, int i, long *lo, long *hi)
 {
+    int n_in = a->n_in, n_out = a->n_out;
     double scale = (double)n_out / n_in;
-    if (rad > 0) {
+    if (a->rad > 0) {
         double unit = scale > 1 ? scale : 1.0;        /* output pixels per kernel unit */
-        double half = WINDOW_RADII * rad * unit / scale; /* in input pixels */
+        double half = WINDOW_RADII * a->rad * unit / scale; /* in input pixels */
         if (half < 1.0) half = 1.0;                   /* always the nearest inputs */
         double cen = (i + 0.5) * n_in / n_out - 0.5;  /* input index of the centre */
         *lo = (long)ceil(cen - half);
         *hi = (long)floor(cen + half);
     } else {
-        double a = (double)i * n_in / n_out, b = (double)(i + 1) * n_in / n_out;
-        *lo = (long)floor(a);
-        *hi = (long)ceil(b) - 1;
+        double x0 = (double)i * n_in / n_out, x1 = (double)(i + 1) * n_in / n_out;
+        *lo = (long)floor(x0);
+        *hi = (long)ceil(x1) - 1;
         if (*hi < *lo) *hi = *lo;
+    }
+    if (!a->wrap) {
+        if (*lo < 0) *lo = 0;
+        if (*hi > n_in - 1) *hi = n_in - 1;
     }
 }
 
-static int axis_build(axis_taps *a, int n_in, int n_out, double rad, int wrap, char *err)
+/* The normalised weights of output i, for inputs lo … lo+n−1 (n from axis_range). */
+static void axis_weights(const axis_taps *a, int i, double *w)
+{
+    int n_in = a->n_in, n_out = a->n_out;
+    long lo, hi;
+    axis_range(a, i, &lo, &hi);
+    int n = (int)(hi - lo + 1);
+    double scale = (double)n_out / n_in, sum = 0;
+    if (a->rad > 0) {
+        /* exp(−ρ²/R²), ρ in kernel units (output pixels, or input pixels on an enlarged
+         * axis) between the centres; relative to the nearest tap, so never all zero */
+        double unit = scale > 1 ? scale : 1.0, rmin = INFINITY;
+        for (int k = 0; k < n; k++) {
+            double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * a->rad);
+            if (d * d < rmin) rmin = d * d;
+        }
+        for (int k = 0; k < n; k++) {
+            double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * a->rad);
+            w[k] = exp(-(d * d - rmin));
+            sum += w[k];
+        }
+    } else {  /* box: the length of [x, x+1) inside the output pixel's [x0, x1) */
+        double x0 = (double)i * n_in / n_out, x1 = (double)(i + 1) * n_in / n_out;
+        for (int k = 0; k < n; k++) {
+            double l = lo + k > x0 ? lo + k : x0, r = lo + k + 1 < x1 ? lo + k + 1 : x1;
+            w[k] = r > l ? r - l : 0;
+            sum += w[k];
+        }
+        if (!(sum > 0)) {  /* degenerate rounding: take the nearest pixel */
+            for (int k = 0; k < n; k++) w[k] = 0;
+            w[0] = sum = 1;
+        }
+    }
+    for (int k = 0; k < n; k++) w[k] /= sum;
+}
+
+static int axis_build(axis_taps *a, int n_in, int n_out, double rad, int wrap, int table,
+                      char *err)
 {
     memset(a, 0, sizeof *a);
     a->n_in = n_in;
     a->n_out = n_out;
-    if (rad <= 0) wrap = 0;  /* a box never reaches past the edges */
+    a->rad = rad;
+    a->wrap = rad > 0 && wrap;  /* a box never reaches past the edges */
     long maxn = 1, minlo = 0, maxhi = n_in - 1;
     for (int i = 0; i < n_out; i++) {
         long lo, hi;
-        axis_range(n_in, n_out, rad, i, &lo, &hi);
-        if (!wrap) {
-            if (lo < 0) lo = 0;
-            if (hi > n_in - 1) hi = n_in - 1;
-        }
+        axis_range(a, i, &lo, &hi);
         if (hi - lo + 1 > maxn) maxn = hi - lo + 1;
         if (lo < minlo) minlo = lo;
         if (hi > maxhi) maxhi = hi;
     }
-    if ((double)maxn * n_out > (double)MAX_TAP_ENTRIES || -minlo > RGBE_MAX_DIM ||
-        maxhi - (n_in - 1) > RGBE_MAX_DIM) {
+    if ((double)maxn * (table ? n_out : 1) > (double)MAX_TAP_ENTRIES ||
+        -minlo > RGBE_MAX_DIM || maxhi - (n_in - 1) > RGBE_MAX_DIM) {
         snprintf(err, RGBE_ERRLEN, "radius %g needs %ld taps per output pixel for %d -> %d "
                  "pixels: too large a window", rad, maxn, n_in, n_out);
         return -1;
@@ -284,47 +326,18 @@ static int axis_build(axis_taps *a, int n_in, int n_out, double rad, int wrap, c
     a->pad = (int)(-minlo > padr ? -minlo : padr);
     a->start = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
     a->count = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
-    a->w = xmalloc(sizeof(double) * (size_t)n_out * (size_t)maxn, "filter weights");
-    double scale = (double)n_out / n_in;
-    double unit = scale > 1 ? scale : 1.0;
+    if (table)
+        a->w = xmalloc(sizeof(double) * (size_t)n_out * (size_t)maxn, "filter weights");
     for (int i = 0; i < n_out; i++) {
         long lo, hi;
-        axis_range(n_in, n_out, rad, i, &lo, &hi);
-        if (!wrap) {
-            if (lo < 0) lo = 0;
-            if (hi > n_in - 1) hi = n_in - 1;
-        }
-        double *w = a->w + (size_t)i * maxn;
-        int n = (int)(hi - lo + 1);
-        double sum = 0;
-        if (rad > 0) {
-            /* ρ in kernel units; weights relative to the nearest tap (never all zero) */
-            double rmin = INFINITY;
-            for (int k = 0; k < n; k++) {
-                double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * rad);
-                if (d * d < rmin) rmin = d * d;
-            }
-            for (int k = 0; k < n; k++) {
-                double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * rad);
-                w[k] = exp(-(d * d - rmin));
-                sum += w[k];
-            }
-        } else {
-            double x0 = (double)i * n_in / n_out, x1 = (double)(i + 1) * n_in / n_out;
-            for (int k = 0; k < n; k++) {
-                double l = lo + k > x0 ? lo + k : x0, r = lo + k + 1 < x1 ? lo + k + 1 : x1;
-                w[k] = r > l ? r - l : 0;
-                sum += w[k];
-            }
-            if (!(sum > 0)) {  /* degenerate rounding: take the nearest pixel */
-                for (int k = 0; k < n; k++) w[k] = 0;
-                w[0] = sum = 1;
-            }
-        }
-        for (int k = 0; k < n; k++) w[k] /= sum;
-        for (int k = n; k < maxn; k++) w[k] = 0;
+        axis_range(a, i, &lo, &hi);
         a->start[i] = (int)(lo + a->pad);
-        a->count[i] = n;
+        a->count[i] = (int)(hi - lo + 1);
+        if (table) {
+            double *w = a->w + (size_t)i * maxn;
+            axis_weights(a, i, w);
+            for (int k = a->count[i]; k < maxn; k++) w[k] = 0;
+        }
     }
     return 0;
 }
@@ -449,8 +462,8 @@ static void run_default(const options *o, source *s, int argc, char **argv)
         die(err);
     }
     axis_taps ax, ay;
-    if (axis_build(&ax, W, (int)ncols, o->rad, o->wrap, err) < 0) die(err);
-    if (axis_build(&ay, Hp, (int)nrp, o->rad, 0, err) < 0) die(err);
+    if (axis_build(&ax, W, (int)ncols, o->rad, o->wrap, 1, err) < 0) die(err);
+    if (axis_build(&ay, Hp, (int)nrp, o->rad, 0, 0, err) < 0) die(err);
     /* The vertical pass pushes: each filtered input row is added, with its weight, to
      * the output rows whose windows hold it; a row goes out when its window is complete.
      * Windows start and end in order, so the live rows are consecutive: A slots. */
@@ -471,6 +484,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
     float *in = xmalloc(sizeof(float) * 3 * (size_t)Wp, "an input row");
     double *acc = xmalloc(sizeof(double) * rowd * (size_t)A, "the output rows in progress");
     double *hrow = xmalloc(sizeof(double) * rowd, "a filtered row");
+    double *wy = xmalloc(sizeof(double) * (size_t)A * (size_t)ay.ntaps, "vertical weights");
     unsigned char *raw = xmalloc((size_t)W * 4, "an input row");
     decoder dec;
     decoder_init(&dec);
@@ -493,6 +507,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
             if (source_read_raw(s, raw) < 0) die(s->rd.err);
             while (next_start < nrp && ay.start[next_start] <= ly) {
                 memset(acc + rowd * (size_t)(next_start % A), 0, sizeof(double) * rowd);
+                axis_weights(&ay, next_start, wy + (size_t)(next_start % A) * ay.ntaps);
                 next_start++;
             }
             if (next_start > next_emit) {  /* someone needs this row */
@@ -519,7 +534,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
                 for (int r = next_emit; r < next_start; r++) {
                     int t = ly - ay.start[r];
                     if (t >= ay.count[r]) continue;
-                    double wt = ay.w[(size_t)r * ay.ntaps + (size_t)t];
+                    double wt = wy[(size_t)(r % A) * ay.ntaps + (size_t)t];
                     double *dst = acc + rowd * (size_t)(r % A);
                     for (size_t i = 0; i < rowd; i++) dst[i] += wt * hrow[i];
                 }
@@ -544,6 +559,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
     free(k.raw);
     free(in);
     free(hrow);
+    free(wy);
     free(acc);
     free(raw);
     axis_free(&ax);
@@ -677,6 +693,17 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
         die(err);
     }
     double d0 = x_c * y_r * 0.25 / (R * R);
+    float Ef = (float)E;
+    /* pfilt's weights as a table of k = (int)(20u + .5) over the window's reach */
+    int ntab = 1;
+    float *tab = NULL;
+    if (gauss) {
+        double ux = x_c * (xrad + 2.0) / R, uy = y_r * (yrad + 2.0) / R;
+        double kmax = 20.0 * (ux * ux + uy * uy) + 2;
+        ntab = kmax < 65536 ? (int)kmax : 65536;  /* beyond: computed when met */
+        tab = xmalloc(sizeof(float) * (size_t)ntab, "the kernel table");
+        for (int q = 0; q < ntab; q++) tab[q] = gauss_q(q, d0);
+    }
 
     float *ring = xmalloc(sizeof(float) * 3 * (size_t)W * (size_t)S, "the row window");
     unsigned char *raw = xmalloc((size_t)W * 4, "an input row");
@@ -698,8 +725,8 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
             if (source_read_raw(s, raw) < 0) die(s->rd.err);
             float *row = ring + 3 * (size_t)W * (size_t)(next_in % S);
             decode_row(&dec, raw, row, W);
-            if (E != 1.0)
-                for (long i = 0; i < 3L * W; i++) row[i] = (float)(row[i] * E);
+            if (E != 1.0)  /* pfilt scales by the exposure as a float */
+                for (long i = 0; i < 3L * W; i++) row[i] = (float)((double)row[i] * Ef);
             next_in++;
         }
         for (long c = 0; c < ncols; c++) {
@@ -716,7 +743,8 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
                         if (x < 0) continue;
                         if (x >= W) break;
                         double dx = (x_c * (x + .5) - (c + .5)) / R;
-                        double wt = gauss_q((int)(20.0 * (dx * dx + dy * dy) + .5), d0);
+                        int q = (int)(20.0 * (dx * dx + dy * dy) + .5);
+                        double wt = q < ntab ? tab[q] : gauss_q(q, d0);
                         wsum += wt;
                         for (int ch = 0; ch < 3; ch++) cs[ch] += (float)(row[3 * x + ch] * wt);
                     }
@@ -756,6 +784,7 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
     if (rgbe_writer_close(&k.w) < 0) die(k.w.err);
     free(k.raw);
     free(out);
+    free(tab);
     free(xcent);
     free(ring);
     free(raw);
