@@ -187,6 +187,26 @@ def test_compat_two_pass_from_pipe_spools(tmp_path, rad_env):
     assert values(tmp_path / "g.hdr", "EXPOSURE") == values(tmp_path / "p.hdr", "EXPOSURE")
 
 
+@pytest.mark.parametrize("view", [
+    "VIEW= -vtc -vp 0 0 0 -vd 1 0 0 -vu 0 0 1 -vh 360 -vv 180",  # pfilt wraps the seam
+    "VIEW= -vtc -vh 180",                                        # too narrow: no wrap
+    "VIEW= -vth -vh 360",                                        # not cylindrical
+])
+@pytest.mark.parametrize("opts", [["-1", "-x", "/2", "-y", "/2", "-r", ".6"],
+                                  ["-x", "/3", "-y", "/3", "-r", "1"],
+                                  ["-x", "/2.5", "-y", "/2"]])
+def test_compat_view_wrap(tmp_path, rad_env, view, opts):
+    """pfilt filters across the left/right seam only for a >= 360° -vtc VIEW; so do we."""
+    rgb = picture(12, 30, seed=4)
+    rgb[:, 0] = [10.0, 20.0, 30.0]  # a bright column at the seam shows any wrap
+    src = tmp_path / "in.hdr"
+    write_hdr(src, rgb, rad_env, [view])
+    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
+    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
+    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
+    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+
+
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(h=st.integers(2, 30), w=st.integers(2, 30),
        nx=st.sampled_from(["/1", "/1.5", "/2", "/2.5", "/3", "/4"]),

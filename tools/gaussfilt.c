@@ -33,7 +33,8 @@
  * auto-exposure (E = 0.5 / mean brightness of the pixels with 0 < bright < 100 × input
  * EXPOSURE) unless -1, pixels scaled by E, the 0.05-quantised float kernel on pfilt's
  * asymmetric square window, float accumulation, EXPOSURE= omitted within [0.98, 1.02],
- * PIXASPECT= outside [0.995, 1.005]. A second pass over a pipe reads a spooled copy of the
+ * PIXASPECT= outside [0.995, 1.005], and pfilt's own seam wrap when the header's VIEW= is
+ * cylindrical (-vtc) and at least 360° wide (-vh). A second pass over a pipe reads a spooled copy of the
  * picture's RGBE rows in a temporary file (tmpfile()), never memory.
  *
  * Memory: a few input rows and the rows of the vertical window, never the whole picture.
@@ -85,7 +86,8 @@ static const char usage[] =
     "  -stack K    K panels stacked vertically (2 = over-under), filtered apart\n"
     "  -t N        threads (accepted; this version computes on one thread)\n"
     "  -compat     pfilt's arithmetic and header exactly: two-pass exposure unless -1,\n"
-    "              0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack)\n"
+    "              0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack;\n"
+    "              the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header)\n"
     "default mode: exact separable kernel, window |rho| <= 4R on each axis (omitted weight\n"
     "  <= erfc(4) = 1.5e-8 per axis), double sums, edges renormalised, photometric\n"
     "  (no auto-exposure, EXPOSURE kept), rows streamed.\n";
@@ -647,6 +649,39 @@ static inline float gauss_q(int k, double d0)
     return (float)(k * 0.05 <= d0 ? exp(-d0) : exp(-k * 0.05));
 }
 
+/* Whether the header's VIEW= lines, read in order as pfilt does (later options override
+ * earlier ones, the default view is a 45° perspective), describe a cylindrical view
+ * (-vtc) at least 360° wide (-vh): pfilt then filters across the left/right seam. */
+static int view_is_360(const rgbe_header *h)
+{
+    char type = 'v';
+    double hsize = 45;
+    const char *p = h->text;
+    while (p && *p) {
+        const char *eol = strchr(p, '\n');
+        size_t n = eol ? (size_t)(eol - p) : strlen(p);
+        if (n > 5 && !strncmp(p, "VIEW=", 5)) {
+            char line[1024];
+            if (n >= sizeof line) n = sizeof line - 1;
+            memcpy(line, p, n);
+            line[n] = '\0';
+            char *save = NULL;
+            for (char *t = strtok_r(line + 5, " \t", &save); t; t = strtok_r(NULL, " \t", &save)) {
+                if (!strncmp(t, "-vt", 3) && t[3]) {
+                    type = t[3];
+                } else if (!strcmp(t, "-vh")) {
+                    char *v = strtok_r(NULL, " \t", &save), *end;
+                    if (!v) break;
+                    double d = strtod(v, &end);
+                    if (end != v) hsize = d;
+                }
+            }
+        }
+        p = eol ? eol + 1 : NULL;
+    }
+    return type == 'c' && hsize >= 360.0;
+}
+
 static void run_compat(const options *o, source *s, int argc, char **argv)
 {
     rgbe_header *h = &s->rd.hdr;
@@ -665,6 +700,7 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
         die(err);
     }
     double x_c = (double)ncols / W, y_r = (double)nrows / H;
+    int wrap = view_is_360(h);  /* pfilt wraps the seam of a full cylindrical panorama */
     if (o->rad > 0 && (x_c > 1.0 || y_r > 1.0)) {
         snprintf(err, sizeof err, "-compat -r %g: enlarging %d x %d to %ld x %ld is not "
                  "reproduced (pfilt's Gaussian changes meaning when enlarging); reduce, use "
@@ -740,13 +776,20 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
                     const float *row = ring + 3 * (size_t)W * (size_t)(y % S);
                     double dy = (y_r * (y + .5) - (r + .5)) / R;
                     for (long x = xc - xrad; x <= xc + xrad; x++) {
-                        if (x < 0) continue;
-                        if (x >= W) break;
+                        long xs = x;  /* the pixel used: x, or its wrapped twin */
+                        if (x < 0 || x >= W) {
+                            if (!wrap) {
+                                if (x < 0) continue;
+                                break;
+                            }
+                            xs = x < 0 ? x + W : x - W;
+                            if (xs < 0 || xs >= W) continue;
+                        }
                         double dx = (x_c * (x + .5) - (c + .5)) / R;
                         int q = (int)(20.0 * (dx * dx + dy * dy) + .5);
                         double wt = q < ntab ? tab[q] : gauss_q(q, d0);
                         wsum += wt;
-                        for (int ch = 0; ch < 3; ch++) cs[ch] += (float)(row[3 * x + ch] * wt);
+                        for (int ch = 0; ch < 3; ch++) cs[ch] += (float)(row[3 * xs + ch] * wt);
                     }
                 }
                 float f = (float)(1.0 / wsum);  /* pfilt scales by a float factor */
