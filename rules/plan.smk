@@ -1,0 +1,29 @@
+# The simulation plan: the rtrace options the scene calls for, each with a reason
+# (scripts/plan.py). Render rules read them with plan.plan_options(f"{RES}/plan.json").
+#
+# Input is the nominal luminaire file: the calibrated one differs only in its flux
+# multiplier, which changes no decision, and depending on it would keep the calibration
+# (which traces with the same options) from using the plan.
+
+
+rule plan:
+    input:
+        scene=SC["paths"],
+        lum=f"{RES}/scene/luminaires_nominal.rad",
+    output:
+        f"{RES}/plan.json",
+    params:
+        files=SC["files"],
+        scene_dir=SC["dir"],
+        viewpoint=SC["viewpoint"],
+        mode=config["plan"]["mode"],
+        target_accuracy=config["plan"]["target_accuracy"],
+        max_bounces=config["plan"]["max_bounces"],
+        base=config["plan"]["base"],
+        user=config["rtrace"],
+    log:
+        f"{RES}/logs/plan.log",
+    priority: 100
+    localrule: True
+    script:
+        "../scripts/plan.py"
