@@ -7,9 +7,9 @@
  * Larson, Rushmeier and Piatko (1997), optionally with human contrast sensitivity
  * (the threshold-vs-intensity function) and mesopic colour, and a von Kries white
  * adaptation into the display primaries.  The flags are read left to right with
- * normtiff's meaning: -h sets contrast sensitivity and mesopic colour (normtiff's
- * glare, acuity and foveal bits are set and dropped, as normtiff drops them); -s, -c,
- * -l, -b toggle contrast sensitivity, mesopic colour, linear mapping, grey output.
+ * normtiff's meaning: -h sets the flags to contrast sensitivity + mesopic colour (an
+ * assignment: it undoes an earlier -s -c -l -b; normtiff's glare, acuity and foveal bits
+ * are set and dropped, as normtiff drops them); -s, -c, -l, -b toggle contrast sensitivity, mesopic colour, linear mapping, grey output.
  *
  * Two arithmetics:
  *   default   the operator in floating point: one mapping for the whole picture (so both
@@ -32,6 +32,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -41,6 +42,7 @@
 #define PROG "devtone"
 #define LN2 0.69314718055994530942
 #define PI 3.14159265358979323846
+#define MAX_THREADS 16
 
 /* ------------------------------------------------------------------ constants */
 
@@ -72,6 +74,7 @@ typedef struct {
     int has_prims;                    /* -p */
     double prims[8];
     int compat, weight, stack, bits16;
+    int threads;                      /* -threads */
     const char *in, *out;
 } options;
 
@@ -90,6 +93,7 @@ static void usage(FILE *fp)
     fprintf(fp,
         "usage: " PROG " [-h] [-s] [-c] [-l] [-b] [-g gamma] [-d Ld] [-u Lm] [-z]\n"
         "               [-p xr yr xg yg xb yb xw yw] [-compat] [-w] [-stack K] [-16]\n"
+        "               [-threads N]\n"
         "               in.hdr|- out.tif\n"
         "  -h        human visual response: contrast sensitivity and mesopic colour\n"
         "  -s -c     toggle contrast sensitivity (so -h -s turns it off) / mesopic colour\n"
@@ -103,8 +107,10 @@ static void usage(FILE *fp)
         "  -w        weight the histogram by solid angle (cos latitude) of an equirect\n"
         "  -stack K  with -w: the picture is K equirect panels stacked vertically (1;\n"
         "            2 for an over-under stereo panorama)\n"
-        "  -16       16-bit samples (default mode only)\n",
-        MIN_GAMMA, MIN_LDYN, MIN_LMAX);
+        "  -16       16-bit samples (default mode only)\n"
+        "  -threads N  worker threads (default: the online CPUs, at most %d); the output\n"
+        "            does not depend on N\n",
+        MIN_GAMMA, MIN_LDYN, MIN_LMAX, MAX_THREADS);
 }
 
 /* Reads one number argument of option `opt`; fails with a message naming both. */
@@ -125,11 +131,14 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
     o->ldyn = DEF_LDYN;
     o->lmax = DEF_LMAX;
     o->stack = 1;
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    o->threads = ncpu < 1 ? 1 : ncpu > MAX_THREADS ? MAX_THREADS : (int)ncpu;
     int seen_h = 0, i;
     for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
         const char *a = argv[i];
-        if (!strcmp(a, "-h")) {
+        if (!strcmp(a, "-h")) {  /* normtiff assigns: earlier -s -c -l -b are undone */
             o->hcontr = o->mesopic = 1;
+            o->linear = o->bw = 0;
             seen_h = 1;
         } else if (!strcmp(a, "-s")) {
             o->hcontr = !o->hcontr;
@@ -178,6 +187,14 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
             }
             if (rgbe_parse_int("-stack", argv[++i], 1, 64, &k, e->msg) < 0) return -1;
             o->stack = (int)k;
+        } else if (!strcmp(a, "-threads")) {
+            long k;
+            if (i + 1 >= argc) {
+                snprintf(e->msg, sizeof e->msg, "-threads: missing value");
+                return -1;
+            }
+            if (rgbe_parse_int("-threads", argv[++i], 1, MAX_THREADS, &k, e->msg) < 0) return -1;
+            o->threads = (int)k;
         } else if (!strcmp(a, "-16")) {
             o->bits16 = 1;
         } else if (!strcmp(a, "-help") || !strcmp(a, "--help")) {
@@ -376,7 +393,7 @@ static int compute_mapping(const histogram *hg, const options *o, int integral, 
     double sum = 0, total = 0;
     for (int i = 0; i < hg->len; i++) {
         total += hg->h[i];
-        sum += (double)(hg->brt0 + i * HISTEP) * hg->h[i];
+        sum += (hg->brt0 + i * HISTEP + 0.5 * HISTEP) * hg->h[i];
     }
     if (!(total > 0)) {
         snprintf(e->msg, sizeof e->msg, "no pixel above the histogram floor");
@@ -408,7 +425,7 @@ static int compute_mapping(const histogram *hg, const options *o, int integral, 
         double ceiling = integral ? floor(tr + 1.0) : tr + 1.0, trim = 0;
         for (int i = hg->len; i--;) {
             if (o->hcontr) {
-                double lw = exp((hg->brt0 + i * HISTEP) / (double)BRTSCALE);
+                double lw = exp((hg->brt0 + i * HISTEP + 0.5 * HISTEP) / BRTSCALE);
                 double ld = ldmin * exp(logld * 0.5 * (cumf[i] + cumf[i + 1]));
                 ceiling = tr * (tvi(ld) * lw) / (tvi(lw) * ld) + 1.0;
                 if (integral) ceiling = floor(ceiling);
@@ -439,7 +456,8 @@ linear:
     return 0;
 }
 
-/* Display fraction (0…1, before gamma) of brightness b (BRTSCALE units). */
+/* Display fraction (before gamma) of brightness b (BRTSCALE units): 0…1 for histogram
+ * adjustment; a linear mapping may exceed 1 (normtiff clips each channel afterwards). */
 static double display_fraction(const mapping *mp, const histogram *hg, const options *o,
                                double b)
 {
@@ -459,7 +477,7 @@ static double display_fraction(const mapping *mp, const histogram *hg, const opt
         d = (exp(o->ldyn > 0 ? log(o->ldyn) * p : 0) - 1) / (o->ldyn - 1);
     }
     if (!(d > 0)) return 0;
-    return d < 1 ? d : 1;
+    return d < 1e6 ? d : 1e6;  /* above 1 only in linear mode; channels clip later */
 }
 
 /* ------------------------------------------------------------------ the picture */
@@ -535,7 +553,8 @@ typedef struct {
     int photofact[2048];  /* mesopic blend weight (0…256) per brightness above meslow */
     int inpsfb;           /* brightness of the input scale factor */
     int mesup, meslow;    /* mesopic limits in brightness */
-    int hist_or_bw;
+    uint64_t rls[256];    /* ceil(2^32 / ls): exact division of x < 2^24 by ls */
+    uint64_t rcdiv[3];    /* ceil(2^40 / cdiv): exact division of x < 2^21 by cdiv */
 } compat_tables;
 
 static int brt_round(double v) { return (int)(v >= 0 ? v + 0.5 : v - 0.5); }
@@ -547,7 +566,11 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
         t->clfb[c] = (int)(4096 * cs->clf[c] + 0.5);
         double d = cs->clf[c] > 0.001 ? cs->clf[c] : 0.001;
         t->cdiv[c] = (int)(4096 * pow(d, 1.0 / o->gamma));
+        if (t->cdiv[c] < 1) t->cdiv[c] = 1;  /* normtiff would divide by zero */
+        t->rcdiv[c] = ((1ULL << 40) + (uint64_t)t->cdiv[c] - 1) / (uint64_t)t->cdiv[c];
     }
+    t->rls[0] = 0;
+    for (uint64_t i = 1; i < 256; i++) t->rls[i] = ((1ULL << 32) + i - 1) / i;
     for (int i = 0; i < GAMTSZ; i++)
         t->gamb[i] = (unsigned char)(256 * pow((i + 0.5) / GAMTSZ, 1.0 / o->gamma));
     t->need = cs->need;
@@ -560,41 +583,41 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
     t->mesup = brt_round(BRTSCALE * log(MESUPPER));
     t->meslow = brt_round(BRTSCALE * log(MESLOWER));
     for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++)
-        t->photofact[i] = (int)(256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESLOWER) /
+        t->photofact[i] = (int)(256 * (exp((t->meslow + i + 0.5) / (double)BRTSCALE) - MESLOWER) /
                                 (MESUPPER - MESLOWER));
 }
 
-/* One pixel's brightness and gamma-encoded chroma (cs) in normtiff's fixed point:
- * mantissas m (after the colour matrix, truncated), li = Σ clfb·m (clfb = 4096·clf
- * rounded), an 8-bit luminance ls = li >> 12; brightness = round(256 ln((ls + .5)/256))
- * + round(256 ln2 (E − 128)) + the input scale's brightness; chroma index of channel c
- * = clfb_c·m_c / ls into a 4096-entry gamma table. */
-static int32_t compat_pixel(const compat_tables *t, const options *o, const unsigned char *p,
-                            unsigned char cs[3])
+/* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated),
+ * li = Σ clfb·m (clfb = 4096·clf rounded), an 8-bit luminance ls = li >> 12; brightness
+ * = round(256 ln((ls + .5)/256)) + round(256 ln2 (E − 128)) + the input scale's
+ * brightness. */
+static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p, int cm[3],
+                                 int *lsp)
 {
-    if (p[3] == 0) {
-        cs[0] = cs[1] = cs[2] = 0;
-        return NOBRT;
-    }
-    int cm[3];
+    if (p[3] == 0) return NOBRT;
     if (t->need) {
         for (int c = 0; c < 3; c++) {
             double v = t->m.a[c][0] * p[0] + t->m.a[c][1] * p[1] + t->m.a[c][2] * p[2];
-            cm[c] = v > 0 ? (int)v : 0;
+            cm[c] = v > 0 ? (v < 4095 ? (int)v : 4095) : 0;
         }
     } else {
         cm[0] = p[0];
         cm[1] = p[1];
         cm[2] = p[2];
     }
-    int li = t->clfb[0] * cm[0] + t->clfb[1] * cm[1] + t->clfb[2] * cm[2];
-    int ls = li >> 12;
+    int ls = (t->clfb[0] * cm[0] + t->clfb[1] * cm[1] + t->clfb[2] * cm[2]) >> 12;
     if (ls > 255) ls = 255;
+    *lsp = ls;
     int32_t b = t->logi[ls] + t->brte[p[3]] + t->inpsfb;
-    if (b < MINBRT) {
-        cs[0] = cs[1] = cs[2] = 0;
-        return NOBRT;
-    }
+    return b < MINBRT ? NOBRT : b;
+}
+
+/* The gamma-encoded chroma of a pixel whose brightness b is not NOBRT: mesopic blend
+ * toward the scotopic grey (16R + 156G + 84B)/256, then the share of channel c in the
+ * luminance, clfb_c·m_c / ls, indexes a 4096-entry gamma table. */
+static inline void compat_chroma(const compat_tables *t, const options *o, int32_t b, int cm[3],
+                                 int ls, unsigned char cs[3])
+{
     if (ls == 0) ls = 1;
     if (o->mesopic && b < t->mesup) {
         int sl = (16 * cm[0] + 156 * cm[1] + 84 * cm[2]) >> 8;
@@ -612,10 +635,14 @@ static int32_t compat_pixel(const compat_tables *t, const options *o, const unsi
         cm[0] = cm[1] = cm[2] = ls;
     }
     for (int c = 0; c < 3; c++) {
-        int k = t->clfb[c] * cm[c] / ls;
-        cs[c] = k >= GAMTSZ ? 255 : t->gamb[k];
+        uint64_t x = (uint64_t)t->clfb[c] * (uint64_t)cm[c];  /* < 4096·4095 */
+        if (x >= (uint64_t)ls << 12) {
+            cs[c] = 255;
+        } else {
+            uint64_t k = (x * t->rls[ls]) >> 32;  /* = x / ls, exactly */
+            cs[c] = t->gamb[k];
+        }
     }
-    return b;
 }
 
 /* ------------------------------------------------------------------ TIFF output */
@@ -748,210 +775,415 @@ static double row_weight(int v, int n, int stack)
 
 /* ------------------------------------------------------------------ main paths */
 
-static int run_compat(const options *o, const picture *p, const colour_space *cspace,
-                      tiff_out *to, errbuf *e)
+static void black_error(const options *o, errbuf *e)
 {
-    compat_tables t;
-    compat_setup(&t, cspace, o, p->exposure);
-    size_t n = (size_t)p->w * p->h;
-    int32_t bmin = INT32_MAX, bmax = INT32_MIN;
-    unsigned char cs[3];
-    for (size_t i = 0; i < n; i++) {
-        int32_t b = compat_pixel(&t, o, p->px + 4 * i, cs);
-        if (b == NOBRT) continue;
-        if (b < bmin) bmin = b;
-        if (b > bmax) bmax = b;
-    }
-    if (bmin > bmax) {
-        snprintf(e->msg, sizeof e->msg, "%s: no pixel above the histogram floor (%.3g cd/m2): "
-                 "the picture is black", o->in, exp((double)MINBRT / BRTSCALE));
-        return -1;
-    }
-    histogram hg;
-    if (hist_alloc(&hg, bmin, bmax, e) < 0) return -1;
-    for (size_t i = 0; i < n; i++) {
-        int32_t b = compat_pixel(&t, o, p->px + 4 * i, cs);
-        if (b != NOBRT) hg.h[(b - MINBRT) / HISTEP - (hg.brt0 - MINBRT) / HISTEP] += 1;
-    }
-    mapping mp;
-    if (compute_mapping(&hg, o, 1, &mp, e) < 0) {
-        free(hg.h);
-        return -1;
-    }
-    size_t nl = (size_t)(bmax - bmin) + 1;
-    int *lumap = malloc(nl * sizeof *lumap);
-    unsigned char *row = malloc((size_t)p->w * 3);
-    if (!lumap || !row) {
-        free(lumap);
-        free(row);
-        free(hg.h);
-        free(mp.cumf);
-        snprintf(e->msg, sizeof e->msg, "out of memory for the luminance map");
-        return -1;
-    }
-    for (size_t i = 0; i < nl; i++) {
-        double d;
-        if (mp.linear) {
-            d = display_fraction(&mp, &hg, o, (double)bmin + (double)i);
-        } else {
-            double x = bmax > bmin ? (double)i / (double)(bmax - bmin) * hg.len : 0;
-            int j = (int)x;
-            x -= j;
-            double pp = (1 - x) * mp.cumf[j] + x * mp.cumf[j + 1];
-            double ldmin = o->lmax / o->ldyn;
-            double ld = ldmin * exp(log(o->ldyn) * pp);
-            d = (ld - ldmin) / (o->lmax - ldmin);
-        }
-        lumap[i] = d > 0 ? (int)(LUMAPRES * pow(d, 1.0 / o->gamma)) : 0;
-    }
-    int rc = 0;
-    for (int y = 0; y < p->h && rc == 0; y++) {
-        for (int x = 0; x < p->w; x++) {
-            const unsigned char *q = p->px + 4 * ((size_t)y * p->w + x);
-            int32_t b = compat_pixel(&t, o, q, cs);
-            int lv = 0;
-            if (b != NOBRT) lv = lumap[(b < bmin ? bmin : b > bmax ? bmax : b) - bmin];
-            if (o->bw) {
-                int v = lv >> 4;
-                row[x] = (unsigned char)(v > 255 ? 255 : v);
-            } else {
-                for (int c = 0; c < 3; c++) {
-                    int v = cs[c] * lv / t.cdiv[c];
-                    row[3 * x + c] = (unsigned char)(v > 255 ? 255 : v);
-                }
-            }
-        }
-        rc = tiff_row(to, row, y, e);
-    }
-    free(lumap);
-    free(row);
-    free(hg.h);
-    free(mp.cumf);
-    return rc;
+    snprintf(e->msg, sizeof e->msg, "%.200s: no pixel above the histogram floor (%.3g cd/m2): "
+             "the picture is black", o->in, exp((double)MINBRT / BRTSCALE));
 }
 
-/* Float path: one pixel's display RGB (after the colour matrix), luminance and brightness. */
+/* ------------------------------------------------------------------ float helpers */
+
+#define LNT_BITS 10
+#define GAM_OCT  40  /* the gamma table covers 2^-40 … 1; below, pow() */
+
 typedef struct {
+    double lnt[(1 << LNT_BITS) + 1];  /* ln(1 + i/1024) */
+    double gam[GAM_OCT * 1024 + 1];   /* (2^e (1 + i/1024))^(1/γ), e = −40 … −1, then 1 */
+    double pow2[256];                 /* 2^(E − 136): RGBE exponent → scale of m + .5 */
+    double ig;
+} fast_tables;
+
+static void fast_setup(fast_tables *ft, double gamma)
+{
+    ft->ig = 1.0 / gamma;
+    for (int i = 0; i <= 1 << LNT_BITS; i++) ft->lnt[i] = log1p((double)i / (1 << LNT_BITS));
+    for (int j = 0; j <= GAM_OCT * 1024; j++)
+        ft->gam[j] = pow(ldexp(1.0 + (j % 1024) / 1024.0, j / 1024 - GAM_OCT), ft->ig);
+    for (int e = 0; e < 256; e++) ft->pow2[e] = ldexp(1.0, e - 136);
+}
+
+/* ln x for a normal, finite x > 0: exponent bits + a 1024-entry table of the mantissa's
+ * logarithm, linearly interpolated (error < 1.3e-7, i.e. < 4e-5 brightness units). */
+static inline double fast_ln(const fast_tables *ft, double x)
+{
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    int e = (int)((u >> 52) & 0x7ff) - 1023;
+    uint64_t m = u & ((1ULL << 52) - 1);
+    unsigned i = (unsigned)(m >> (52 - LNT_BITS));
+    double f = (double)(m & ((1ULL << (52 - LNT_BITS)) - 1)) * 0x1p-42;
+    return e * LN2 + ft->lnt[i] + f * (ft->lnt[i + 1] - ft->lnt[i]);
+}
+
+/* v^(1/γ) for v < 1 (1 above): the same octave/mantissa table; relative error < 1e-7. */
+static inline double fast_gamma(const fast_tables *ft, double v)
+{
+    if (!(v > 0)) return 0;
+    if (v >= 1) return 1;
+    if (v < 0x1p-40) return pow(v, ft->ig);
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    int e = (int)((u >> 52) & 0x7ff) - 1023;
+    uint64_t m = u & ((1ULL << 52) - 1);
+    unsigned j = (unsigned)(e + GAM_OCT) * 1024 + (unsigned)(m >> 42);
+    double f = (double)(m & ((1ULL << 42) - 1)) * 0x1p-42;
+    return ft->gam[j] + f * (ft->gam[j + 1] - ft->gam[j]);
+}
+
+/* ------------------------------------------------------------------ the two passes */
+
+#define WSCALE (1 << 20)  /* -w: histogram weights in fixed point, so sums are exact */
+#define DSTEP  4          /* float display-fraction table: entries per brightness unit */
+
+typedef struct {
+    const options *o;
+    const picture *p;
+    /* compat */
+    compat_tables *ct;
+    int *lumap;
+    int32_t lbmin, lbmax;
+    /* float */
+    fast_tables *ft;
     mat3 m;
     int need;
-    double clf[3];
-    double inpsf;          /* 179 / EXPOSURE */
-    double mesup, meslow;  /* mesopic limits, brightness */
-} float_setup;
+    double clf[3], inpsf, lninpsf;
+    int64_t *roww;        /* -w: fixed-point weight of each visual row */
+    double *dl;           /* display fraction at bmin + k / DSTEP */
+    size_t ndl;
+    double dbmin;
+    /* both */
+    size_t nbins;         /* full-range histogram: bin i holds MINBRT + 16 i … + 16 */
+} engine;
 
-static double pixel_float(const float_setup *f, const unsigned char *p, double c[3])
+typedef struct {
+    const engine *en;
+    int y0, y1;           /* stored rows */
+    int64_t *hist;        /* pass 1 */
+    double bmin, bmax;
+    unsigned char *out;   /* pass 2: rows y0…y1−1 of TIFF samples */
+    size_t stride;
+} work;
+
+/* Float decoding: display RGB of a pixel and its luminance (radiance units); 0 = black. */
+static inline double float_pixel(const engine *en, const unsigned char *q, double c[3])
 {
-    if (p[3] == 0) return -HUGE_VAL;
-    double s = ldexp(1.0, (int)p[3] - 136), r = (p[0] + 0.5) * s, g = (p[1] + 0.5) * s,
-           b = (p[2] + 0.5) * s;
-    if (f->need) {
-        for (int k = 0; k < 3; k++) c[k] = f->m.a[k][0] * r + f->m.a[k][1] * g + f->m.a[k][2] * b;
+    if (q[3] == 0) return 0;
+    double s = en->ft->pow2[q[3]], r = (q[0] + 0.5) * s, g = (q[1] + 0.5) * s,
+           b = (q[2] + 0.5) * s;
+    if (en->need) {
+        const double (*m)[3] = en->m.a;
+        c[0] = m[0][0] * r + m[0][1] * g + m[0][2] * b;
+        c[1] = m[1][0] * r + m[1][1] * g + m[1][2] * b;
+        c[2] = m[2][0] * r + m[2][1] * g + m[2][2] * b;
     } else {
         c[0] = r;
         c[1] = g;
         c[2] = b;
     }
-    double y = f->clf[0] * c[0] + f->clf[1] * c[1] + f->clf[2] * c[2];
-    if (!(y > 0)) return -HUGE_VAL;
-    return BRTSCALE * log(f->inpsf * y);
+    double y = en->clf[0] * c[0] + en->clf[1] * c[1] + en->clf[2] * c[2];
+    return y > 1e-300 ? y : 0;
 }
 
-static int main_path(const options *o, const picture *p, const colour_space *cspace,
-                     tiff_out *to, errbuf *e)
+static void *pass1(void *arg)
 {
-    float_setup f;
-    f.m = cspace->m;
-    f.need = cspace->need;
-    memcpy(f.clf, cspace->clf, sizeof f.clf);
-    f.inpsf = RGBE_WHITE_EFFICACY / p->exposure;
-    f.mesup = BRTSCALE * log(MESUPPER);
-    f.meslow = BRTSCALE * log(MESLOWER);
-    /* -w: weights per visual row (a stored row, or a stored column when x is major) */
-    int vn = p->xmajor ? p->w : p->h;
-    double *vw = malloc((size_t)vn * sizeof *vw);
-    if (!vw) {
-        snprintf(e->msg, sizeof e->msg, "out of memory for %d row weights", vn);
-        return -1;
-    }
-    double wsum = 0;
-    for (int v = 0; v < vn; v++) wsum += vw[v] = o->weight ? row_weight(v, vn, o->stack) : 1.0;
-    for (int v = 0; v < vn; v++) vw[v] *= vn / wsum;
-    double bmin = HUGE_VAL, bmax = -HUGE_VAL, c[3];
-    for (int y = 0; y < p->h; y++)
-        for (int x = 0; x < p->w; x++) {
-            double b = pixel_float(&f, p->px + 4 * ((size_t)y * p->w + x), c);
-            if (!(b >= MINBRT)) continue;
+    work *wk = arg;
+    const engine *en = wk->en;
+    const picture *p = en->p;
+    double bmin = HUGE_VAL, bmax = -HUGE_VAL;
+    int cm[3], ls;
+    double c[3];
+    for (int y = wk->y0; y < wk->y1; y++) {
+        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        for (int x = 0; x < p->w; x++, q += 4) {
+            double b;
+            size_t bin;
+            if (en->ct) {
+                int32_t ib = compat_brt(en->ct, q, cm, &ls);
+                if (ib == NOBRT) continue;
+                b = ib;
+                bin = (size_t)(ib - MINBRT) / HISTEP;
+            } else {
+                double yl = float_pixel(en, q, c);
+                if (yl == 0) continue;
+                b = BRTSCALE * (fast_ln(en->ft, yl) + en->lninpsf);
+                if (!(b >= MINBRT)) continue;
+                bin = (size_t)((b - MINBRT) / HISTEP);
+            }
+            if (bin >= en->nbins) bin = en->nbins - 1;
+            wk->hist[bin] += en->roww ? en->roww[p->xmajor ? x : y] : 1;
             if (b < bmin) bmin = b;
             if (b > bmax) bmax = b;
         }
-    if (!(bmin <= bmax)) {
-        free(vw);
-        snprintf(e->msg, sizeof e->msg, "%s: no pixel above the histogram floor (%.3g cd/m2): "
-                 "the picture is black", o->in, exp((double)MINBRT / BRTSCALE));
-        return -1;
     }
-    if (bmax > 1e6) bmax = 1e6;  /* cannot happen with RGBE input; keeps the histogram small */
-    histogram hg;
-    if (hist_alloc(&hg, bmin, bmax, e) < 0) {
-        free(vw);
-        return -1;
-    }
-    int i0 = (hg.brt0 - MINBRT) / HISTEP;
-    for (int y = 0; y < p->h; y++)
-        for (int x = 0; x < p->w; x++) {
-            double b = pixel_float(&f, p->px + 4 * ((size_t)y * p->w + x), c);
-            if (!(b >= MINBRT)) continue;
-            int bin = (int)floor((b - MINBRT) / HISTEP) - i0;
-            if (bin >= hg.len) bin = hg.len - 1;
-            hg.h[bin] += vw[p->xmajor ? x : y];
+    wk->bmin = bmin;
+    wk->bmax = bmax;
+    return NULL;
+}
+
+static void *pass2_compat(void *arg)
+{
+    work *wk = arg;
+    const engine *en = wk->en;
+    const compat_tables *t = en->ct;
+    const options *o = en->o;
+    const picture *p = en->p;
+    int cm[3], ls;
+    unsigned char cs[3];
+    for (int y = wk->y0; y < wk->y1; y++) {
+        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        unsigned char *row = wk->out + (size_t)(y - wk->y0) * wk->stride;
+        for (int x = 0; x < p->w; x++, q += 4) {
+            int32_t b = compat_brt(t, q, cm, &ls);
+            if (b == NOBRT) {
+                if (o->bw) row[x] = 0;
+                else row[3 * x] = row[3 * x + 1] = row[3 * x + 2] = 0;
+                continue;
+            }
+            if (b < en->lbmin) b = en->lbmin;  /* cannot happen: pass 1 saw every pixel */
+            int lv = en->lumap[(b > en->lbmax ? en->lbmax : b) - en->lbmin];
+            if (o->bw) {
+                int v = lv >> 4;
+                row[x] = (unsigned char)(v > 255 ? 255 : v);
+                continue;
+            }
+            compat_chroma(t, o, b, cm, ls, cs);
+            for (int k = 0; k < 3; k++) {
+                uint64_t v = (uint64_t)cs[k] * (uint64_t)lv;
+                if (v >= 256 * (uint64_t)t->cdiv[k]) row[3 * x + k] = 255;
+                else {
+                    v = (v * t->rcdiv[k]) >> 40;  /* = cs·lv / cdiv, exactly */
+                    row[3 * x + k] = (unsigned char)(v > 255 ? 255 : v);
+                }
+            }
         }
-    free(vw);
-    mapping mp;
-    if (compute_mapping(&hg, o, 0, &mp, e) < 0) {
-        free(hg.h);
-        return -1;
     }
+    return NULL;
+}
+
+static void *pass2_float(void *arg)
+{
+    work *wk = arg;
+    const engine *en = wk->en;
+    const options *o = en->o;
+    const picture *p = en->p;
+    const fast_tables *ft = en->ft;
     int spp = o->bw ? 1 : 3;
-    size_t rowbytes = (size_t)p->w * spp * (o->bits16 ? 2 : 1);
-    unsigned char *row = malloc(rowbytes);
-    if (!row) {
-        free(hg.h);
-        free(mp.cumf);
-        snprintf(e->msg, sizeof e->msg, "out of memory for a row of %d pixels", p->w);
-        return -1;
-    }
-    double ig = 1.0 / o->gamma, full = o->bits16 ? 65535.0 : 255.0;
-    int rc = 0;
-    for (int y = 0; y < p->h && rc == 0; y++) {
-        for (int x = 0; x < p->w; x++) {
-            double b = pixel_float(&f, p->px + 4 * ((size_t)y * p->w + x), c), out[3] = {0, 0, 0};
+    double full = o->bits16 ? 65535.0 : 255.0, c[3];
+    for (int y = wk->y0; y < wk->y1; y++) {
+        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        unsigned char *row = wk->out + (size_t)(y - wk->y0) * wk->stride;
+        for (int x = 0; x < p->w; x++, q += 4) {
+            double out[3] = {0, 0, 0};
+            double lum = float_pixel(en, q, c);
+            double b = lum > 0 ? BRTSCALE * (fast_ln(ft, lum) + en->lninpsf) : -HUGE_VAL;
             if (b >= MINBRT) {
-                double d = display_fraction(&mp, &hg, o, b);
-                double lum = f.clf[0] * c[0] + f.clf[1] * c[1] + f.clf[2] * c[2];
+                double t = (b - en->dbmin) * DSTEP;
+                if (t < 0) t = 0;
+                size_t k = (size_t)t;
+                if (k > en->ndl - 2) k = en->ndl - 2;
+                double fr = t - (double)k;
+                if (fr > 1) fr = 1;
+                double d = en->dl[k] + fr * (en->dl[k + 1] - en->dl[k]);
                 if (o->bw) c[0] = c[1] = c[2] = lum;
-                if (o->mesopic && b < f.mesup) {
-                    double s = (16 * c[0] + 156 * c[1] + 84 * c[2]) / 256;
-                    double pf = b < f.meslow ? 0 : (b - f.meslow) / (f.mesup - f.meslow);
-                    for (int k = 0; k < 3; k++) c[k] = s + pf * (c[k] - s);
+                if (o->mesopic) {
+                    double lw = lum * en->inpsf;  /* cd/m² */
+                    if (lw < MESUPPER) {
+                        double s = (16 * c[0] + 156 * c[1] + 84 * c[2]) / 256;
+                        double pf = lw < MESLOWER ? 0 : (lw - MESLOWER) / (MESUPPER - MESLOWER);
+                        for (int k2 = 0; k2 < 3; k2++) c[k2] = s + pf * (c[k2] - s);
+                    }
                 }
-                for (int k = 0; k < 3; k++) {
-                    double v = c[k] > 0 ? d * c[k] / lum : 0;
-                    out[k] = v < 1 ? pow(v, ig) : 1;
-                }
+                double dl = d / lum;
+                for (int k2 = 0; k2 < spp; k2++) out[k2] = fast_gamma(ft, dl * c[k2]);
             }
-            for (int k = 0; k < spp; k++) {
-                double v = out[k] * full + 0.5;
-                if (!(v >= 0)) v = 0;  /* also NaN */
-                if (v > full) v = full;
-                if (o->bits16) ((uint16_t *)(void *)row)[(size_t)x * spp + k] = (uint16_t)v;
-                else row[(size_t)x * spp + k] = (unsigned char)v;
+            for (int k2 = 0; k2 < spp; k2++) {
+                double v = out[k2] * full + 0.5;  /* out is in [0, 1]: no NaN, no Inf */
+                if (o->bits16) {
+                    uint16_t s16 = (uint16_t)v;
+                    memcpy(row + 2 * ((size_t)x * spp + k2), &s16, 2);
+                } else {
+                    row[(size_t)x * spp + k2] = (unsigned char)v;
+                }
             }
         }
-        rc = tiff_row(to, row, y, e);
     }
-    free(row);
+    return NULL;
+}
+
+/* Runs fn over n work items, item 0 in this thread; a thread that cannot start runs here. */
+static void run_parallel(void *(*fn)(void *), work *wk, int n)
+{
+    pthread_t tid[MAX_THREADS];
+    int started[MAX_THREADS] = {0};
+    for (int i = 1; i < n; i++) started[i] = pthread_create(&tid[i], NULL, fn, &wk[i]) == 0;
+    fn(&wk[0]);
+    for (int i = 1; i < n; i++) {
+        if (started[i]) pthread_join(tid[i], NULL);
+        else fn(&wk[i]);
+    }
+}
+
+/* Splits rows y0…y1 over n work items. */
+static void split_rows(work *wk, int n, int y0, int y1)
+{
+    for (int i = 0; i < n; i++) {
+        wk[i].y0 = y0 + (int)((int64_t)(y1 - y0) * i / n);
+        wk[i].y1 = y0 + (int)((int64_t)(y1 - y0) * (i + 1) / n);
+    }
+}
+
+static int tone_map(const options *o, const picture *p, const colour_space *cspace,
+                    tiff_out *to, errbuf *e)
+{
+    engine en;
+    memset(&en, 0, sizeof en);
+    en.o = o;
+    en.p = p;
+    compat_tables *ct = NULL;
+    fast_tables *ft = NULL;
+    work wk[MAX_THREADS];
+    int nt = o->threads, rc = -1;
+    memset(wk, 0, sizeof wk);
+    histogram hg = {0};
+    mapping mp = {0};
+    unsigned char *buf = NULL;
+    /* the highest brightness any pixel can have, to size a full-range histogram */
+    double bhi;
+    if (o->compat) {
+        ct = malloc(sizeof *ct);
+        if (!ct) goto nomem;
+        compat_setup(ct, cspace, o, p->exposure);
+        en.ct = ct;
+        bhi = ct->logi[255] + ct->brte[255] + ct->inpsfb;
+    } else {
+        ft = malloc(sizeof *ft);
+        if (!ft) goto nomem;
+        fast_setup(ft, o->gamma);
+        en.ft = ft;
+        en.m = cspace->m;
+        en.need = cspace->need;
+        memcpy(en.clf, cspace->clf, sizeof en.clf);
+        en.inpsf = RGBE_WHITE_EFFICACY / p->exposure;
+        en.lninpsf = log(en.inpsf);
+        double ymax = 0;
+        for (int i = 0; i < 3; i++) {
+            double rs = 0;
+            for (int j = 0; j < 3; j++) rs += fabs(cspace->m.a[i][j]);
+            ymax += fabs(cspace->clf[i]) * rs;
+        }
+        bhi = BRTSCALE * (en.lninpsf + log(ymax > 0 ? ymax : 1) + 128 * LN2) + HISTEP;
+    }
+    if (bhi < MINBRT) {
+        black_error(o, e);
+        goto done;
+    }
+    if (bhi - MINBRT > 16e6) {
+        snprintf(e->msg, sizeof e->msg, "EXPOSURE %g gives an unusable brightness range",
+                 p->exposure);
+        goto done;
+    }
+    en.nbins = (size_t)((bhi - MINBRT) / HISTEP) + 2;
+    if (o->weight) {
+        int vn = p->xmajor ? p->w : p->h;
+        en.roww = malloc((size_t)vn * sizeof *en.roww);
+        if (!en.roww) goto nomem;
+        double wsum = 0;
+        for (int v = 0; v < vn; v++) wsum += row_weight(v, vn, o->stack);
+        for (int v = 0; v < vn; v++)
+            en.roww[v] = llround(row_weight(v, vn, o->stack) * vn / wsum * WSCALE);
+    }
+    /* pass 1: histogram (each thread its own, summed exactly) */
+    for (int i = 0; i < nt; i++) {
+        wk[i].en = &en;
+        wk[i].hist = calloc(en.nbins, sizeof *wk[i].hist);
+        if (!wk[i].hist) goto nomem;
+    }
+    split_rows(wk, nt, 0, p->h);
+    run_parallel(pass1, wk, nt);
+    double bmin = HUGE_VAL, bmax = -HUGE_VAL;
+    for (int i = 0; i < nt; i++) {
+        if (wk[i].bmin < bmin) bmin = wk[i].bmin;
+        if (wk[i].bmax > bmax) bmax = wk[i].bmax;
+        if (i)
+            for (size_t k = 0; k < en.nbins; k++) wk[0].hist[k] += wk[i].hist[k];
+    }
+    if (!(bmin <= bmax)) {
+        black_error(o, e);
+        goto done;
+    }
+    if (hist_alloc(&hg, bmin, bmax, e) < 0) goto done;
+    {
+        size_t i0 = (size_t)(hg.brt0 - MINBRT) / HISTEP;
+        double scale = o->weight ? 1.0 / WSCALE : 1.0;
+        for (int i = 0; i < hg.len; i++)
+            hg.h[i] = i0 + (size_t)i < en.nbins ? (double)wk[0].hist[i0 + (size_t)i] * scale : 0;
+    }
+    if (compute_mapping(&hg, o, !o->weight, &mp, e) < 0) goto done;
+    /* the mapping as a table over brightness */
+    if (o->compat) {
+        en.lbmin = (int32_t)bmin;
+        en.lbmax = (int32_t)bmax;
+        size_t nl = (size_t)(en.lbmax - en.lbmin) + 1;
+        en.lumap = malloc(nl * sizeof *en.lumap);
+        if (!en.lumap) goto nomem;
+        for (size_t i = 0; i < nl; i++) {
+            double d;
+            if (mp.linear) {
+                d = display_fraction(&mp, &hg, o, bmin + (double)i);
+            } else {  /* normtiff's interpolation of the cumulative histogram */
+                double x = bmax > bmin ? (double)i / (bmax - bmin) * hg.len : 0;
+                int j = (int)x;
+                x -= j;
+                double pp = (1 - x) * mp.cumf[j] + x * mp.cumf[j + 1];
+                double ldmin = o->lmax / o->ldyn;
+                double ld = ldmin * exp(log(o->ldyn) * pp);
+                d = (ld - ldmin) / (o->lmax - ldmin);
+            }
+            double v = d > 0 ? LUMAPRES * pow(d, 1.0 / o->gamma) : 0;
+            en.lumap[i] = v < 1 << 22 ? (int)v : 1 << 22;
+        }
+    } else {
+        en.dbmin = bmin;
+        en.ndl = (size_t)((bmax - bmin) * DSTEP) + 3;
+        en.dl = malloc(en.ndl * sizeof *en.dl);
+        if (!en.dl) goto nomem;
+        for (size_t k = 0; k < en.ndl; k++)
+            en.dl[k] = display_fraction(&mp, &hg, o, bmin + (double)k / DSTEP);
+    }
+    /* pass 2: map chunks of rows in parallel, write each chunk in order */
+    int spp = o->bw ? 1 : 3;
+    size_t stride = (size_t)p->w * spp * (o->bits16 ? 2 : 1);
+    int chunk = (int)((1u << 22) / stride);
+    if (chunk < nt) chunk = nt;
+    if (chunk > p->h) chunk = p->h;
+    buf = malloc(stride * (size_t)chunk);
+    if (!buf) goto nomem;
+    rc = 0;
+    for (int y0 = 0; y0 < p->h && rc == 0; y0 += chunk) {
+        int y1 = y0 + chunk < p->h ? y0 + chunk : p->h;
+        split_rows(wk, nt, y0, y1);
+        for (int i = 0; i < nt; i++) {
+            wk[i].stride = stride;
+            wk[i].out = buf + (size_t)(wk[i].y0 - y0) * stride;
+        }
+        run_parallel(o->compat ? pass2_compat : pass2_float, wk, nt);
+        for (int y = y0; y < y1 && rc == 0; y++)
+            rc = tiff_row(to, buf + (size_t)(y - y0) * stride, y, e);
+    }
+    goto done;
+nomem:
+    snprintf(e->msg, sizeof e->msg, "out of memory (picture of %d x %d pixels)", p->w, p->h);
+    rc = -1;
+done:
+    for (int i = 0; i < MAX_THREADS; i++) free(wk[i].hist);
+    free(buf);
+    free(en.lumap);
+    free(en.dl);
+    free(en.roww);
     free(hg.h);
     free(mp.cumf);
+    free(ct);
+    free(ft);
     return rc;
 }
 
@@ -983,7 +1215,7 @@ int main(int argc, char **argv)
     if (args.len) args.text[args.len - 1] = '\0';
     tiff_out to;
     if (tiff_open(&to, &o, &p, args.text ? args.text : PROG, &e) < 0) die(e.msg);
-    int rc = o.compat ? run_compat(&o, &p, &cspace, &to, &e) : main_path(&o, &p, &cspace, &to, &e);
+    int rc = tone_map(&o, &p, &cspace, &to, &e);
     if (rc == 0) rc = tiff_finish(&to, &o, &e);
     else tiff_abort(&to);
     rgbe_header_free(&args);

@@ -1,0 +1,95 @@
+"""devtone vs normtiff: the paper's tone mapping of a stereo panorama (stage T).
+
+Both map the same synthetic over-under HDR panorama (a smooth room-like luminance field
+from 0.05 to 2000 cd/m², coloured, with small bright luminaires and pixel noise) with
+the Quest 2 primaries: normtiff as the paper ran it (-h -s -p ...), devtone in its
+default float mode with the same flags (and once with -w -stack 2), and devtone -compat.
+Sizes: 3840×3840 and 5760×5760 (the platform maximum). Run: python bench/run.py devtone
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "scripts"))
+
+import common  # noqa: E402
+import radenv  # noqa: E402
+
+QUEST2 = ".708 .292 .170 .797 .131 .046 .3127 .3290"
+SIZES = [int(s) for s in os.environ.get("DEVTONE_BENCH_SIZES", "3840 5760").split()]
+REPEATS = int(os.environ.get("DEVTONE_BENCH_REPEATS", "3"))
+
+
+def to_rgbe(rgb: np.ndarray) -> np.ndarray:
+    """Radiance's encoding (RADIANCE_SPEC.md §A), rows of float32 RGB → RGBE bytes."""
+    m = rgb.max(axis=-1)
+    ok = m > 1e-32
+    f, e = np.frexp(np.where(ok, m, 1.0))
+    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
+    out = np.empty(rgb.shape[:-1] + (4,), np.uint8)
+    for c in range(3):
+        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
+    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
+    return out
+
+
+def make_picture(path: Path, n: int, rgbecat: str) -> None:
+    """An n×n over-under panorama, written flat then RLE-encoded by rgbecat."""
+    if path.exists():
+        return
+    rng = np.random.default_rng(n)
+    flat = path.with_suffix(".flat.hdr")
+    half = n // 2
+    with open(flat, "wb") as fp:
+        fp.write(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + f"-Y {n} +X {n}\n".encode())
+        x = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        for y0 in range(0, n, 256):
+            rows = np.arange(y0, min(n, y0 + 256))
+            lat = ((rows % half) + 0.5) / half * np.pi - np.pi / 2
+            base = 0.3 + 0.25 * np.sin(lat)[:, None] + 0.1 * np.cos(3 * x)[None, :]
+            lum = np.exp(3.0 * base + rng.normal(0, 0.15, (len(rows), n)))  # ~1…40 radiance
+            lamp = (np.sin(lat)[:, None] > 0.93) & (np.cos(4 * x)[None, :] > 0.9)
+            lum = np.where(lamp, 60.0, lum * 0.05)
+            col = np.stack([1.0 + 0.2 * np.cos(x + 1)[None, :].repeat(len(rows), 0),
+                            np.ones((len(rows), n)),
+                            0.9 + 0.2 * np.sin(2 * x)[None, :].repeat(len(rows), 0)], -1)
+            fp.write(to_rgbe((lum[..., None] * col).astype(np.float64)).tobytes())
+    with open(path, "wb") as out:
+        subprocess.run([rgbecat, str(flat)], stdout=out, check=True)
+    flat.unlink()
+
+
+def main() -> None:
+    env = radenv.radiance_env("pyradiance")
+    root = HERE.parent
+    dev = root / "build" / "bin" / "devtone"
+    rgbecat = root / "build" / "bin" / "rgbecat"
+    for tool in (dev, rgbecat):
+        if not tool.exists():
+            raise SystemExit(f"{tool} is missing: run `make -C tools`")
+    common.OUT.mkdir(parents=True, exist_ok=True)
+    print(f"machine: {common.machine()}")
+    for n in SIZES:
+        pic = common.OUT / f"devtone_{n}.hdr"
+        make_picture(pic, n, str(rgbecat))
+        o1, o2 = common.OUT / "devtone_ours.tif", common.OUT / "devtone_theirs.tif"
+        theirs = f"normtiff -h -s -p {QUEST2} {pic} {o2}"
+        for label, flags in (("default", ""), ("default -w -stack 2", "-w -stack 2 "),
+                             ("-compat", "-compat ")):
+            ours = f"{dev} -h -s {flags}-p {QUEST2} {pic} {o1} 2>/dev/null"
+            res = common.compare(ours, theirs, env, repeats=REPEATS)
+            common.report(f"devtone {label} {n}x{n}", res, ours, theirs)
+        if os.environ.get("DEVTONE_BENCH_KEEP") is None:
+            for p in (o1, o2):
+                p.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":
+    main()
