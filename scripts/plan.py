@@ -407,6 +407,11 @@ def shape_of(p: Primitive) -> Shape | None:
     return None
 
 
+def _r(x: float) -> float:
+    """Six significant digits, for the JSON."""
+    return float(f"{x:.6g}")
+
+
 def seen_from(s: Shape, vp: Vec) -> tuple[float, float, float]:
     """(distance m, solid angle sr, angular size rad) of a source shape from a point."""
     if s.distant:
@@ -529,14 +534,14 @@ def analyse(prims: list[Primitive], viewpoint: Vec) -> Analysis:
         if m.light:
             d, omega, ang = seen_from(s, viewpoint)
             sources.append({"surface": f"{t} {p.name}", "kind": m.light, "material": m.name,
-                            "area_m2": s.area, "extent_m": None if s.distant else s.extent,
-                            "distance_m": None if s.distant else d,
-                            "solid_angle_sr": omega, "angular_size_rad": ang,
-                            "distant": s.distant, "radiance": m.radiance,
+                            "area_m2": _r(s.area),
+                            "extent_m": None if s.distant else _r(s.extent),
+                            "distance_m": None if s.distant else _r(d),
+                            "solid_angle_sr": _r(omega), "angular_size_rad": _r(ang),
+                            "distant": s.distant, "radiance": _r(m.radiance),
                             "glow_radius": m.glow_radius})
-            if m.light == "sky (glow)" or (m.light == "glow" and s.distant
-                                           and m.glow_radius <= 0):
-                sky = True
+            if m.light in ("glow", "sky (glow)") and m.glow_radius == 0:
+                sky = True          # lights surfaces only through interreflection
             continue
         if m.type == "antimatter" or m.type == "mist" or s.distant:
             continue
@@ -549,7 +554,7 @@ def analyse(prims: list[Primitive], viewpoint: Vec) -> Analysis:
             rough.add(m.name)
         elif m.pure_specular:
             pure.add(m.name)
-        if m.specular or m.tau > 0:
+        if m.specular:
             nspec += 1
     if pts:
         lo = [min(q[k] for q in pts) for k in range(3)]
@@ -627,7 +632,8 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
     else:
         why += f" <= target {target_accuracy:g}"
     if a.sky and n < 1:
-        n, why = 1, why + "; sky glow reaches surfaces only through ambient rays: >= 1"
+        n, why = 1, why + ("; a sky or glow with radius 0 lights surfaces only through "
+                           "ambient rays: >= 1")
     put("ab", n, why, "scene")
     ab = int(opts["ab"]["value"])
 
@@ -639,15 +645,16 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
             d = min(s["distance_m"], a.mean_free_path) if a.mean_free_path > 0 else \
                 s["distance_m"]
             ang = s["extent_m"] / d if d > 0 else math.pi
-        s["receiver_angle_rad"] = ang
-        if s["kind"] in ("sky (glow)",) or (s["kind"] == "glow" and s["glow_radius"] <= 0):
+        s["receiver_angle_rad"] = _r(ang)
+        if s["kind"] in ("glow", "sky (glow)") and s["glow_radius"] <= 0:
             continue                     # not a direct source: never shadow-tested
         if ang > float(user.get("ds", base.get("ds", 0.2)) or 0.2):
             big.append(s)
     ds_thr = float(user.get("ds", base.get("ds", 0.2)) or 0.2)
-    nsrc = sum(1 for s in a.sources if s["kind"] not in ("sky (glow)",))
+    nsrc = sum(1 for s in a.sources
+               if not (s["kind"] in ("glow", "sky (glow)") and s["glow_radius"] <= 0))
     if big:
-        worst = max(big, key=lambda s: s["receiver_angle_rad"])
+        worst = max(big, key=lambda s: (s["receiver_angle_rad"], s["solid_angle_sr"]))
         why = (f"{len(big)} area source(s) subtend more than {ds_thr:g} rad "
                f"(largest {worst['surface']}: {worst['receiver_angle_rad']:.2f} rad, "
                f"{worst['solid_angle_sr']:.3g} sr from the viewpoint): subdivide them")

@@ -431,3 +431,29 @@ def test_plan_rule(tmp_path, rad_env):
     log = (tmp_path / "run/results/office/logs/plan.log").read_text()
     assert "option" in log and "-ab" in log
     assert "-ab" in r.stderr            # the table is printed at the start of the run
+
+
+def test_mixture_inherits_effects(tmp_path, rad_env):
+    p = make(tmp_path, """
+void mirror silver 0 0 3 .9 .9 .9
+void plastic paint 0 0 5 .5 .5 .5 0 0
+void mixfunc worn 4 silver paint .5 . 0 0
+worn polygon panel 0 0 12 3.99 1 1 3.99 2 1 3.99 2 2 3.99 1 2
+""", env=rad_env)
+    assert opt(p, "dr")["source"] == "scene"
+    assert p["analysis"]["materials"]["worn"]["note"] == "mixture of silver and paint"
+
+
+def test_trans_diffuse_only_is_not_specular(tmp_path, rad_env):
+    diffuse = make(tmp_path, "void trans shade 0 0 7 .8 .8 .8 0 0 .5 0\n"
+                   "shade polygon blind 0 0 12 1 .01 1 2 .01 1 2 .01 2 1 .01 2\n", env=rad_env)
+    assert opt(diffuse, "st")["source"] == "off"
+    assert opt(diffuse, "lr")["value"] == opt(diffuse, "ab")["value"]
+    frosted = make(tmp_path, "void trans frost 0 0 7 .8 .8 .8 0 .1 .6 .8\n"
+                   "frost polygon pane 0 0 12 1 .01 1 2 .01 1 2 .01 2 1 .01 2\n", env=rad_env)
+    assert opt(frosted, "ss")["source"] == "scene" and "frost" in opt(frosted, "ss")["reason"]
+
+
+def test_xform_failure_is_one_message(tmp_path, rad_env):
+    with pytest.raises(pl.PlanError, match="xform .*nosuch.rad"):
+        pl.build_plan(["nosuch.rad"], tmp_path, VP, rad_env)
