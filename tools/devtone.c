@@ -785,11 +785,16 @@ static void black_error(const options *o, errbuf *e)
 
 #define LNT_BITS 10
 #define GAM_OCT  40  /* the gamma table covers 2^-40 … 1; below, pow() */
+#define GAM_BITS 8   /* entries per octave: 2^8 (relative error < 6e-7) */
 
 typedef struct {
     double lnt[(1 << LNT_BITS) + 1];  /* ln(1 + i/1024) */
-    double gam[GAM_OCT * 1024 + 1];   /* (2^e (1 + i/1024))^(1/γ), e = −40 … −1, then 1 */
+    float gam[(GAM_OCT << GAM_BITS) + 1];  /* (2^e (1 + i/256))^(1/γ), e = −40 … −1, then 1 */
     double pow2[256];                 /* 2^(E − 136): RGBE exponent → scale of m + .5 */
+    /* 8-bit output: per cell of (octave, 9 mantissa bits) of v, the code of the cell's
+     * lower end and the v at which round(255 v^(1/γ)) steps up inside it (2 if never) */
+    unsigned char c8[(GAM_OCT << 9) + 1];
+    float t8[(GAM_OCT << 9) + 1];
     double ig;
 } fast_tables;
 
@@ -797,9 +802,32 @@ static void fast_setup(fast_tables *ft, double gamma)
 {
     ft->ig = 1.0 / gamma;
     for (int i = 0; i <= 1 << LNT_BITS; i++) ft->lnt[i] = log1p((double)i / (1 << LNT_BITS));
-    for (int j = 0; j <= GAM_OCT * 1024; j++)
-        ft->gam[j] = pow(ldexp(1.0 + (j % 1024) / 1024.0, j / 1024 - GAM_OCT), ft->ig);
+    for (int j = 0; j <= GAM_OCT << GAM_BITS; j++)
+        ft->gam[j] = (float)pow(ldexp(1.0 + (double)(j & ((1 << GAM_BITS) - 1)) / (1 << GAM_BITS),
+                                      (j >> GAM_BITS) - GAM_OCT), ft->ig);
     for (int e = 0; e < 256; e++) ft->pow2[e] = ldexp(1.0, e - 136);
+    for (int j = 0; j <= GAM_OCT << 9; j++) {
+        double lo = ldexp(1.0 + (double)(j & 511) / 512, (j >> 9) - GAM_OCT);
+        double hi = ldexp(1.0 + (double)((j & 511) + 1) / 512, (j >> 9) - GAM_OCT);
+        int k = (int)(255 * pow(lo, ft->ig) + 0.5);
+        double t = pow((k + 0.5) / 255, gamma);
+        ft->c8[j] = (unsigned char)(k > 255 ? 255 : k);
+        ft->t8[j] = k < 255 && t < hi ? (float)t : 2.0f;
+    }
+}
+
+/* round(255 v^(1/γ)) for v ≥ 0 (255 from v = 1 on): one table cell and one comparison
+ * (γ ≥ 0.75 puts at most one step of the rounding inside a cell). */
+static inline unsigned char gamma8(const fast_tables *ft, double v)
+{
+    if (!(v > 0)) return 0;
+    if (v >= 1) return 255;
+    if (v < 0x1p-40) return (unsigned char)(255 * pow(v, ft->ig) + 0.5);
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    int e = (int)((u >> 52) & 0x7ff) - 1023;
+    unsigned j = ((unsigned)(e + GAM_OCT) << 9) + (unsigned)((u >> 43) & 511);
+    return (unsigned char)(ft->c8[j] + (v >= ft->t8[j]));
 }
 
 /* ln x for a normal, finite x > 0: exponent bits + a 1024-entry table of the mantissa's
@@ -815,7 +843,8 @@ static inline double fast_ln(const fast_tables *ft, double x)
     return e * LN2 + ft->lnt[i] + f * (ft->lnt[i + 1] - ft->lnt[i]);
 }
 
-/* v^(1/γ) for v < 1 (1 above): the same octave/mantissa table; relative error < 1e-7. */
+/* v^(1/γ) for v < 1 (1 above): a table per octave and mantissa, linearly interpolated
+ * (relative error < 6e-7, 0.04 of a 16-bit level). */
 static inline double fast_gamma(const fast_tables *ft, double v)
 {
     if (!(v > 0)) return 0;
@@ -825,9 +854,9 @@ static inline double fast_gamma(const fast_tables *ft, double v)
     memcpy(&u, &v, sizeof u);
     int e = (int)((u >> 52) & 0x7ff) - 1023;
     uint64_t m = u & ((1ULL << 52) - 1);
-    unsigned j = (unsigned)(e + GAM_OCT) * 1024 + (unsigned)(m >> 42);
-    double f = (double)(m & ((1ULL << 42) - 1)) * 0x1p-42;
-    return ft->gam[j] + f * (ft->gam[j + 1] - ft->gam[j]);
+    unsigned j = ((unsigned)(e + GAM_OCT) << GAM_BITS) + (unsigned)(m >> (52 - GAM_BITS));
+    double f = (double)(m & ((1ULL << (52 - GAM_BITS)) - 1)) * 0x1p-44;
+    return ft->gam[j] + f * ((double)ft->gam[j + 1] - ft->gam[j]);
 }
 
 /* ------------------------------------------------------------------ the two passes */
@@ -887,7 +916,8 @@ static inline double float_pixel(const engine *en, const unsigned char *q, doubl
 static void *pass1(void *arg)
 {
     work *wk = arg;
-    const engine *en = wk->en;
+    const engine enc = *wk->en;
+    const engine *en = &enc;
     const picture *p = en->p;
     double bmin = HUGE_VAL, bmax = -HUGE_VAL;
     int cm[3], ls;
@@ -922,10 +952,11 @@ static void *pass1(void *arg)
 
 static void *pass2_compat(void *arg)
 {
-    work *wk = arg;
-    const engine *en = wk->en;
+    const work *wk = arg;
+    const engine enc = *wk->en;  /* a local copy: the row writes cannot alias it */
+    const engine *en = &enc;
     const compat_tables *t = en->ct;
-    const options *o = en->o;
+    const options oc = *en->o, *o = &oc;
     const picture *p = en->p;
     int cm[3], ls;
     unsigned char cs[3];
@@ -962,31 +993,31 @@ static void *pass2_compat(void *arg)
 
 static void *pass2_float(void *arg)
 {
-    work *wk = arg;
-    const engine *en = wk->en;
-    const options *o = en->o;
-    const picture *p = en->p;
-    const fast_tables *ft = en->ft;
-    int spp = o->bw ? 1 : 3;
-    double full = o->bits16 ? 65535.0 : 255.0, c[3];
+    const work *wk = arg;
+    const engine en = *wk->en;  /* a local copy: the row writes cannot alias it */
+    const picture *p = en.p;
+    const fast_tables *ft = en.ft;
+    const int bw = en.o->bw, mesopic = en.o->mesopic, bits16 = en.o->bits16, spp = bw ? 1 : 3;
+    const int w = p->w;
+    const double full = bits16 ? 65535.0 : 255.0, dmax = (double)(en.ndl - 2);
+    double c[3];
     for (int y = wk->y0; y < wk->y1; y++) {
-        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        const unsigned char *q = p->px + 4 * (size_t)y * w;
         unsigned char *row = wk->out + (size_t)(y - wk->y0) * wk->stride;
-        for (int x = 0; x < p->w; x++, q += 4) {
+        for (int x = 0; x < w; x++, q += 4) {
             double out[3] = {0, 0, 0};
-            double lum = float_pixel(en, q, c);
-            double b = lum > 0 ? BRTSCALE * (fast_ln(ft, lum) + en->lninpsf) : -HUGE_VAL;
+            double lum = float_pixel(&en, q, c);
+            double b = lum > 0 ? BRTSCALE * (fast_ln(ft, lum) + en.lninpsf) : -HUGE_VAL;
             if (b >= MINBRT) {
-                double t = (b - en->dbmin) * DSTEP;
+                double t = (b - en.dbmin) * DSTEP;
                 if (t < 0) t = 0;
+                if (t > dmax) t = dmax;
                 size_t k = (size_t)t;
-                if (k > en->ndl - 2) k = en->ndl - 2;
                 double fr = t - (double)k;
-                if (fr > 1) fr = 1;
-                double d = en->dl[k] + fr * (en->dl[k + 1] - en->dl[k]);
-                if (o->bw) c[0] = c[1] = c[2] = lum;
-                if (o->mesopic) {
-                    double lw = lum * en->inpsf;  /* cd/m² */
+                double d = en.dl[k] + fr * (en.dl[k + 1] - en.dl[k]);
+                if (bw) c[0] = c[1] = c[2] = lum;
+                if (mesopic) {
+                    double lw = lum * en.inpsf;  /* cd/m² */
                     if (lw < MESUPPER) {
                         double s = (16 * c[0] + 156 * c[1] + 84 * c[2]) / 256;
                         double pf = lw < MESLOWER ? 0 : (lw - MESLOWER) / (MESUPPER - MESLOWER);
@@ -994,16 +1025,21 @@ static void *pass2_float(void *arg)
                     }
                 }
                 double dl = d / lum;
+                if (!bits16) {
+                    for (int k2 = 0; k2 < spp; k2++)
+                        row[(size_t)x * spp + k2] = gamma8(ft, dl * c[k2]);
+                    continue;
+                }
                 for (int k2 = 0; k2 < spp; k2++) out[k2] = fast_gamma(ft, dl * c[k2]);
             }
-            for (int k2 = 0; k2 < spp; k2++) {
-                double v = out[k2] * full + 0.5;  /* out is in [0, 1]: no NaN, no Inf */
-                if (o->bits16) {
-                    uint16_t s16 = (uint16_t)v;
+            if (bits16) {
+                for (int k2 = 0; k2 < spp; k2++) {
+                    uint16_t s16 = (uint16_t)(out[k2] * full + 0.5);  /* out in [0, 1] */
                     memcpy(row + 2 * ((size_t)x * spp + k2), &s16, 2);
-                } else {
-                    row[(size_t)x * spp + k2] = (unsigned char)v;
                 }
+            } else {
+                for (int k2 = 0; k2 < spp; k2++)
+                    row[(size_t)x * spp + k2] = (unsigned char)(out[k2] * full + 0.5);
             }
         }
     }
