@@ -41,7 +41,8 @@ Rules (rtrace semantics as in its manual):
 
 Use: `python scripts/plan.py OUT.json --scene-dir D --files a.rad b.rad --extra lum.rad
 --viewpoint X Y Z [--user ab=3 ...] [--base dt=.05 ...]`, or as the `plan` rule's script;
-render rules read the options with `plan_options(path)`.
+render rules read the options with `plan_options(path)` (or, in a shell,
+`python scripts/plan.py options results/<scene>/plan.json`).
 """
 
 import argparse
@@ -334,10 +335,6 @@ Vec = tuple[float, float, float]
 
 def _sub(a: Vec, b: Vec) -> Vec:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def _cross(a: Vec, b: Vec) -> Vec:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def _norm(a: Vec) -> float:
@@ -823,6 +820,17 @@ def _kv(items: list[str]) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["options"]:              # plan.py options PLAN.json: for shell rules
+        if len(argv) != 2:
+            print("usage: plan.py options PLAN.json", file=sys.stderr)
+            return 2
+        try:
+            print(" ".join(plan_options(argv[1])))
+        except (OSError, ValueError, KeyError) as exc:
+            print(f"plan: {argv[1]}: {exc}", file=sys.stderr)
+            return 1
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("out")
     ap.add_argument("--scene-dir", required=True)

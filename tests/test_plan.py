@@ -6,6 +6,7 @@ commands are exercised) lit by a small light sphere, with one effect added per s
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -97,7 +98,6 @@ m ring r 0 0 8 0 0 0 0 0 1 .5 1
 m cone k 0 0 8 0 0 0 0 0 1 1 0
 """)
     a = pl.analyse(prims, (5.0, 5.0, 5.0))
-    import math
     assert a.area == pytest.approx(4 * math.pi + 2 * math.pi * 0.5 * 2
                                    + math.pi * 0.75 + math.pi * math.sqrt(2))
 
@@ -457,3 +457,14 @@ def test_trans_diffuse_only_is_not_specular(tmp_path, rad_env):
 def test_xform_failure_is_one_message(tmp_path, rad_env):
     with pytest.raises(pl.PlanError, match="xform .*nosuch.rad"):
         pl.build_plan(["nosuch.rad"], tmp_path, VP, rad_env)
+
+
+def test_options_cli(tmp_path, rad_env):
+    out = tmp_path / "plan.json"
+    pl.write_plan(make(tmp_path, "", env=rad_env), out)
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/plan.py"), "options", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.split() == pl.plan_options(out)
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/plan.py"), "options",
+                        str(tmp_path / "none.json")], capture_output=True, text=True)
+    assert r.returncode == 1 and r.stderr.startswith("plan: ")
