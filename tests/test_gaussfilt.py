@@ -394,6 +394,7 @@ def test_header_records_command_line(tmp_path, rad_env):
     (["-compat", "-stack", "2"], "-stack"),
     (["-compat", "-x", "/0.5", "-r", ".6"], "enlarging"),
     (["-q"], "'-q'"),
+    (["-t", "0"], "-t: 0 is out of range"),
 ])
 def test_bad_arguments(tmp_path, rad_env, args, needle):
     src = tmp_path / "in.hdr"
