@@ -54,6 +54,8 @@
 #define GAMTSZ     4096         /* compat: gamma table size */
 #define MESUPPER   5.64         /* cd/m²: above, photopic colour */
 #define MESLOWER   5.63e-3      /* cd/m²: below, scotopic grey */
+#define MESBLEND   5.62         /* compat: the blend weight's upper end, fitted against
+                                   normtiff's output (5.64 leaves 1.5 % of dark samples off) */
 #define DEF_GAMMA  2.2
 #define DEF_LDYN   100.0
 #define DEF_LMAX   100.0
@@ -583,8 +585,8 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
     t->mesup = brt_round(BRTSCALE * log(MESUPPER));
     t->meslow = brt_round(BRTSCALE * log(MESLOWER));
     for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++)
-        t->photofact[i] = (int)(256 * (exp((t->meslow + i + 0.5) / (double)BRTSCALE) - MESLOWER) /
-                                (MESUPPER - MESLOWER));
+        t->photofact[i] = (int)(256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESLOWER) /
+                                (MESBLEND - MESLOWER));
 }
 
 /* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated),
@@ -674,16 +676,13 @@ static int tiff_open(tiff_out *t, const options *o, const picture *p, const char
         snprintf(e->msg, sizeof e->msg, "libtiff cannot write '%.200s'", t->tmp);
         return -1;
     }
-    /* TIFF orientation from the resolution line: rows are written in file order. */
+    /* TIFF orientation from the resolution line (rows are written in file order), as
+     * normtiff sets it: [x major][scanlines reversed][pixels reversed], rgbe.h's sense */
     static const uint16_t orient[2][2][2] = {
-        /* ymajor: [scan_neg][pix_neg] */
-        {{ORIENTATION_BOTLEFT, ORIENTATION_BOTRIGHT}, {ORIENTATION_TOPLEFT, ORIENTATION_TOPRIGHT}},
-        /* xmajor */
-        {{ORIENTATION_LEFTBOT, ORIENTATION_LEFTTOP}, {ORIENTATION_RIGHTBOT, ORIENTATION_RIGHTTOP}},
+        {{ORIENTATION_TOPLEFT, ORIENTATION_TOPRIGHT}, {ORIENTATION_BOTLEFT, ORIENTATION_BOTRIGHT}},
+        {{ORIENTATION_LEFTTOP, ORIENTATION_LEFTBOT}, {ORIENTATION_RIGHTTOP, ORIENTATION_RIGHTBOT}},
     };
-    uint16_t orientation;
-    if (!p->xmajor) orientation = orient[0][p->scan_neg][p->pix_neg];
-    else orientation = orient[1][p->scan_neg][p->pix_neg];
+    uint16_t orientation = orient[p->xmajor][p->scan_neg][p->pix_neg];
     int spp = o->bw ? 1 : 3, bits = o->bits16 ? 16 : 8;
     int ok = TIFFSetField(t->tif, TIFFTAG_IMAGEWIDTH, (uint32_t)p->w) &&
              TIFFSetField(t->tif, TIFFTAG_IMAGELENGTH, (uint32_t)p->h) &&

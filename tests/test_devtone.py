@@ -1,0 +1,528 @@
+"""devtone: the device-gamut tone mapper, checked against Radiance's normtiff.
+
+-compat must give normtiff's 8-bit pixels for the same flags and input (both TIFFs read
+with OpenImageIO); the default (floating-point) mode must stay close to it; both modes
+must be monotonic, global (one curve for both eyes), and robust on hard inputs.
+Pictures are tiny, synthetic and asymmetric (flips and channel swaps show), written as
+raw RGBE so the exact mantissas are known.
+"""
+from __future__ import annotations
+
+import os
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import run, tool
+
+QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
+HSETTINGS = settings(max_examples=12, deadline=None,
+                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+# ---------------------------------------------------------------- pictures
+
+def to_rgbe(rgb: np.ndarray) -> np.ndarray:
+    """Radiance's encoding (RADIANCE_SPEC.md §A) of an H×W×3 float picture."""
+    rgb = np.asarray(rgb, dtype=np.float64)
+    m = rgb.max(axis=-1)
+    ok = m > 1e-32
+    f, e = np.frexp(np.where(ok, m, 1.0))
+    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
+    out = np.zeros(rgb.shape[:-1] + (4,), np.uint8)
+    for c in range(3):
+        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
+    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
+    return out
+
+
+def write_rgbe(path: Path, px: np.ndarray, header=(), res: str | None = None) -> Path:
+    """A flat (uncompressed) Radiance picture with exactly these RGBE bytes."""
+    h, w, _ = px.shape
+    text = "#?RADIANCE\n" + "".join(f"{line}\n" for line in header)
+    text += "FORMAT=32-bit_rle_rgbe\n\n" + (res or f"-Y {h} +X {w}") + "\n"
+    path.write_bytes(text.encode() + np.ascontiguousarray(px, np.uint8).tobytes())
+    return path
+
+
+def lognormal(seed: int, h=24, w=31, mu=0.0, sigma=2.0, col=0.3) -> np.ndarray:
+    """Random picture: log-normal luminance (radiance units), random chroma."""
+    rng = np.random.default_rng(seed)
+    lum = np.exp(rng.normal(mu, sigma, (h, w)))
+    chroma = np.exp(rng.normal(0, col, (h, w, 3)))
+    return to_rgbe(lum[..., None] * chroma)
+
+
+PICTURES = {
+    # the paper's kind of picture: ~5 decades, histogram adjustment
+    "ordinary": lambda: lognormal(1, sigma=1.5),
+    # low dynamic range: normtiff's linear path
+    "ldr": lambda: lognormal(2, sigma=0.3),
+    # very high dynamic range: histogram with heavy clipping
+    "hdr": lambda: lognormal(3, sigma=3.0),
+    # dark: 0.003 radiance ≈ 0.5 cd/m², mesopic colour shift
+    "dark": lambda: lognormal(4, mu=-5.8, sigma=1.5, col=0.4),
+}
+
+
+def read_tif(path: Path, fmt="uint8") -> np.ndarray:
+    inp = oiio.ImageInput.open(str(path))
+    assert inp is not None, oiio.geterror()
+    img = inp.read_image(fmt)
+    inp.close()
+    return np.asarray(img)
+
+
+def tif_spec(path: Path):
+    inp = oiio.ImageInput.open(str(path))
+    spec = inp.spec()
+    inp.close()
+    return spec
+
+
+def tiff_tags(path: Path) -> dict[int, tuple]:
+    """The first IFD's tags as {tag: values} (a minimal little/big-endian TIFF reader)."""
+    data = path.read_bytes()
+    end = "<" if data[:2] == b"II" else ">"
+    (ifd,) = struct.unpack(end + "I", data[4:8])
+    (n,) = struct.unpack(end + "H", data[ifd:ifd + 2])
+    sizes = {1: 1, 2: 1, 3: 2, 4: 4, 5: 8, 11: 4, 12: 8}
+    tags = {}
+    for k in range(n):
+        tag, typ, cnt, val = struct.unpack(end + "HHII", data[ifd + 2 + 12 * k: ifd + 14 + 12 * k])
+        size = sizes.get(typ, 1) * cnt
+        raw = data[ifd + 10 + 12 * k: ifd + 14 + 12 * k] if size <= 4 else data[val:val + size]
+        if typ == 2:
+            tags[tag] = (raw.rstrip(b"\0").decode(errors="replace"),)
+        elif typ == 3:
+            tags[tag] = struct.unpack(end + "H" * cnt, raw[:2 * cnt])
+        elif typ == 4:
+            tags[tag] = struct.unpack(end + "I" * cnt, raw[:4 * cnt])
+        elif typ == 5:
+            v = struct.unpack(end + "I" * (2 * cnt), raw)
+            tags[tag] = tuple(v[2 * i] / v[2 * i + 1] for i in range(cnt))
+        else:
+            tags[tag] = (raw,)
+    return tags
+
+
+# ---------------------------------------------------------------- runners
+
+def normtiff(tmp: Path, px, flags, env, header=(), name="n") -> np.ndarray:
+    src = write_rgbe(tmp / f"{name}.hdr", px, header)
+    out = tmp / f"{name}.tif"
+    run(["normtiff", *flags, str(src), str(out)], env=env)
+    return read_tif(out)
+
+
+def devtone(tmp: Path, px, flags, env, header=(), name="d", fmt="uint8") -> np.ndarray:
+    src = write_rgbe(tmp / f"{name}.hdr", px, header)
+    out = tmp / f"{name}.tif"
+    run([tool("devtone"), *flags, str(src), str(out)], env=env)
+    return read_tif(out, fmt)
+
+
+def devtone_fail(tmp: Path, args, env, input=None):
+    p = run([tool("devtone"), *args], env=env, check=False, input=input)
+    return p.returncode, p.stderr.decode(errors="replace")
+
+
+# ---------------------------------------------------------------- -compat == normtiff
+
+FLAGS = {
+    "none": [],
+    "h": ["-h"],
+    "h-s": ["-h", "-s"],
+    "h-s-p": ["-h", "-s", "-p", *QUEST2],
+    "p": ["-p", *QUEST2],
+    "b": ["-b"],
+    "l": ["-l"],
+    "c": ["-c"],
+    "h-l": ["-h", "-l"],
+    "l-h": ["-l", "-h"],          # -h assigns: the earlier -l is undone, as in normtiff
+    "h-s-s": ["-h", "-s", "-s"],  # toggles
+    "u-d-g": ["-u", "60", "-d", "30", "-g", "1.8"],
+    "d-g": ["-h", "-d", "500", "-g", "2.6"],
+    "z": ["-z"],
+}
+
+def mesopic_on(flags) -> bool:
+    """normtiff's flag logic: -h assigns (mesopic on), -c toggles."""
+    last_h = max((i for i, f in enumerate(flags) if f == "-h"), default=-1)
+    toggles = sum(1 for f in flags[last_h + 1:] if f == "-c")
+    return (last_h >= 0) != (toggles % 2 == 1)
+
+
+# Known residual (measured, see the report): the mesopic blend of dark pixels is
+# reproduced to one level on ~0.5 % of samples; everything else is exact.
+MESOPIC_TOLERANCE = 0.01
+
+
+@pytest.mark.parametrize("pic", sorted(PICTURES))
+@pytest.mark.parametrize("flags", sorted(FLAGS))
+def test_compat_equals_normtiff(tmp_path, rad_env, pic, flags):
+    px = PICTURES[pic]()
+    fl = FLAGS[flags]
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+    theirs = normtiff(tmp_path, px, fl, rad_env)
+    assert ours.shape == theirs.shape
+    diff = np.abs(ours.astype(int) - theirs.astype(int))
+    if pic == "dark" and mesopic_on(fl):
+        assert diff.max() <= 1
+        assert (diff > 0).mean() <= MESOPIC_TOLERANCE
+    elif "-p" in fl:
+        # the colour matrix: a handful of samples one level off (see the report)
+        assert diff.max() <= 1
+        assert (diff > 0).sum() <= 4
+    else:
+        assert diff.max() == 0, f"{(diff > 0).sum()} of {diff.size} samples differ"
+
+
+def test_compat_exposure_header(tmp_path, rad_env):
+    """EXPOSURE= lines (several multiply) move the picture in absolute luminance."""
+    px = lognormal(5, sigma=1.5)
+    for header in (["EXPOSURE=0.37"], ["EXPOSURE=2.5", "EXPOSURE=4e-3"]):
+        for fl in (["-h", "-s"], ["-h"], ["-l"]):
+            ours = devtone(tmp_path, px, ["-compat", *fl], rad_env, header)
+            theirs = normtiff(tmp_path, px, fl, rad_env, header)
+            np.testing.assert_array_equal(ours, theirs)
+    # and the header matters: the same bytes without it map differently under -h
+    plain = devtone(tmp_path, px, ["-compat", "-h"], rad_env)
+    exposed = devtone(tmp_path, px, ["-compat", "-h"], rad_env, ["EXPOSURE=4e-3"])
+    assert not np.array_equal(plain, exposed)
+
+
+def test_compat_input_primaries(tmp_path, rad_env):
+    """A PRIMARIES= header is honoured (colour matrix from the input's primaries)."""
+    px = lognormal(6, sigma=1.5)
+    header = ["PRIMARIES=0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290"]
+    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env, header)
+    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_env, header)
+    diff = np.abs(ours.astype(int) - theirs.astype(int))
+    assert diff.max() <= 1 and (diff > 0).sum() <= 4
+
+
+@given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))
+@HSETTINGS
+def test_compat_equals_normtiff_random(tmp_path, rad_env, seed, sigma, mu):
+    """Pictures the implementation was not tuned on (no mesopic, no matrix: exact)."""
+    px = lognormal(seed, h=9, w=13, mu=mu, sigma=sigma)
+    for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+        theirs = normtiff(tmp_path, px, fl, rad_env)
+        np.testing.assert_array_equal(ours, theirs)
+
+
+# ---------------------------------------------------------------- default mode
+
+@pytest.mark.parametrize("pic", sorted(PICTURES))
+@pytest.mark.parametrize("flags", ["none", "h", "h-s", "h-s-p", "l", "b"])
+def test_default_close_to_compat(tmp_path, rad_env, pic, flags):
+    """Floating point vs normtiff's fixed point: on average within one 8-bit level.
+
+    The bound on single samples comes from the fixed-point side: normtiff quantises each
+    pixel's luminance to 8 bits (li >> 12) before taking its brightness, encodes each
+    channel's share of the luminance in 8 bits through a gamma table (the blue share of a
+    grey pixel, 6.5 %, gets only ~16 of those 256 codes: steps of up to 6 %), and
+    truncates three times (12-bit map, 8-bit table, integer division) where the float
+    mode rounds once. Measured on these pictures: mean 0.15–0.73, max 4 (green ≤ 3).
+    The histogram-clipping loop can also stop one pass earlier or later when a few pixels
+    change bins (a discontinuity of the operator itself); on the pictures we tried that
+    shifted whole pictures by up to 1.5 levels on average.
+    """
+    px = PICTURES[pic]()
+    fl = FLAGS[flags]
+    fixed = devtone(tmp_path, px, ["-compat", *fl], rad_env, name="c").astype(int)
+    flt = devtone(tmp_path, px, fl, rad_env, name="f").astype(int)
+    diff = np.abs(flt - fixed)
+    assert diff.mean() <= 1.0
+    assert diff.max() <= 4
+
+
+def ramp_picture(seed: int, mantissas, e0: int, n=30) -> np.ndarray:
+    """A random background plus one row: the same RGB mantissas at exponents e0, e0+1, …
+
+    Each step doubles the luminance at exactly the same chroma, so every channel must
+    be non-decreasing along that row, in either arithmetic."""
+    rng = np.random.default_rng(seed)
+    bg = np.exp(rng.normal(-2, 2.5, (6, n)))[..., None] * np.exp(rng.normal(0, .3, (6, n, 3)))
+    ramp = np.zeros((1, n, 4), np.uint8)
+    ramp[0, :, :3] = mantissas
+    ramp[0, :, 3] = e0 + np.arange(n)
+    return np.concatenate([to_rgbe(bg), ramp], axis=0)
+
+
+@given(seed=st.integers(0, 10_000),
+       mantissas=st.tuples(st.integers(0, 255), st.integers(0, 255), st.integers(128, 255)),
+       e0=st.integers(100, 125),
+       flags=st.sampled_from([[], ["-h", "-s", "-c"], ["-h", "-c"], ["-l"],
+                              ["-p", *QUEST2], ["-g", "1.2", "-d", "20"]]),
+       compat=st.booleans())
+@HSETTINGS
+def test_monotonic_in_luminance(tmp_path, rad_env, seed, mantissas, e0, flags, compat):
+    """At a fixed chroma every channel is non-decreasing in luminance (no mesopic shift)."""
+    px = ramp_picture(seed, mantissas, e0)
+    out = devtone(tmp_path, px, (["-compat"] if compat else []) + flags, rad_env)
+    ramp = out[-1].astype(int)
+    assert (np.diff(ramp, axis=0) >= 0).all(), ramp.tolist()
+    assert ramp[-1].max() > ramp[0].max()  # the ramp is not flat
+
+
+@pytest.mark.parametrize("compat", [False, True])
+def test_both_eyes_one_curve(tmp_path, rad_env, compat):
+    """Over-under stereo: equal pixels in the two eyes get equal outputs."""
+    rng = np.random.default_rng(11)
+    top = lognormal(12, h=10, w=20, sigma=1.5)
+    bottom = lognormal(13, h=10, w=20, sigma=1.5, mu=1.0)  # the right eye is brighter
+    shared = rng.choice(200, 40, replace=False)
+    bottom.reshape(-1, 4)[shared] = top.reshape(-1, 4)[shared]
+    px = np.concatenate([top, bottom])
+    flags = (["-compat"] if compat else []) + ["-h", "-s", "-p", *QUEST2]
+    out = devtone(tmp_path, px, flags, rad_env)
+    o_top, o_bot = out[:10].reshape(-1, 3), out[10:].reshape(-1, 3)
+    np.testing.assert_array_equal(o_top[shared], o_bot[shared])
+    # mapping each eye on its own would have given a different curve for the same pixels
+    alone = devtone(tmp_path, top, flags, rad_env, name="top").reshape(-1, 3)
+    assert not np.array_equal(alone[shared], o_top[shared])
+
+
+def test_w_weights_the_poles(tmp_path, rad_env):
+    """-w: a bright region at a pole counts for its small solid angle; at the equator not."""
+    rng = np.random.default_rng(1)
+    bg = np.exp(rng.normal(0, 1, (32, 64))) * 0.2
+    dim = np.ones((32, 64), bool)
+    dim[0:3] = dim[15:18] = False
+
+    def change(rows):
+        a = bg.copy()
+        a[rows] *= 300
+        px = to_rgbe(np.repeat(a[..., None], 3, -1))
+        plain = devtone(tmp_path, px, [], rad_env, name="p").astype(int)
+        weighted = devtone(tmp_path, px, ["-w"], rad_env, name="w").astype(int)
+        return np.abs(plain - weighted)[dim].mean()
+
+    at_pole, at_equator = change(slice(0, 3)), change(slice(15, 18))
+    assert at_pole > 5
+    assert at_pole > 3 * at_equator
+
+
+def test_w_stack_panels(tmp_path, rad_env):
+    """-stack 2: latitudes restart in the bottom panel (its poles sit at the seam)."""
+    rng = np.random.default_rng(2)
+    bg = np.tile(np.exp(rng.normal(0, 1.5, 64)) * 0.2, (32, 1))  # every row the same
+
+    def mapped_row8(band, stack):
+        a = bg.copy()
+        a[band] *= 300
+        px = to_rgbe(np.repeat(a[..., None], 3, -1))
+        return devtone(tmp_path, px, ["-w", "-stack", stack], rad_env)[8]
+
+    top_pole, bottom_pole = slice(0, 3), slice(16, 19)
+    # two panels: both bands sit at a pole, so the weighted histograms are the same
+    np.testing.assert_array_equal(mapped_row8(top_pole, "2"), mapped_row8(bottom_pole, "2"))
+    # one panel: rows 16–18 are its equator and weigh far more than rows 0–2
+    assert not np.array_equal(mapped_row8(top_pole, "1"), mapped_row8(bottom_pole, "1"))
+    src = write_rgbe(tmp_path / "s.hdr", to_rgbe(np.repeat(bg[..., None], 3, -1)))
+    rc, err = devtone_fail(tmp_path, ["-w", "-stack", "3", str(src), str(tmp_path / "x.tif")],
+                           rad_env)
+    assert rc != 0 and "-stack 3" in err
+
+
+def test_16bit_round_trip(tmp_path, rad_env):
+    px = PICTURES["ordinary"]()
+    eight = devtone(tmp_path, px, ["-h", "-s"], rad_env, name="e8").astype(int)
+    sixteen = devtone(tmp_path, px, ["-h", "-s", "-16"], rad_env, name="e16",
+                      fmt="uint16").astype(int)
+    assert tif_spec(tmp_path / "e16.tif").get_int_attribute("oiio:BitsPerSample") == 16
+    assert np.abs(np.round(sixteen / 257.0) - eight).max() <= 1
+    assert len(np.unique(sixteen)) > len(np.unique(eight))  # real 16-bit precision
+    grey = devtone(tmp_path, px, ["-b", "-16"], rad_env, name="g16", fmt="uint16")
+    assert grey.shape == (24, 31, 1)
+
+
+def test_threads_do_not_change_the_output(tmp_path, rad_env):
+    px = lognormal(31, h=37, w=23, sigma=2)
+    for fl in (["-compat", "-h"], ["-h", "-s", "-p", *QUEST2], ["-w", "-h"]):
+        one = devtone(tmp_path, px, ["-threads", "1", *fl], rad_env, name="t1")
+        three = devtone(tmp_path, px, ["-threads", "3", *fl], rad_env, name="t3")
+        np.testing.assert_array_equal(one, three)
+
+
+# ---------------------------------------------------------------- hard inputs
+
+def test_one_very_bright_pixel(tmp_path, rad_env):
+    """A single 1e9 cd/m² pixel in a dim room."""
+    a = np.exp(np.random.default_rng(3).normal(0, .7, (9, 12)))[..., None] * [0.4, .3, .25]
+    a[4, 7] = 1e9 / 179
+    px = to_rgbe(a)
+    for fl in ([], ["-h"], ["-h", "-s", "-p", *QUEST2]):
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+        theirs = normtiff(tmp_path, px, fl, rad_env)
+        np.testing.assert_array_equal(ours, theirs)
+        flt = devtone(tmp_path, px, fl, rad_env, name="f")
+        assert (flt[4, 7] == 255).all()
+        room = np.delete(flt.reshape(-1, 3), 4 * 12 + 7, axis=0)
+        assert room.max() > 20 and len(np.unique(room)) > 10  # the room is still visible
+
+
+def test_all_black_is_an_error(tmp_path, rad_env):
+    src = write_rgbe(tmp_path / "black.hdr", np.zeros((4, 6, 4), np.uint8))
+    out = tmp_path / "black.tif"
+    for mode in ([], ["-compat"]):
+        rc, err = devtone_fail(tmp_path, [*mode, str(src), str(out)], rad_env)
+        assert rc != 0
+        assert "black" in err and "black.hdr" in err
+        assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["black.hdr"]  # no temporary left
+
+
+@pytest.mark.parametrize("h,w", [(1, 1), (1, 7), (7, 1), (3, 5), (2, 17)])
+def test_tiny_sizes(tmp_path, rad_env, h, w):
+    px = lognormal(h * 100 + w, h=h, w=w, sigma=1.0)
+    for fl in ([], ["-h"], ["-h", "-s", "-p", *QUEST2]):
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+        theirs = normtiff(tmp_path, px, fl, rad_env)
+        assert np.abs(ours.astype(int) - theirs.astype(int)).max() <= (1 if "-p" in fl else 0)
+        flt = devtone(tmp_path, px, fl, rad_env, name="f")
+        assert flt.shape == (h, w, 3)
+
+
+@given(raw=st.binary(min_size=4 * 15, max_size=4 * 15))
+@HSETTINGS
+def test_arbitrary_rgbe_bytes(tmp_path, rad_env, raw):
+    """Any bytes as pixels: a picture or a clear 'black' error, never a crash."""
+    px = np.frombuffer(raw, np.uint8).reshape(3, 5, 4)
+    src = write_rgbe(tmp_path / "any.hdr", px)
+    for mode in ([], ["-compat"], ["-16", "-h"]):
+        out = tmp_path / "any.tif"
+        rc, err = devtone_fail(tmp_path, [*mode, str(src), str(out)], rad_env)
+        if rc == 0:
+            img = read_tif(out, "uint16" if "-16" in mode else "uint8")
+            assert img.shape == (3, 5, 3)
+            out.unlink()
+        else:
+            assert "black" in err, err
+
+
+def test_stdin_pipe(tmp_path, rad_env):
+    px = PICTURES["ordinary"]()
+    src = write_rgbe(tmp_path / "p.hdr", px)
+    out = tmp_path / "pipe.tif"
+    run([tool("devtone"), "-compat", "-h", "-", str(out)], env=rad_env, input=src.read_bytes())
+    np.testing.assert_array_equal(read_tif(out), normtiff(tmp_path, px, ["-h"], rad_env))
+
+
+# ---------------------------------------------------------------- errors and options
+
+def test_malformed_input(tmp_path, rad_env):
+    px = PICTURES["ordinary"]()
+    good = write_rgbe(tmp_path / "good.hdr", px).read_bytes()
+    cases = {
+        "truncated.hdr": good[:-50],
+        "notradiance.hdr": b"P6\n3 2\n255\n" + bytes(18),
+        "noformat.hdr": b"#?RADIANCE\n\n-Y 2 +X 2\n" + bytes(16),
+        "badres.hdr": b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y two +X 2\n" + bytes(16),
+    }
+    for name, data in cases.items():
+        src = tmp_path / name
+        src.write_bytes(data)
+        out = tmp_path / (name + ".tif")
+        rc, err = devtone_fail(tmp_path, [str(src), str(out)], rad_env)
+        assert rc != 0, name
+        assert err.startswith("devtone: ") and name in err, err
+        assert not out.exists()
+    rc, err = devtone_fail(tmp_path, [str(tmp_path / "missing.hdr"), str(tmp_path / "m.tif")],
+                           rad_env)
+    assert rc != 0 and "missing.hdr" in err
+
+
+@pytest.mark.parametrize("prims,what", [
+    ([".3", ".3", ".4", ".4", ".5", ".5", ".3127", ".3290"], "triangle"),
+    ([".708", ".292", ".170", ".797", ".131", ".046", ".75", ".2"], "white point"),
+    ([".708", ".292", ".170", ".797", ".131", ".046", ".3127", "x"], "-p"),
+    ([".708", ".292", ".170", ".797", ".131", ".046", ".3127"], "-p"),
+])
+def test_bad_primaries(tmp_path, rad_env, prims, what):
+    src = write_rgbe(tmp_path / "p.hdr", PICTURES["ordinary"]())
+    out = tmp_path / "p.tif"
+    rc, err = devtone_fail(tmp_path, ["-p", *prims, str(src), str(out)], rad_env)
+    assert rc != 0
+    assert what in err, err
+    assert not out.exists()
+
+
+def test_bad_input_primaries_header(tmp_path, rad_env):
+    src = write_rgbe(tmp_path / "p.hdr", PICTURES["ordinary"](),
+                     ["PRIMARIES=0.3 0.3 0.4 0.4 0.5 0.5 0.33 0.33"])
+    rc, err = devtone_fail(tmp_path, [str(src), str(tmp_path / "p.tif")], rad_env)
+    assert rc != 0 and "PRIMARIES" in err
+
+
+@pytest.mark.parametrize("opt,value,default", [("-g", "0.5", "2.2"), ("-d", "1.5", "100"),
+                                               ("-u", "0.5", "100"), ("-g", "-3", "2.2")])
+def test_out_of_range_values_fall_back_like_normtiff(tmp_path, rad_env, opt, value, default):
+    px = PICTURES["ordinary"]()
+    src = write_rgbe(tmp_path / "r.hdr", px)
+    p = run([tool("devtone"), "-compat", opt, value, str(src), str(tmp_path / "r.tif")],
+            env=rad_env)
+    assert "as normtiff does" in p.stderr.decode()
+    fallback = read_tif(tmp_path / "r.tif")
+    np.testing.assert_array_equal(fallback, devtone(tmp_path, px, ["-compat", opt, default],
+                                                    rad_env))
+    np.testing.assert_array_equal(fallback, normtiff(tmp_path, px, [opt, value], rad_env))
+    help_text = run([tool("devtone"), "-help"], env=rad_env).stdout.decode()
+    assert "as normtiff does" in help_text
+
+
+@pytest.mark.parametrize("args,what", [
+    (["-g", "x"], "-g"), (["-d"], "-d"), (["-stack", "0"], "-stack"),
+    (["-threads", "99"], "-threads"), (["-bogus"], "-bogus"), (["-compat", "-16"], "-compat"),
+])
+def test_bad_options(tmp_path, rad_env, args, what):
+    src = write_rgbe(tmp_path / "o.hdr", PICTURES["ordinary"]())
+    rc, err = devtone_fail(tmp_path, [*args, str(src), str(tmp_path / "o.tif")], rad_env)
+    assert rc != 0 and what in err, err
+    assert not (tmp_path / "o.tif").exists()
+    rc, err = devtone_fail(tmp_path, [str(src)], rad_env)
+    assert rc != 0 and "usage" in err
+
+
+def test_note_when_s_follows_h(tmp_path, rad_env):
+    src = write_rgbe(tmp_path / "s.hdr", PICTURES["ordinary"]())
+    out = str(tmp_path / "s.tif")
+    err = run([tool("devtone"), "-h", "-s", str(src), out], env=rad_env).stderr.decode()
+    assert "contrast sensitivity off" in err and len(err.strip().splitlines()) == 1
+    assert run([tool("devtone"), "-s", str(src), out], env=rad_env).stderr == b""
+
+
+def test_tiff_tags(tmp_path, rad_env):
+    px = PICTURES["ordinary"]()
+    out = tmp_path / "d.tif"
+    devtone(tmp_path, px, ["-z", "-p", *QUEST2], rad_env)
+    tags = tiff_tags(out)
+    assert tags[259] == (5,)  # LZW
+    np.testing.assert_allclose(tags[319], [float(v) for v in QUEST2[:6]], atol=1e-6)
+    np.testing.assert_allclose(tags[318], [float(v) for v in QUEST2[6:]], atol=1e-6)
+    assert "-z -p .708" in tags[270][0] and "devtone" in tags[270][0]  # command line
+    devtone(tmp_path, px, ["-b"], rad_env)
+    tags = tiff_tags(out)
+    assert tags[262] == (1,) and tags[277] == (1,)  # MINISBLACK, one sample
+    assert 319 not in tags and tags[259] == (1,)
+
+
+@pytest.mark.parametrize("res", ["+Y 5 +X 7", "-Y 5 -X 7", "+X 5 -Y 7", "-X 5 +Y 7"])
+def test_orientation_like_normtiff(tmp_path, rad_env, res):
+    px = lognormal(41, h=5, w=7, sigma=1)
+    src = write_rgbe(tmp_path / "o.hdr", px, res=res)
+    run(["normtiff", str(src), str(tmp_path / "n.tif")], env=rad_env)
+    run([tool("devtone"), "-compat", str(src), str(tmp_path / "d.tif")], env=rad_env)
+    ours, theirs = tif_spec(tmp_path / "d.tif"), tif_spec(tmp_path / "n.tif")
+    assert ours.get_int_attribute("Orientation") == theirs.get_int_attribute("Orientation")
+    assert ours.get_int_attribute("Orientation") != 1
+    np.testing.assert_array_equal(read_tif(tmp_path / "d.tif"), read_tif(tmp_path / "n.tif"))
