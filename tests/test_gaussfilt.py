@@ -268,14 +268,15 @@ def test_default_matches_reference(tmp_path, rad_env, opts, n):
 def test_mean_luminance_preserved(tmp_path, rad_env):
     """Box with an integer factor that divides the size: every input pixel weighs exactly
     1/N² of one output, so the mean is kept up to RGBE's rounding (each stored value is
-    within 1/256 of its pixel's largest channel; 0.5 % on the mean allows that). The
-    Gaussian renormalised at the top and bottom edges keeps it within 1 % (-wrap)."""
+    within 1/256 of its pixel's largest channel, unbiased, so it mostly averages out:
+    0.1 % on the mean). The Gaussian, renormalised at the top and bottom edges, weighs the
+    edge rows a little differently: 0.2 % for this 48×36 picture (measured 0.03 %)."""
     from hdrio import luminance
     rgb = picture(36, 48, seed=11)
     src_l = None
-    for opts, tol in ((["-x", "/3", "-y", "/3"], 0.005),
-                      (["-x", "/3", "-y", "/3", "-r", ".6", "-wrap"], 0.01),
-                      (["-x", "/2", "-y", "/2", "-r", ".55", "-wrap", "-stack", "2"], 0.01)):
+    for opts, tol in ((["-x", "/3", "-y", "/3"], 0.001),
+                      (["-x", "/3", "-y", "/3", "-r", ".6", "-wrap"], 0.002),
+                      (["-x", "/2", "-y", "/2", "-r", ".55", "-wrap", "-stack", "2"], 0.002)):
         out, got = filt(tmp_path, rad_env, opts, rgb, ["EXPOSURE=0.5"])
         if src_l is None:
             src_l = luminance(read_hdr(tmp_path / "in.hdr", rad_env), 0.5).mean()
@@ -393,6 +394,7 @@ def test_header_records_command_line(tmp_path, rad_env):
     (["-compat", "-wrap"], "-wrap"),
     (["-compat", "-stack", "2"], "-stack"),
     (["-compat", "-x", "/0.5", "-r", ".6"], "enlarging"),
+    (["-compat", "-x", "/2", "-r", ".1"], "narrow"),
     (["-q"], "'-q'"),
     (["-t", "0"], "-t: 0 is out of range"),
 ])

@@ -55,6 +55,10 @@
 #define PROG "gaussfilt"
 #define WINDOW_RADII 4.0                /* 1-D window: |ρ| ≤ 4R, omitted ≤ erfc(4) */
 #define MAX_TAP_ENTRIES (64L << 20)      /* per-axis weight table (doubles) */
+/* -compat refuses R/x_c or R/y_r below this (R in input pixels): there pfilt's outputs
+ * were seen to equal single far input pixels whose weight by its formula is ~1e-39, as
+ * if it read weights from outside its kernel table; every case at or above it matched. */
+#define COMPAT_MIN_RAD 0.25
 #define MAX_RING_BYTES  (1LL << 31)      /* rows held for the vertical window */
 
 /* ------------------------------------------------------------------ options */
@@ -88,7 +92,8 @@ static const char usage[] =
     "              thread (a reader thread measured no gain on a 2-core host)\n"
     "  -compat     pfilt's arithmetic and header exactly: two-pass exposure unless -1,\n"
     "              0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack;\n"
-    "              the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header)\n"
+    "              the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header;\n"
+    "              -r must reach >= 0.25 input pixels; Gaussian only when reducing)\n"
     "default mode: exact separable kernel, window |rho| <= 4R on each axis (omitted weight\n"
     "  <= erfc(4) = 1.5e-8 per axis), double sums, edges renormalised, photometric\n"
     "  (no auto-exposure, EXPOSURE kept), rows streamed.\n";
@@ -644,8 +649,9 @@ static double compat_pass1(source *s)
     return sum / (double)n;
 }
 
-/* pfilt's quantised Gaussian: w(k) for k = (int)(20u + .5), as float. */
-static inline float gauss_q(int k, double d0)
+/* pfilt's quantised Gaussian: w(k) for k = (int)(20u + .5), as float (k is passed as a
+ * double holding that integer, so that a far tap of a tiny radius cannot overflow). */
+static inline float gauss_q(double k, double d0)
 {
     return (float)(k * 0.05 <= d0 ? exp(-d0) : exp(-k * 0.05));
 }
@@ -702,6 +708,13 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
     }
     double x_c = (double)ncols / W, y_r = (double)nrows / H;
     int wrap = view_is_360(h);  /* pfilt wraps the seam of a full cylindrical panorama */
+    if (o->rad > 0 && (o->rad / x_c < COMPAT_MIN_RAD || o->rad / y_r < COMPAT_MIN_RAD)) {
+        snprintf(err, sizeof err, "-compat -r %g: a kernel this narrow (%.3g x %.3g input "
+                 "pixels, below %g) is not reproduced: pfilt's output there does not follow "
+                 "its own kernel formula; use a larger radius or drop -compat", o->rad,
+                 o->rad / x_c, o->rad / y_r, COMPAT_MIN_RAD);
+        die(err);
+    }
     if (o->rad > 0 && (x_c > 1.0 || y_r > 1.0)) {
         snprintf(err, sizeof err, "-compat -r %g: enlarging %d x %d to %ld x %ld is not "
                  "reproduced (pfilt's Gaussian changes meaning when enlarging); reduce, use "
@@ -729,7 +742,7 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
         snprintf(err, sizeof err, "the window of %ld rows of %d pixels is too large", S, W);
         die(err);
     }
-    double d0 = x_c * y_r * 0.25 / (R * R);
+    double d0 = gauss ? x_c * y_r * 0.25 / (R * R) : 0;
     float Ef = (float)E;
     /* pfilt's weights as a table of k = (int)(20u + .5) over the window's reach */
     int ntab = 1;
@@ -787,8 +800,8 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
                             if (xs < 0 || xs >= W) continue;
                         }
                         double dx = (x_c * (x + .5) - (c + .5)) / R;
-                        int q = (int)(20.0 * (dx * dx + dy * dy) + .5);
-                        double wt = q < ntab ? tab[q] : gauss_q(q, d0);
+                        double q = floor(20.0 * (dx * dx + dy * dy) + .5);
+                        double wt = q < ntab ? tab[(int)q] : gauss_q(q, d0);
                         wsum += wt;
                         for (int ch = 0; ch < 3; ch++) cs[ch] += (float)(row[3 * xs + ch] * wt);
                     }
