@@ -37,14 +37,30 @@ except wc.SceneError as exc:
 os.environ["RAYPATH"] = os.pathsep.join([os.environ["RAYPATH"], SC["dir"]])
 RES = f"results/{SCENE}"
 TOOLS = str(BASE / "build" / "bin")
+DEVICE = config["device"]
+try:
+    DEV = wc.load_device(DEVICE, BASE)
+except wc.DeviceError as exc:
+    raise WorkflowError(str(exc))
+W, H = wc.output_size(config["output"], DEV)   # the panorama: over-under, left eye on top
+if H % 2:
+    raise WorkflowError(f"output: height {H} must be even (two eyes stacked)")
 
 include: "rules/scene.smk"
 include: "rules/render.smk"
+include: "rules/filter.smk"
+include: "rules/tonemap.smk"
 include: "rules/validate.smk"
+include: "rules/report.smk"
 
 
 rule all:
     input:
-        f"{RES}/A.hdr",
-        f"{RES}/validation_A.csv",
+        expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
+        expand(f"{RES}/validation_{{stage}}.csv", stage=STAGES),
+        f"{RES}/validation.csv",
+        f"{RES}/E_{DEVICE}.tif",
+        f"{RES}/E_{DEVICE}.png",
+        f"{RES}/E.exr",
+        f"{RES}/provenance.json",
     default_target: True

@@ -3,13 +3,40 @@
 # Validated against config/schema.json at start: a wrong key or value fails, naming it.
 
 scene: office                 # scenes/<scene>/scene.yaml
+device: quest2                # config/devices/<device>.yaml: panorama size, gamut, Lmax, gamma
 radiance: pyradiance          # pyradiance (the pinned wheel) | system (rtrace on your PATH)
-raygen: cal                   # cal: cnt | rcalc -f view360stereo.cal (Radiance's reference path)
 
-# Output panorama: over-under stereo, left eye on top, each eye width x height/2.
+# The toolchain. The second choice of each is the paper's exact Radiance path.
+raygen: eqrays                # eqrays (exact eye split, pole-safe jitter) | cal (cnt | rcalc)
+filter: gaussfilt             # gaussfilt (photometric, seam- and eye-aware) | pfilt
+tonemap: devtone              # devtone (solid-angle weighted histogram) | normtiff
+
+# Output panorama: over-under stereo, left eye on top, each eye W x H/2. The size derives
+# from the device (horizontal pixels per degree x 360, capped by its platform maximum,
+# square), times `scale`; `width` and `height` set it outright instead.
 output:
-  width: 128
-  height: 128
+  scale: 0.0222222222         # 5760 x 5760 for the Quest 2 -> 128 x 128
+
+# Stages (DESIGN.md): A pixel centres; B jittered; C, D, E jittered at `factor` x the
+# output size, reduced by a Gaussian of `radius` output pixels. E reuses D's render.
+jitter: 1.2                   # box width in pixels (rpict -pj meaning): the paper's +-0.6
+seed: 1                       # eqrays' jitter seed
+stages:
+  C: {factor: 2, radius: 0.6}
+  D: {factor: 3, radius: 0.6}
+  E: {factor: 3, radius: 0.55}
+
+# Rendering in row tiles (each a job: parallel here, spread on a cluster). Each tile starts
+# from its own copy of one frozen overture ambient file, traced once at `overture.factor`
+# x the output size at pixel centres, so every stage shares one lighting solution.
+tiles: 4
+overture:
+  factor: 1
+
+# Stage T: flags passed to the tone mapper before the device's -p/-u/-g (the paper's -h -s:
+# histogram adjustment, mesopic colour, human contrast sensitivity toggled off again).
+tonemap_flags: "-h -s"
+tonemap_solid_angle: true     # devtone -w -stack 2: the equirect poles do not dominate
 
 # View geometry (view360stereo.cal's parameters); the neck origin is the scene's viewpoint.
 view:
@@ -18,8 +45,10 @@ view:
   ez: 0.0                     # neck centre to eye height, m
 
 # rtrace options for every render of the stages (fast default quality; paper.yaml has the
-# paper's). Keys are rtrace option names without the dash.
+# paper's). Keys are rtrace option names without the dash; true/false give -x+ / -x-.
 rtrace:
+  u: false                    # -u-: correlated sampling. rtrace's default -u+ seeds its
+                              # random numbers from the clock: no two runs would be equal
   dt: 0.05
   dj: 0
   ds: 0.15
@@ -45,3 +74,4 @@ calibration:
 # Stage V: the workflow fails when a stage's RMSE against the measured luminances is larger.
 validation:
   max_rmse: 25.0              # cd/m²; the paper reached 15.65
+  stage_spread: 0.15          # each point's luminance in A-E within this fraction of its mean

@@ -1,8 +1,9 @@
 # The paper's parameters: 5760 x 5760 panorama (Quest 2), its rtrace options.
 # Use: snakemake --cores N --configfile config/paper.yaml all   (hours per stage)
+device: quest2
 output:
-  width: 5760
-  height: 5760
+  scale: 1                    # the Quest 2 profile: 5760 x 5760
+tiles: 64
 rtrace:
   dt: 0.05
   dj: 0

@@ -1,30 +1,122 @@
-# Rendering: rays for the stereo equirect picture, traced by rtrace.
+# Rendering: one frozen overture ambient file, then each render in row tiles (jobs), each
+# tile from its own copy of the overture, assembled into render_<name>.hdr.
+#
+# Renders: "A" = pixel centres at the output size; "os<N>" = jittered at N x the output
+# size (os1 for B, and one per oversampling factor of C/D/E: E reuses D's render).
 
-W = config["output"]["width"]
-H = config["output"]["height"]
 VIEW = config["view"]
 VP = SC["viewpoint"]
+JITTER = float(config["jitter"])
+STAGE_RENDER = {"A": "A", "B": "os1"}
+STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
+RENDERS = {"A": (1, 0.0)}
+RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
+OVERTURE_FACTOR = float(config["overture"]["factor"])
+OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel centres
+OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
 
 
-def cal_rays(w, h, cal="view360stereo.cal"):
-    """The reference ray generator: cnt | rcalc with Radiance's view360stereo.cal."""
+def render_size(name):
+    factor = RENDERS[name][0]
+    return W * factor, H * factor
+
+
+def ray_command(w, h, y0, y1, jitter):
+    """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
+    rtrace's -f option (f: binary float, a: text)."""
+    if config["raygen"] == "eqrays":
+        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
+               f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
+        if jitter:
+            cmd += f" -j {jitter} -seed {config['seed']}"
+        return cmd + " -ff", "f"
+    # Radiance's reference path: cnt | rcalc with view360stereo.cal (jittered: the paper's
+    # equation (1), in cal/view360stereo_jitter.cal); rcalc's `cond` keeps the tile's rows
+    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
     e = (f"XD:{w};YD:{h};X:{VP[0]};Y:{VP[1]};Z:{VP[2]};"
          f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
-    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'"
+    if jitter:
+        e += f";J:{jitter / 2}"
+    if (y0, y1) != (0, h):
+        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
+    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"
 
 
-rule render_A:
+def tiles_of(name):
+    return wc.tile_ranges(render_size(name)[1], config["tiles"])
+
+
+rule overture:
     input:
         oct=f"{RES}/scene/calibrated.oct",
     output:
-        f"{RES}/A.hdr",
+        amb=f"{RES}/overture.amb",
     params:
-        rays=cal_rays(W, H),
+        rays=ray_command(OW, OH, 0, OH, 0.0)[0],
+        fmt=ray_command(2, 2, 0, 2, 0.0)[1],
         opts=" ".join(RTRACE),
     log:
-        f"{RES}/logs/render_A.log",
+        f"{RES}/logs/overture.log",
     benchmark:
-        f"{RES}/benchmarks/render_A.tsv"
+        f"{RES}/benchmarks/overture.tsv"
     threads: 1
     shell:
-        "{params.rays} | rtrace -fac -x {W} -y {H} {params.opts} {input.oct} > {output} 2> {log}"
+        # the values traced are thrown away: what is kept is the ambient cache they fill
+        "rm -f {output.amb}; {params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
+        "-af {output.amb} {input.oct} > /dev/null 2> {log}"
+
+
+rule render_tile:
+    input:
+        oct=f"{RES}/scene/calibrated.oct",
+        amb=f"{RES}/overture.amb",
+    output:
+        temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),
+    wildcard_constraints:
+        render="A|os[0-9]+",
+        tile="[0-9]+",
+    params:
+        w=lambda w_: render_size(w_.render)[0],
+        rows=lambda w_: tiles_of(w_.render)[int(w_.tile)][1] - tiles_of(w_.render)[int(w_.tile)][0],
+        rays=lambda w_: ray_command(*render_size(w_.render), *tiles_of(w_.render)[int(w_.tile)],
+                                    RENDERS[w_.render][1])[0],
+        fmt=lambda w_: ray_command(2, 2, 0, 2, RENDERS[w_.render][1])[1],
+        opts=" ".join(RTRACE),
+    log:
+        f"{RES}/logs/render_{{render}}_{{tile}}.log",
+    benchmark:
+        f"{RES}/benchmarks/render_{{render}}_{{tile}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+    shell:
+        # a private copy of the frozen overture: the tile may add values, nobody else sees them
+        "amb=$(mktemp --suffix=.amb); trap 'rm -f $amb' EXIT; cp {input.amb} $amb; "
+        "{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} {params.opts} "
+        "-af $amb {input.oct} > {output} 2> {log}"
+
+
+rule assemble:
+    input:
+        lambda w_: [f"{RES}/tiles/{w_.render}_{i}.hdr" for i in range(len(tiles_of(w_.render)))],
+    output:
+        f"{RES}/render_{{render}}.hdr",
+    wildcard_constraints:
+        render="A|os[0-9]+",
+    log:
+        f"{RES}/logs/assemble_{{render}}.log",
+    shell:
+        "{TOOLS}/hdrstack {input} > {output} 2> {log}"
+
+
+rule stage_unfiltered:
+    input:
+        lambda w_: f"{RES}/render_{STAGE_RENDER[w_.stage]}.hdr",
+    output:
+        f"{RES}/{{stage}}.hdr",
+    wildcard_constraints:
+        stage="A|B",
+    log:
+        f"{RES}/logs/stage_{{stage}}.log",
+    shell:
+        "cp {input} {output} 2> {log}"

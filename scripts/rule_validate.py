@@ -1,5 +1,6 @@
 """Rule script: stage V for one stage picture — point luminances, RMSE, checked."""
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -16,8 +17,7 @@ def run(sm) -> None:
     v = sm.params.view
     image = pts.image_luminance(Path(sm.input.picture), plist, sm.params.viewpoint, v["ipd"],
                                 v["ex"], v["ez"], env, eye="left")
-    traced = pts.trace_luminance(Path(sm.input.oct), sm.params.viewpoint, plist,
-                                 sm.params.rtrace, env, spot_deg=0.5, samples=sm.params.samples)
+    traced = json.loads(Path(sm.input.traced).read_text())
     summary = validation.write_table(Path(sm.output.csv), Path(sm.output.json), sm.params.stage,
                                      measured, image, traced, sm.params.max_rmse)
     msg = (f"stage {sm.params.stage}: RMSE {summary['rmse']:.2f} cd/m2 (picture), "

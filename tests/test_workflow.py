@@ -15,36 +15,7 @@ import yaml
 import hdrio
 from conftest import ROOT
 
-SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
-
-TINY = {
-    "output": {"width": 32, "height": 32},
-    "rtrace": {"ab": 1, "aa": 0.25, "ar": 32, "ad": 128, "as": 64, "lr": 6, "lw": 0.01},
-    "calibration": {"enabled": True, "samples": 2},
-    "validation": {"max_rmse": 1000.0},
-}
-
-
-def smk(workdir: Path, config: dict, *targets: str, extra: tuple[str, ...] = (),
-        env: dict | None = None) -> subprocess.CompletedProcess:
-    cfg = workdir / "test-config.yaml"
-    cfg.write_text(yaml.safe_dump(config))
-    # targets first: --configfile takes every argument after it
-    cmd = [SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--cores",
-           "2", *extra, "--configfile", str(cfg)]
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    p.out = p.stdout + p.stderr       # snakemake prints some errors on stdout
-    return p
-
-
-def merged(**over) -> dict:
-    cfg = json.loads(json.dumps(TINY))
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
-            cfg[k].update(v)
-        else:
-            cfg[k] = v
-    return cfg
+from wfutil import SNAKEMAKE, TINY, merged, run_ok, smk  # noqa: F401 (re-exported)
 
 
 @pytest.fixture(scope="module")
@@ -68,15 +39,16 @@ def test_stage_a_picture(tiny_run, rad_env):
     assert r < 8
 
 
-def test_validation_outputs(tiny_run):
-    rows = list(csv.DictReader(open(tiny_run / "results/office/validation_A.csv")))
+@pytest.mark.parametrize("stage", ["A", "B", "C", "D", "E"])
+def test_validation_outputs(tiny_run, stage):
+    rows = list(csv.DictReader(open(tiny_run / f"results/office/validation_{stage}.csv")))
     assert [r["point"] for r in rows] == ["A", "B", "C", "D", "E"]
     assert [float(r["measured"]) for r in rows] == [112, 108, 120, 161, 80]
     for r in rows:
         assert float(r["simulated"]) > 0 and float(r["traced"]) > 0
         assert float(r["error"]) == pytest.approx(float(r["simulated"]) - float(r["measured"]),
                                                   abs=0.011)
-    summary = json.loads((tiny_run / "results/office/validation_A.json").read_text())
+    summary = json.loads((tiny_run / f"results/office/validation_{stage}.json").read_text())
     assert summary["passed"] and summary["rmse"] > 0
     cal = json.loads((tiny_run / "results/office/calibration.json").read_text())
     assert cal["k"] > 0 and cal["rmse_fit"] <= cal["rmse_nominal"] + 1e-9

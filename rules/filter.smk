@@ -1,0 +1,29 @@
+# Stages C, D, E: the jittered oversampled renders reduced by a Gaussian filter.
+#   gaussfilt (default): photometric, the 360° seam wraps, the two eyes never mix
+#   pfilt (the paper's): two-pass auto-exposure, clamped seam, blends across the midline
+
+
+def filter_command(factor, radius):
+    if config["filter"] == "gaussfilt":
+        return f"{TOOLS}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
+    return f"pfilt -x /{factor} -y /{factor} -r {radius}"
+
+
+rule filter:
+    input:
+        lambda w_: f"{RES}/render_{STAGE_RENDER[w_.stage]}.hdr",
+    output:
+        f"{RES}/{{stage}}.hdr",
+    wildcard_constraints:
+        stage="C|D|E",
+    params:
+        cmd=lambda w_: filter_command(config["stages"][w_.stage]["factor"],
+                                      config["stages"][w_.stage]["radius"]),
+    log:
+        f"{RES}/logs/filter_{{stage}}.log",
+    benchmark:
+        f"{RES}/benchmarks/filter_{{stage}}.tsv"
+    resources:
+        mem_mb=500,
+    shell:
+        "{params.cmd} {input} > {output} 2> {log}"

@@ -1,0 +1,50 @@
+# Stage T: stage E tone-mapped to the device (gamut, Lmax, gamma) as a TIFF, and the
+# exports: PNG of it for Unity's Skybox/Panoramic (3D layout Over-Under, tint white) and
+# web viewers, and stage E as linear EXR (cd/m² / 179 per channel) for HDR skyboxes.
+
+
+def tonemap_command():
+    flags = f"{config['tonemap_flags']} {wc.device_flags(DEV)}".strip()
+    if config["tonemap"] == "devtone":
+        weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
+        return f"{TOOLS}/devtone {flags}{weight}"
+    return f"normtiff {flags}"
+
+
+rule tonemap:
+    input:
+        f"{RES}/E.hdr",
+    output:
+        f"{RES}/E_{DEVICE}.tif",
+    params:
+        cmd=tonemap_command(),
+    log:
+        f"{RES}/logs/tonemap.log",
+    benchmark:
+        f"{RES}/benchmarks/tonemap.tsv"
+    resources:
+        mem_mb=500,
+    shell:
+        "{params.cmd} {input} {output} 2> {log}"
+
+
+rule export_png:
+    input:
+        f"{RES}/E_{DEVICE}.tif",
+    output:
+        f"{RES}/E_{DEVICE}.png",
+    log:
+        f"{RES}/logs/export_png.log",
+    shell:
+        "oiiotool {input} -d uint8 -o {output} > {log} 2>&1"
+
+
+rule export_exr:
+    input:
+        f"{RES}/E.hdr",
+    output:
+        f"{RES}/E.exr",
+    log:
+        f"{RES}/logs/export_exr.log",
+    script:
+        "../scripts/rule_export_exr.py"

@@ -1,0 +1,18 @@
+"""Rule script: each reference point's luminance traced from the viewpoint (1° spot)."""
+import json
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import points as pts  # noqa: E402
+
+if "snakemake" in globals():
+    sm = snakemake  # noqa: F821
+    plist = pts.load_points(Path(sm.input.points))
+    traced = pts.trace_luminance(Path(sm.input.oct), sm.params.viewpoint, plist,
+                                 sm.params.rtrace, dict(os.environ), spot_deg=0.5,
+                                 samples=sm.params.samples)
+    Path(sm.output[0]).write_text(json.dumps(traced, indent=2) + "\n")
+    with open(sm.log[0], "w") as log:
+        print(json.dumps(traced), file=log)

@@ -1,0 +1,249 @@
+"""The staged workflow (A–E, T, V, exports) on a tiny office config: the DAG, caching,
+tiles, eye order, reproducibility, the device-derived size and the paper's toolchain."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+import yaml
+
+import hdrio
+import workflow_config as wc
+from conftest import ROOT, run
+from wfutil import TINY, job_counts, merged, run_ok, smk
+
+RES = "results/office"
+STAGES = "ABCDE"
+
+
+@pytest.fixture(scope="module")
+def staged(tmp_path_factory):
+    return run_ok(tmp_path_factory.mktemp("staged"), TINY, "all")
+
+
+def pixels(path: Path, env) -> np.ndarray:
+    return hdrio.read_with_pvalue(path, env)
+
+
+def test_dry_run_lists_exactly_the_jobs(tmp_path):
+    p = smk(tmp_path, TINY, "all", extra=("-n",))
+    assert p.returncode == 0, p.out[-3000:]
+    counts = job_counts(p.out)
+    tiles = TINY.get("tiles", 4)
+    # renders: A (pixel centres), os1 (B), os2 (C), os3 (D and E share it)
+    assert counts == {
+        "luminaires": 2, "octree": 2, "calibrate": 1, "overture": 1, "trace_points": 1,
+        "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
+        "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 5,
+        "validation_summary": 1, "provenance": 1, "all": 1,
+    }
+
+
+def test_every_artifact(staged, rad_env):
+    res = staged / RES
+    for s in STAGES:
+        info = hdrio.header_info(res / f"{s}.hdr", rad_env)
+        assert (info["width"], info["height"]) == (32, 32), s
+        px = pixels(res / f"{s}.hdr", rad_env)
+        assert np.isfinite(px).all() and (px >= 0).all() and px.max() > 0
+    for name, sizes in {"render_os2.hdr": (64, 64), "render_os3.hdr": (96, 96)}.items():
+        info = hdrio.header_info(res / name, rad_env)
+        assert (info["width"], info["height"]) == sizes
+    assert not list((res / "tiles").glob("*.hdr")), "tiles are temporary"
+
+
+def test_exports_open_with_the_right_size_and_channels(staged, rad_env):
+    res = staged / RES
+    for name, fmt in (("E_quest2.tif", "uint8"), ("E_quest2.png", "uint8"), ("E.exr", "float")):
+        inp = oiio.ImageInput.open(str(res / name))
+        assert inp is not None, oiio.geterror()
+        spec = inp.spec()
+        assert (spec.width, spec.height, spec.nchannels) == (32, 32, 3), name
+        assert str(spec.format) == fmt, (name, spec.format)
+        inp.close()
+    # the EXR is stage E in absolute units: its pixels equal E.hdr's with EXPOSURE undone
+    exr = oiio.ImageBuf(str(res / "E.exr")).get_pixels(oiio.FLOAT)
+    e = pixels(res / "E.hdr", rad_env) / hdrio.header_info(res / "E.hdr", rad_env)["exposure"]
+    np.testing.assert_allclose(exr, e, rtol=1e-6, atol=1e-9)
+    tif = oiio.ImageBuf(str(res / "E_quest2.tif")).get_pixels(oiio.UINT8)
+    png = oiio.ImageBuf(str(res / "E_quest2.png")).get_pixels(oiio.UINT8)
+    np.testing.assert_array_equal(tif, png)
+    assert 0 < tif.mean() < 255
+
+
+def test_radius_change_reruns_only_e_and_what_follows(staged):
+    cfg = merged(stages={"C": {"factor": 2, "radius": 0.6}, "D": {"factor": 3, "radius": 0.6},
+                         "E": {"factor": 3, "radius": 0.5}})
+    p = smk(staged, cfg, "all", extra=("-n",))
+    assert p.returncode == 0, p.out[-3000:]
+    counts = job_counts(p.out)
+    assert counts == {"filter": 1, "tonemap": 1, "export_png": 1, "export_exr": 1,
+                      "validate": 1, "validation_summary": 1, "provenance": 1, "all": 1}
+    assert "results/office/E.hdr" in p.out and "results/office/D.hdr" not in \
+        p.out.split("rule filter")[1].split("\n\n")[0]
+
+
+def test_provenance(staged):
+    doc = json.loads((staged / RES / "provenance.json").read_text())
+    assert doc["radiance"].startswith("RADIANCE")
+    assert len(doc["project_commit"]) == 40 or doc["project_commit"] == "unknown"
+    assert {"eqrays", "gaussfilt", "devtone", "hdrstack"} <= set(doc["tools_sha256"])
+    assert doc["config"]["output"]["width"] == 32 and doc["panorama"] == [32, 32]
+
+
+@pytest.fixture(scope="module")
+def single_tile(tmp_path_factory):
+    return run_ok(tmp_path_factory.mktemp("onetile"), merged(tiles=1),
+                  f"{RES}/render_A.hdr", f"{RES}/render_os3.hdr")
+
+
+@pytest.mark.parametrize("render", ["render_A", "render_os3"])
+def test_tiles_assemble_to_the_single_run_picture(tmp_path, rad_env, render):
+    """With direct light only and every source tested (-dt 0) a pixel depends on its ray
+    alone: 4 tiles = 1 rtrace run, bit for bit (jitter included: eqrays' jitter is a hash
+    of the pixel). (rtrace's random choices — which sources to test under -dt, ambient
+    sampling — follow its ray counter, which restarts in each tile: that is why tiles
+    with ambient bounces are close to, not equal to, a single run; see test_no_tile_seams.)"""
+    cfg = merged(rtrace={"ab": 0, "dt": 0}, calibration={"enabled": False, "samples": 1})
+    one = run_ok(tmp_path / "one", {**cfg, "tiles": 1}, f"{RES}/{render}.hdr")
+    four = run_ok(tmp_path / "four", {**cfg, "tiles": 4}, f"{RES}/{render}.hdr")
+    np.testing.assert_array_equal(pixels(four / RES / f"{render}.hdr", rad_env),
+                                  pixels(one / RES / f"{render}.hdr", rad_env))
+    lines = hdrio.header_info(four / RES / f"{render}.hdr", rad_env)["lines"]
+    assert any(line.startswith("rtrace") for line in lines) and any("hdrstack" in line
+                                                                    for line in lines)
+
+
+def test_no_tile_seams(staged, single_tile, rad_env):
+    """With ambient bounces each tile adds values to its own copy of the overture, so
+    tiles are not bit-exact. No tile boundary may show a larger row-to-row luminance step
+    than the other rows of its eye, and the tiled picture stays close to one run's."""
+    for render in ("render_A", "render_os3"):
+        tiled = hdrio.luminance(pixels(staged / RES / f"{render}.hdr", rad_env))
+        single = hdrio.luminance(pixels(single_tile / RES / f"{render}.hdr", rad_env))
+        h = tiled.shape[0]
+        step = np.abs(np.diff(tiled, axis=0)).mean(axis=1)        # step[r]: rows r → r+1
+        seams = {y0 - 1 for y0, _ in wc.tile_ranges(h, TINY.get("tiles", 4))[1:]}
+        seams.discard(h // 2 - 1)      # the eye split: left nadir next to right zenith
+        others = [r for r in range(h - 1) if r not in seams and r != h // 2 - 1]
+        assert seams and step[sorted(seams)].max() <= step[others].max(), render
+        rel = np.abs(tiled - single).mean() / single.mean()
+        assert rel < 0.03, (render, rel)
+
+
+def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
+    again = run_ok(tmp_path, TINY, *(f"{RES}/{s}.hdr" for s in STAGES))
+    for s in STAGES:
+        a = (staged / RES / f"{s}.hdr").read_bytes()
+        b = (again / RES / f"{s}.hdr").read_bytes()
+        assert a.split(b"\n\n", 1)[1] == b.split(b"\n\n", 1)[1], s   # pixels, byte for byte
+
+
+def test_left_eye_on_top(tmp_path, rad_env):
+    """With direct light only (-ab 0) a pixel is a pure function of its ray, so the top
+    half's pixels must equal rays traced from the left eye (+IPD/2 to the left of the
+    view direction), and every later artifact keeps that order."""
+    ipd = 0.3
+    cfg = merged(view={"ipd": ipd, "ex": 0.0, "ez": 0.0}, rtrace={"ab": 0},
+                 calibration={"enabled": False, "samples": 1})
+    wd = run_ok(tmp_path, cfg, "all")
+    res = wd / RES
+    a = pixels(res / "A.hdr", rad_env)
+    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
+    vp = np.array(sc["viewpoint"], dtype=float)
+    w = h = 32
+    rows = [3, 8, 12]
+    rays = []
+    for eye, off in (("left", 0), ("right", h // 2)):
+        for r in rows:
+            for c in range(0, w, 3):
+                az = 2 * np.pi * ((w - 1) / 2 - c) / w
+                alt = ((h / 2 - 0.5 - r) / (h / 2) - 0.5) * np.pi
+                d = [np.cos(az) * np.cos(alt), np.sin(az) * np.cos(alt), np.sin(alt)]
+                ey = ipd / 2 if eye == "left" else -ipd / 2
+                o = vp + ey * np.array([-np.sin(az), np.cos(az), 0])
+                rays.append((off + r, c, o, d))
+    env = dict(rad_env)
+    env["RAYPATH"] = f"{env['RAYPATH']}:{ROOT / 'scenes/office'}"
+    text = "".join(f"{o[0]:.9g} {o[1]:.9g} {o[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}\n"
+                   for _, _, o, d in rays)
+    # the render's own rtrace options (config.yaml's, the tiny overrides, -ab 0)
+    ropts = yaml.safe_load((ROOT / "config/config.yaml").read_text())["rtrace"]
+    ropts.update(cfg["rtrace"])
+    opts = wc.rtrace_options(ropts).split()
+    out = run(["rtrace", "-h", "-ov", "-faa", *opts, str(res / "scene/calibrated.oct")],
+              env=env, input=text.encode(), cwd=wd).stdout.decode().split()
+    traced = np.array(out, dtype=float).reshape(-1, 3)
+    got = np.array([a[r, c] for r, c, _, _ in rays])
+    np.testing.assert_allclose(got, traced, rtol=0.02, atol=1e-4)
+    # every artifact keeps the eyes' order: each half matches its own eye of A best
+    la = hdrio.luminance(a)
+    top, bottom = la[:16], la[16:]
+    assert np.abs(top - bottom).mean() > 0.02 * la.mean()      # the eyes really differ here
+    arts = [hdrio.luminance(pixels(res / f"{s}.hdr", rad_env)) for s in "BCDE"]
+    arts.append(oiio.ImageBuf(str(res / "E_quest2.tif")).get_pixels(oiio.FLOAT) @ [1, 1, 1.0])
+    for art in arts:
+        t, b = art[:16], art[16:]
+        same = np.corrcoef(t.ravel(), top.ravel())[0, 1] + np.corrcoef(b.ravel(), bottom.ravel())[0, 1]
+        swapped = np.corrcoef(t.ravel(), bottom.ravel())[0, 1] + np.corrcoef(b.ravel(), top.ravel())[0, 1]
+        assert same > swapped
+
+
+def test_paper_toolchain_end_to_end(staged, tmp_path, rad_env):
+    """raygen cal, filter pfilt, tonemap normtiff: the paper's exact path runs the same DAG."""
+    cfg = merged(raygen="cal", filter="pfilt", tonemap="normtiff")
+    wd = run_ok(tmp_path, cfg, "all")
+    ours, paper = staged / RES, wd / RES
+    log = (paper / "logs").glob("render_os1_0.log")
+    assert list(log)
+    for s in STAGES:
+        lo = hdrio.luminance(pixels(ours / f"{s}.hdr", rad_env),
+                             hdrio.header_info(ours / f"{s}.hdr", rad_env)["exposure"])
+        lp = hdrio.luminance(pixels(paper / f"{s}.hdr", rad_env),
+                             hdrio.header_info(paper / f"{s}.hdr", rad_env)["exposure"])
+        assert lo.shape == lp.shape == (32, 32)
+        # the same scene and lighting: the median luminance agrees (pfilt's exposure undone;
+        # the median, since at 32 x 32 a jittered sample more or less on the luminaires —
+        # or wrapped through a pole by the cal — moves the mean by 10 %)
+        assert abs(np.median(lo) / np.median(lp) - 1) < 0.05, s
+    # stage A: the cal renders row H/2 from the left eye, eqrays from the right; the other
+    # rows see the same rays
+    a_ours = pixels(ours / "A.hdr", rad_env)
+    a_paper = pixels(paper / "A.hdr", rad_env)
+    diff = np.abs(a_ours - a_paper).max(axis=(1, 2))
+    assert diff[16] > 0
+    assert "pfilt" in hdrio.header_info(paper / "C.hdr", rad_env)["lines"][-1] or any(
+        "pfilt" in line for line in hdrio.header_info(paper / "C.hdr", rad_env)["lines"])
+    tif = oiio.ImageBuf(str(paper / "E_quest2.tif")).get_pixels(oiio.UINT8)
+    assert tif.shape == (32, 32, 3) and 0 < tif.mean() < 255
+
+
+def test_device_profiles_derive_the_panorama_size():
+    dev = wc.load_device("quest2", ROOT)
+    assert wc.device_panorama(dev) == (5760, 5760)          # 1832/104 x 360 = 6342, capped
+    paper = yaml.safe_load((ROOT / "config/paper.yaml").read_text())
+    assert wc.output_size(paper["output"], dev) == (5760, 5760)
+    default = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    w, h = wc.output_size(default["output"], dev)
+    assert w == h and h % 2 == 0 and w < 5760
+    for name in ("quest3", "index"):
+        d = wc.load_device(name, ROOT)
+        w, h = wc.device_panorama(d)
+        assert w == h and w % 2 == 0 and w <= d["max_panorama_px"][0]
+        assert d["sources"]
+    with pytest.raises(wc.DeviceError, match="does not exist"):
+        wc.load_device("nosuch", ROOT)
+
+
+def test_bad_device_profile_is_named(tmp_path):
+    bad = tmp_path / "config" / "devices"
+    bad.mkdir(parents=True)
+    (bad / "schema.json").write_text((ROOT / "config/devices/schema.json").read_text())
+    (bad / "x.yaml").write_text("name: X\nper_eye_px: [10]\n")
+    with pytest.raises(wc.DeviceError, match="x.yaml"):
+        wc.load_device("x", tmp_path)

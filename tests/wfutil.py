@@ -1,0 +1,65 @@
+"""Running the workflow on a tiny office config in a scratch work directory."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from conftest import ROOT
+
+SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
+
+TINY = {
+    "output": {"width": 32, "height": 32},
+    "rtrace": {"ab": 1, "aa": 0.25, "ar": 32, "ad": 128, "as": 64, "lr": 6, "lw": 0.01},
+    "calibration": {"enabled": True, "samples": 2},
+    # at 32 x 32 a pixel is 11°: a point near an edge reads differently once filtered
+    "validation": {"max_rmse": 1000.0, "stage_spread": 100.0},
+}
+
+
+def smk(workdir: Path, config: dict, *targets: str, extra: tuple[str, ...] = (),
+        env: dict | None = None) -> subprocess.CompletedProcess:
+    workdir.mkdir(parents=True, exist_ok=True)
+    cfg = workdir / "test-config.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    # targets first: --configfile takes every argument after it
+    cmd = [SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--cores",
+           "2", *extra, "--configfile", str(cfg)]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    p.out = p.stdout + p.stderr       # snakemake prints some errors on stdout
+    return p
+
+
+def merged(**over) -> dict:
+    cfg = json.loads(json.dumps(TINY))
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+            cfg[k].update(v)
+        else:
+            cfg[k] = v
+    return cfg
+
+
+def run_ok(workdir: Path, config: dict, *targets: str) -> Path:
+    p = smk(workdir, config, *targets)
+    assert p.returncode == 0, p.out[-4000:]
+    return workdir
+
+
+def job_counts(out: str) -> dict[str, int]:
+    """The 'Job stats' table of a snakemake (dry) run: rule -> number of jobs."""
+    counts: dict[str, int] = {}
+    lines = out.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("Job stats:"):
+            for row in lines[i + 3:]:
+                parts = row.split()
+                if len(parts) != 2 or not parts[1].isdigit() or parts[0] == "total":
+                    break
+                counts[parts[0]] = int(parts[1])
+            break
+    return counts
