@@ -486,60 +486,74 @@ static double display_fraction(const mapping *mp, const histogram *hg, const opt
 
 typedef struct {
     int w, h;               /* pixels per stored row, stored rows */
-    unsigned char *px;      /* RGBE, w*h*4 */
+    unsigned char *px;      /* RGBE, w*h*4, filled row by row while the first pass runs */
     double exposure;
     double prims[8];
     int xmajor, scan_neg, pix_neg;
+    rgbe_reader r;          /* open until every row is read */
+    FILE *fp;
 } picture;
 
-static int read_picture(const char *path, picture *p, errbuf *e)
+/* Opens the picture, reads its header and allocates its pixels (not read yet). */
+static int open_picture(const char *path, picture *p, errbuf *e)
 {
+    memset(p, 0, sizeof *p);
     FILE *fp = strcmp(path, "-") ? fopen(path, "rb") : stdin;
     const char *name = strcmp(path, "-") ? path : "<stdin>";
     if (!fp) {
-        snprintf(e->msg, sizeof e->msg, "cannot open '%s': %s", path, strerror(errno));
+        snprintf(e->msg, sizeof e->msg, "cannot open '%.200s': %s", path, strerror(errno));
         return -1;
     }
-    rgbe_reader r;
-    if (rgbe_open(&r, fp, name) < 0) {
-        snprintf(e->msg, sizeof e->msg, "%s", r.err);
+    p->fp = fp;
+    if (rgbe_open(&p->r, fp, name) < 0) {
+        snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
         if (fp != stdin) fclose(fp);
+        p->fp = NULL;
         return -1;
     }
-    p->w = r.hdr.width;
-    p->h = r.hdr.height;
-    p->exposure = r.hdr.exposure;
-    p->xmajor = r.hdr.xmajor;
-    p->scan_neg = r.hdr.scan_neg;
-    p->pix_neg = r.hdr.pix_neg;
-    if (r.hdr.xyze) memcpy(p->prims, XYZ_PRIMS, sizeof p->prims);
-    else if (r.hdr.has_primaries) memcpy(p->prims, r.hdr.primaries, sizeof p->prims);
+    const rgbe_header *h = &p->r.hdr;
+    p->w = h->width;
+    p->h = h->height;
+    p->exposure = h->exposure;
+    p->xmajor = h->xmajor;
+    p->scan_neg = h->scan_neg;
+    p->pix_neg = h->pix_neg;
+    if (h->xyze) memcpy(p->prims, XYZ_PRIMS, sizeof p->prims);
+    else if (h->has_primaries) memcpy(p->prims, h->primaries, sizeof p->prims);
     else memcpy(p->prims, STD_PRIMS, sizeof p->prims);
     size_t n = (size_t)p->w * (size_t)p->h;
     if (p->w <= 0 || p->h <= 0 || n > SIZE_MAX / 4 || n > (size_t)RGBE_MAX_PIXELS) {
-        snprintf(e->msg, sizeof e->msg, "%s: picture size %d x %d is not usable", name, p->w,
-                 p->h);
-        goto fail;
+        snprintf(e->msg, sizeof e->msg, "%.200s: picture size %d x %d is not usable", name,
+                 p->w, p->h);
+        return -1;
     }
     p->px = malloc(n * 4);
     if (!p->px) {
-        snprintf(e->msg, sizeof e->msg, "%s: out of memory for %d x %d pixels", name, p->w, p->h);
-        goto fail;
+        snprintf(e->msg, sizeof e->msg, "%.200s: out of memory for %d x %d pixels", name, p->w,
+                 p->h);
+        return -1;
     }
-    for (int y = 0; y < p->h; y++)
-        if (rgbe_read_row_raw(&r, p->px + (size_t)y * p->w * 4) < 0) {
-            snprintf(e->msg, sizeof e->msg, "%s", r.err);
-            free(p->px);
-            p->px = NULL;
-            goto fail;
-        }
-    rgbe_close(&r);
-    if (fp != stdin) fclose(fp);
     return 0;
-fail:
-    rgbe_close(&r);
-    if (fp != stdin) fclose(fp);
-    return -1;
+}
+
+static int read_row(picture *p, int y, errbuf *e)
+{
+    if (rgbe_read_row_raw(&p->r, p->px + (size_t)y * p->w * 4) < 0) {
+        snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
+        return -1;
+    }
+    return 0;
+}
+
+static void close_picture(picture *p)
+{
+    if (p->fp) {
+        rgbe_close(&p->r);
+        if (p->fp != stdin) fclose(p->fp);
+        p->fp = NULL;
+    }
+    free(p->px);
+    p->px = NULL;
 }
 
 /* ------------------------------------------------------------------ compat arithmetic */
@@ -883,10 +897,21 @@ typedef struct {
     size_t nbins;         /* full-range histogram: bin i holds MINBRT + 16 i … + 16 */
 } engine;
 
+/* Rows handed from the reading thread to the first-pass workers, in blocks. */
+#define FEED_ROWS 16
+typedef struct {
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    int ready;   /* rows read so far */
+    int next;    /* first row of the next block to hand out */
+    int stop;    /* reading failed */
+} feed;
+
 typedef struct {
     const engine *en;
     int y0, y1;           /* stored rows */
     int64_t *hist;        /* pass 1 */
+    feed *feed;
     double bmin, bmax;
     unsigned char *out;   /* pass 2: rows y0…y1−1 of TIFF samples */
     size_t stride;
@@ -918,10 +943,23 @@ static void *pass1(void *arg)
     const engine enc = *wk->en;
     const engine *en = &enc;
     const picture *p = en->p;
+    feed *fd = wk->feed;
     double bmin = HUGE_VAL, bmax = -HUGE_VAL;
     int cm[3], ls;
     double c[3];
-    for (int y = wk->y0; y < wk->y1; y++) {
+    for (;;) {
+        pthread_mutex_lock(&fd->mu);
+        int y0 = fd->next, y1 = y0 + FEED_ROWS < p->h ? y0 + FEED_ROWS : p->h;
+        if (y0 >= p->h || fd->stop) {
+            pthread_mutex_unlock(&fd->mu);
+            break;
+        }
+        fd->next = y1;
+        while (fd->ready < y1 && !fd->stop) pthread_cond_wait(&fd->cv, &fd->mu);
+        int stop = fd->stop;
+        pthread_mutex_unlock(&fd->mu);
+        if (stop) break;
+    for (int y = y0; y < y1; y++) {
         const unsigned char *q = p->px + 4 * (size_t)y * p->w;
         for (int x = 0; x < p->w; x++, q += 4) {
             double b;
@@ -943,6 +981,7 @@ static void *pass1(void *arg)
             if (b < bmin) bmin = b;
             if (b > bmax) bmax = b;
         }
+    }
     }
     wk->bmin = bmin;
     wk->bmax = bmax;
@@ -1045,14 +1084,18 @@ static void *pass2_float(void *arg)
     return NULL;
 }
 
-/* Runs fn over n work items, item 0 in this thread; a thread that cannot start runs here. */
-static void run_parallel(void *(*fn)(void *), work *wk, int n)
+/* Starts fn on work items first…n−1 in threads; join_parallel waits for them (and runs
+ * here any that could not be started). */
+static void start_parallel(void *(*fn)(void *), work *wk, int first, int n, pthread_t *tid,
+                           int *started)
 {
-    pthread_t tid[MAX_THREADS];
-    int started[MAX_THREADS] = {0};
-    for (int i = 1; i < n; i++) started[i] = pthread_create(&tid[i], NULL, fn, &wk[i]) == 0;
-    fn(&wk[0]);
-    for (int i = 1; i < n; i++) {
+    for (int i = first; i < n; i++) started[i] = pthread_create(&tid[i], NULL, fn, &wk[i]) == 0;
+}
+
+static void join_parallel(void *(*fn)(void *), work *wk, int first, int n, pthread_t *tid,
+                          const int *started)
+{
+    for (int i = first; i < n; i++) {
         if (started[i]) pthread_join(tid[i], NULL);
         else fn(&wk[i]);
     }
@@ -1067,7 +1110,7 @@ static void split_rows(work *wk, int n, int y0, int y1)
     }
 }
 
-static int tone_map(const options *o, const picture *p, const colour_space *cspace,
+static int tone_map(const options *o, picture *p, const colour_space *cspace,
                     tiff_out *to, errbuf *e)
 {
     engine en;
@@ -1127,14 +1170,38 @@ static int tone_map(const options *o, const picture *p, const colour_space *cspa
         for (int v = 0; v < vn; v++)
             en.roww[v] = llround(row_weight(v, vn, o->stack) * vn / wsum * WSCALE);
     }
-    /* pass 1: histogram (each thread its own, summed exactly) */
+    /* pass 1, while the picture is read: the histogram (each worker its own, summed
+     * exactly); this thread reads rows and hands them out in blocks, then helps */
+    feed fd = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, 0, 0, 0};
     for (int i = 0; i < nt; i++) {
         wk[i].en = &en;
+        wk[i].feed = &fd;
         wk[i].hist = calloc(en.nbins, sizeof *wk[i].hist);
         if (!wk[i].hist) goto nomem;
     }
-    split_rows(wk, nt, 0, p->h);
-    run_parallel(pass1, wk, nt);
+    {
+        pthread_t tid[MAX_THREADS];
+        int started[MAX_THREADS] = {0};
+        start_parallel(pass1, wk, 1, nt, tid, started);
+        int bad = 0;
+        /* hold the stream's lock: getc() then skips the per-byte locking it does once a
+         * process has threads */
+        flockfile(p->fp);
+        for (int y = 0; y < p->h && !bad; y++) {
+            bad = read_row(p, y, e) < 0;
+            if (bad || (y + 1) % FEED_ROWS == 0 || y + 1 == p->h) {
+                pthread_mutex_lock(&fd.mu);
+                fd.ready = y + 1;
+                fd.stop = bad;
+                pthread_cond_broadcast(&fd.cv);
+                pthread_mutex_unlock(&fd.mu);
+            }
+        }
+        funlockfile(p->fp);
+        if (!bad) pass1(&wk[0]);
+        join_parallel(pass1, wk, 1, nt, tid, started);
+        if (bad) goto done;
+    }
     double bmin = HUGE_VAL, bmax = -HUGE_VAL;
     for (int i = 0; i < nt; i++) {
         if (wk[i].bmin < bmin) bmin = wk[i].bmin;
@@ -1185,25 +1252,44 @@ static int tone_map(const options *o, const picture *p, const colour_space *cspa
         for (size_t k = 0; k < en.ndl; k++)
             en.dl[k] = display_fraction(&mp, &hg, o, bmin + (double)k / DSTEP);
     }
-    /* pass 2: map chunks of rows in parallel, write each chunk in order */
+    /* pass 2: map chunks of rows in parallel; this thread writes chunk k while the
+     * workers map chunk k + 1 */
     int spp = o->bw ? 1 : 3;
     size_t stride = (size_t)p->w * spp * (o->bits16 ? 2 : 1);
-    int chunk = (int)((1u << 22) / stride);
+    int chunk = (int)((1u << 21) / stride);
     if (chunk < nt) chunk = nt;
     if (chunk > p->h) chunk = p->h;
-    buf = malloc(stride * (size_t)chunk);
+    buf = malloc(2 * stride * (size_t)chunk);
     if (!buf) goto nomem;
+    void *(*fn)(void *) = o->compat ? pass2_compat : pass2_float;
+    pthread_t tid[MAX_THREADS];
+    int started[MAX_THREADS] = {0};
     rc = 0;
-    for (int y0 = 0; y0 < p->h && rc == 0; y0 += chunk) {
+    for (int k = 0, y0 = 0; y0 < p->h && rc == 0; k++, y0 += chunk) {
+        unsigned char *cur = buf + (size_t)(k & 1) * stride * (size_t)chunk;
         int y1 = y0 + chunk < p->h ? y0 + chunk : p->h;
-        split_rows(wk, nt, y0, y1);
-        for (int i = 0; i < nt; i++) {
-            wk[i].stride = stride;
-            wk[i].out = buf + (size_t)(wk[i].y0 - y0) * stride;
+        if (k == 0) {  /* the first chunk: nothing to write meanwhile */
+            split_rows(wk, nt, y0, y1);
+            for (int i = 0; i < nt; i++) {
+                wk[i].stride = stride;
+                wk[i].out = cur + (size_t)(wk[i].y0 - y0) * stride;
+            }
+            start_parallel(fn, wk, 0, nt, tid, started);
+            join_parallel(fn, wk, 0, nt, tid, started);
         }
-        run_parallel(o->compat ? pass2_compat : pass2_float, wk, nt);
+        int n0 = y1, n1 = y1 + chunk < p->h ? y1 + chunk : p->h;  /* the next chunk */
+        if (n0 < p->h) {
+            unsigned char *nxt = buf + (size_t)((k + 1) & 1) * stride * (size_t)chunk;
+            split_rows(wk, nt, n0, n1);
+            for (int i = 0; i < nt; i++) {
+                wk[i].stride = stride;
+                wk[i].out = nxt + (size_t)(wk[i].y0 - n0) * stride;
+            }
+            start_parallel(fn, wk, 0, nt, tid, started);
+        }
         for (int y = y0; y < y1 && rc == 0; y++)
-            rc = tiff_row(to, buf + (size_t)(y - y0) * stride, y, e);
+            rc = tiff_row(to, cur + (size_t)(y - y0) * stride, y, e);
+        if (n0 < p->h) join_parallel(fn, wk, 0, nt, tid, started);
     }
     goto done;
 nomem:
@@ -1233,7 +1319,10 @@ int main(int argc, char **argv)
     }
     if (o.has_prims && check_primaries(o.prims, "-p", &e) < 0) die(e.msg);
     picture p;
-    if (read_picture(o.in, &p, &e) < 0) die(e.msg);
+    if (open_picture(o.in, &p, &e) < 0) {
+        close_picture(&p);
+        die(e.msg);
+    }
     if (check_primaries(p.prims, "input PRIMARIES", &e) < 0) die(e.msg);
     int vn = p.xmajor ? p.w : p.h;
     if (o.weight && vn % o.stack) {
@@ -1254,7 +1343,7 @@ int main(int argc, char **argv)
     if (rc == 0) rc = tiff_finish(&to, &o, &e);
     else tiff_abort(&to);
     rgbe_header_free(&args);
-    free(p.px);
+    close_picture(&p);
     if (rc < 0) die(e.msg);
     return 0;
 }
