@@ -42,9 +42,10 @@ rule octree:
     params:
         scene_dir=SC["dir"],
     shell:
-        # from the scene's folder, so inline commands and file names in it resolve there
+        # from the scene's folder, so inline commands and file names in it resolve there;
+        # -f freezes the scene into the octree (rtrace then never re-reads scene files)
         "out=$PWD/{output}; lum=$PWD/{input.lum}; log=$PWD/{log}; "
-        "cd {params.scene_dir} && oconv $lum {input.scene} > $out 2> $log"
+        "cd {params.scene_dir} && oconv -f $lum {input.scene} > $out 2> $log"
 
 
 rule calibrate:

@@ -16,7 +16,9 @@ from cct import cct_to_rgb  # noqa: E402
 def make_luminaires(ies: str, cct_k: float, positions: list[list[float]], prefix: str,
                     multiplier: float, out_rad: str, log) -> None:
     r, g, b = cct_to_rgb(cct_k)
-    cmd = ["ies2rad", "-dm", "-c", f"{r:.6f}", f"{g:.6f}", f"{b:.6f}", "-m", f"{multiplier:.9g}",
+    # -t default: no lamp-type lookup (it would only print "no lamp type"); the colour
+    # from -c has unit luminance, since ies2rad uses it as given
+    cmd = ["ies2rad", "-dm", "-t", "default", "-c", f"{r:.6f}", f"{g:.6f}", f"{b:.6f}", "-m", f"{multiplier:.9g}",
            "-o", prefix, ies]
     print(" ".join(cmd), file=log, flush=True)
     subprocess.run(cmd, check=True, stderr=log, env=os.environ)
