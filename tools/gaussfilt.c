@@ -800,8 +800,8 @@ static void run_compat(const options *o, source *s, int argc, char **argv)
                             if (xs < 0 || xs >= W) continue;
                         }
                         double dx = (x_c * (x + .5) - (c + .5)) / R;
-                        double q = floor(20.0 * (dx * dx + dy * dy) + .5);
-                        double wt = q < ntab ? tab[(int)q] : gauss_q(q, d0);
+                        double q = 20.0 * (dx * dx + dy * dy) + .5;  /* k = (int)q */
+                        double wt = q < ntab ? tab[(int)q] : gauss_q(floor(q), d0);
                         wsum += wt;
                         for (int ch = 0; ch < 3; ch++) cs[ch] += (float)(row[3 * xs + ch] * wt);
                     }
