@@ -66,6 +66,21 @@ def make_picture(path: Path, n: int, rgbecat: str) -> None:
     flat.unlink()
 
 
+def cpu_seconds(cmd: str, env: dict[str, str], repeats: int) -> float:
+    """Median user + system CPU seconds of a command (the machine may be shared: CPU time
+    is what the wall time would be on an idle core, for a single-threaded run)."""
+    samples = []
+    for _ in range(repeats):
+        p = subprocess.Popen(["sh", "-c", cmd], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+        _, status, ru = os.wait4(p.pid, 0)
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise RuntimeError(f"benchmark command failed: {cmd}")
+        samples.append(ru.ru_utime + ru.ru_stime)
+    samples.sort()
+    return samples[len(samples) // 2]
+
+
 def main() -> None:
     env = radenv.radiance_env("pyradiance")
     root = HERE.parent
@@ -86,6 +101,11 @@ def main() -> None:
             ours = f"{dev} -h -s {flags}-p {QUEST2} {pic} {o1} 2>/dev/null"
             res = common.compare(ours, theirs, env, repeats=REPEATS)
             common.report(f"devtone {label} {n}x{n}", res, ours, theirs)
+            one = ours.replace(f"{dev} ", f"{dev} -threads 1 ", 1)
+            c_ours, c_theirs = cpu_seconds(one, env, REPEATS), cpu_seconds(theirs, env, REPEATS)
+            print(f"  CPU (user+sys, ours with -threads 1): ours {c_ours:.3f} s, theirs "
+                  f"{c_theirs:.3f} s, ratio {c_theirs / c_ours:.2f}x; load average "
+                  f"{os.getloadavg()[0]:.1f}")
         if os.environ.get("DEVTONE_BENCH_KEEP") is None:
             for p in (o1, o2):
                 p.unlink(missing_ok=True)

@@ -808,6 +808,7 @@ typedef struct {
      * lower end and the v at which round(255 v^(1/γ)) steps up inside it (2 if never) */
     unsigned char c8[(GAM_OCT << 9) + 1];
     float t8[(GAM_OCT << 9) + 1];
+    int fast8;  /* round(255 v^(1/γ)) = 0 for every v ≤ 2^-40 */
     double ig;
 } fast_tables;
 
@@ -827,15 +828,21 @@ static void fast_setup(fast_tables *ft, double gamma)
         ft->c8[j] = (unsigned char)(k > 255 ? 255 : k);
         ft->t8[j] = k < 255 && t < hi ? (float)t : 2.0f;
     }
+    ft->fast8 = ft->c8[0] == 0 && ft->t8[0] > 0x1p-40;
 }
 
 /* round(255 v^(1/γ)) for v ≥ 0 (255 from v = 1 on): one table cell and one comparison
  * (γ ≥ 0.75 puts at most one step of the rounding inside a cell). */
 static inline unsigned char gamma8(const fast_tables *ft, double v)
 {
-    if (!(v > 0)) return 0;
+    if (ft->fast8) {  /* everything below 2^-40 rounds to 0: clamp instead of branching */
+        v = v > 0x1p-40 ? v : 0x1p-40;  /* also NaN */
+        v = v < 1 ? v : 0x1.fffffffffffffp-1;
+    } else {
+        if (!(v > 0)) return 0;
     if (v >= 1) return 255;
-    if (v < 0x1p-40) return (unsigned char)(255 * pow(v, ft->ig) + 0.5);
+        if (v < 0x1p-40) return (unsigned char)(255 * pow(v, ft->ig) + 0.5);
+    }
     uint64_t u;
     memcpy(&u, &v, sizeof u);
     int e = (int)((u >> 52) & 0x7ff) - 1023;
