@@ -314,12 +314,18 @@ typedef struct {
     double clf[3]; /* display RGB → Y (luminance weights) */
 } colour_space;
 
-static int setup_colour(colour_space *cs, const double in[8], const double out[8], errbuf *e)
+static int setup_colour(colour_space *cs, const double in[8], int in_xyz, const double out[8],
+                        errbuf *e)
 {
-    mat3 in2xyz, out2xyz, xyz2out;
-    if (rgb2xyz(&in2xyz, in) < 0 || rgb2xyz(&out2xyz, out) < 0 ||
-        mat_inv(&xyz2out, &out2xyz) < 0) {
-        snprintf(e->msg, sizeof e->msg, "degenerate primaries");
+    mat3 in2xyz = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, out2xyz, xyz2out;
+    if (!in_xyz && rgb2xyz(&in2xyz, in) < 0) {
+        snprintf(e->msg, sizeof e->msg, "the input's primaries (%g %g, %g %g, %g %g) are "
+                 "degenerate", in[0], in[1], in[2], in[3], in[4], in[5]);
+        return -1;
+    }
+    if (rgb2xyz(&out2xyz, out) < 0 || mat_inv(&xyz2out, &out2xyz) < 0) {
+        snprintf(e->msg, sizeof e->msg, "the display primaries (%g %g, %g %g, %g %g) are "
+                 "degenerate", out[0], out[1], out[2], out[3], out[4], out[5]);
         return -1;
     }
     for (int k = 0; k < 3; k++) cs->clf[k] = out2xyz.a[1][k];
@@ -490,6 +496,7 @@ typedef struct {
     double exposure;
     double prims[8];
     int xmajor, scan_neg, pix_neg;
+    int xyze;               /* FORMAT=32-bit_rle_xyze: pixels are CIE XYZ */
     rgbe_reader r;          /* open until every row is read */
     FILE *fp;
 } picture;
@@ -518,6 +525,7 @@ static int open_picture(const char *path, picture *p, errbuf *e)
     p->xmajor = h->xmajor;
     p->scan_neg = h->scan_neg;
     p->pix_neg = h->pix_neg;
+    p->xyze = h->xyze;
     if (h->xyze) memcpy(p->prims, XYZ_PRIMS, sizeof p->prims);
     else if (h->has_primaries) memcpy(p->prims, h->primaries, sizeof p->prims);
     else memcpy(p->prims, STD_PRIMS, sizeof p->prims);
@@ -1330,7 +1338,10 @@ int main(int argc, char **argv)
         close_picture(&p);
         die(e.msg);
     }
-    if (check_primaries(p.prims, "input PRIMARIES", &e) < 0) die(e.msg);
+    if (!p.xyze && check_primaries(p.prims, "input PRIMARIES", &e) < 0) {
+        close_picture(&p);
+        die(e.msg);
+    }
     int vn = p.xmajor ? p.w : p.h;
     if (o.weight && vn % o.stack) {
         fprintf(stderr, PROG ": -stack %d: the picture's %d rows do not split into %d panels\n",
@@ -1338,7 +1349,8 @@ int main(int argc, char **argv)
         return 1;
     }
     colour_space cspace;
-    if (setup_colour(&cspace, p.prims, o.has_prims ? o.prims : STD_PRIMS, &e) < 0) die(e.msg);
+    if (setup_colour(&cspace, p.prims, p.xyze, o.has_prims ? o.prims : STD_PRIMS, &e) < 0)
+        die(e.msg);
     /* the command line, for the TIFF's ImageDescription */
     rgbe_header args;
     memset(&args, 0, sizeof args);
