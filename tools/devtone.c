@@ -144,9 +144,6 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
             seen_h = 1;
         } else if (!strcmp(a, "-s")) {
             o->hcontr = !o->hcontr;
-            if (seen_h && !o->hcontr)
-                fprintf(stderr, PROG ": note: -s after -h turns human contrast sensitivity "
-                                "off (histogram adjustment with mesopic colour only)\n");
         } else if (!strcmp(a, "-c")) {
             o->mesopic = !o->mesopic;
         } else if (!strcmp(a, "-l")) {
@@ -207,6 +204,9 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
             return -1;
         }
     }
+    if (seen_h && !o->hcontr)  /* normtiff says nothing; the paper used -h -s */
+        fprintf(stderr, PROG ": note: -s after -h turns human contrast sensitivity off "
+                        "(histogram adjustment with mesopic colour only)\n");
     if (argc - i != 2) {
         snprintf(e->msg, sizeof e->msg, "expected an input picture and an output TIFF, got %d "
                  "file argument%s (" PROG " -help)", argc - i, argc - i == 1 ? "" : "s");
