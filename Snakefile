@@ -46,6 +46,7 @@ W, H = wc.output_size(config["output"], DEV)   # the panorama: over-under, left 
 if H % 2:
     raise WorkflowError(f"output: height {H} must be even (two eyes stacked)")
 
+include: "rules/common.smk"
 include: "rules/scene.smk"
 include: "rules/render.smk"
 include: "rules/filter.smk"

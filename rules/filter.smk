@@ -3,12 +3,6 @@
 #   pfilt (the paper's): two-pass auto-exposure, clamped seam, blends across the midline
 
 
-def filter_command(factor, radius):
-    if config["filter"] == "gaussfilt":
-        return f"{TOOLS}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
-    return f"pfilt -x /{factor} -y /{factor} -r {radius}"
-
-
 rule filter:
     input:
         lambda w_: f"{RES}/render_{STAGE_RENDER[w_.stage]}.hdr",

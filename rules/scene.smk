@@ -1,13 +1,6 @@
 # Scene preparation: luminaires from the IES file (nominal, then calibrated), octrees,
 # and the in-situ calibration of the luminaire flux against the measured points.
 
-RTRACE = wc.rtrace_options(config["rtrace"]).split()
-
-
-def calibration_input(wildcards):
-    return {"calibration": f"{RES}/calibration.json"} if wildcards.variant == "calibrated" else {}
-
-
 rule luminaires:
     input:
         unpack(calibration_input),
@@ -19,10 +12,8 @@ rule luminaires:
     wildcard_constraints:
         variant="nominal|calibrated",
     params:
-        ies=f"{SC['dir']}/{SC['luminaire']['ies']}",
         cct_k=SC["luminaire"]["cct_k"],
         positions=SC["luminaire"]["positions"],
-        prefix=f"{RES}/scene/luminaire_{{variant}}",
     log:
         f"{RES}/logs/luminaires_{{variant}}.log",
     script:

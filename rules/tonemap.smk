@@ -3,14 +3,6 @@
 # web viewers, and stage E as linear EXR (cd/m² / 179 per channel) for HDR skyboxes.
 
 
-def tonemap_command():
-    flags = f"{config['tonemap_flags']} {wc.device_flags(DEV)}".strip()
-    if config["tonemap"] == "devtone":
-        weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
-        return f"{TOOLS}/devtone {flags}{weight}"
-    return f"normtiff {flags}"
-
-
 rule tonemap:
     input:
         f"{RES}/E.hdr",

@@ -1,6 +1,7 @@
 """Rule script: the scene's luminaires via ies2rad (colour from the CCT), placed by xform.
 
-snakemake.params: ies, cct_k, positions, prefix; input.calibration (optional JSON with k).
+input: ies, calibration (optional JSON with k); params: cct_k, positions; output: rad
+(the placed luminaires), lum/dat (ies2rad's own output).
 """
 
 import json
@@ -39,8 +40,9 @@ def main(sm) -> None:
     if sm.input.get("calibration"):
         k = float(json.loads(Path(sm.input.calibration).read_text())["k"])
     with open(sm.log[0], "w") as log:
-        make_luminaires(sm.params.ies, sm.params.cct_k, sm.params.positions, sm.params.prefix,
-                        k, sm.output.rad, log)
+        prefix = str(sm.output.lum)[: -len(".rad")]     # ies2rad writes <prefix>.rad/.dat
+        make_luminaires(sm.input.ies, sm.params.cct_k, sm.params.positions, prefix, k,
+                        sm.output.rad, log)
 
 
 if "snakemake" in globals():
