@@ -50,3 +50,10 @@ build/bin/maxrss: bench/maxrss.c
 clean:
 	$(MAKE) -C tools clean
 	rm -rf results .snakemake
+
+# Fuzzing (clang + libFuzzer, fuzz/README.md): build every harness, run each for
+# FUZZ_SECONDS on its corpus in fuzz/corpus/<harness>/; a crash stops it (fuzz/artifacts/).
+FUZZ_SECONDS ?= 60
+.PHONY: fuzz
+fuzz: libtiff
+	$(MAKE) -C fuzz run FUZZ_SECONDS=$(FUZZ_SECONDS)

@@ -6,10 +6,67 @@
  * with a message or succeed; then, if the requested output is small enough to make a
  * unit fast (sizes and radius bounded below), gaussfilt's main runs: any exit status is
  * fine, a crash or sanitizer report is a finding. Output goes to /dev/null.
+ * Before that, the parsed options' 1-D filters (axis_build / axis_weights, static in
+ * gaussfilt.c) are built for an input size taken from the picture's resolution line and
+ * checked directly: every output's weights are finite, >= 0 and sum to 1 within 1e-12,
+ * and its window lies inside the input (or its periodic padding with -wrap).
  */
+#include <math.h>
 #include "toolmain.h"
 #include "../tools/rgbe.c"
 #include "../tools/gaussfilt.c"
+
+static void wcheck(int ok, const char *what, int n_in, int n_out, double rad, int i)
+{
+    if (!ok) {
+        fprintf(stderr, "fuzz_gaussfilt: property violated: %s (%d -> %d, r %g, output %d)\n",
+                what, n_in, n_out, rad, i);
+        abort();
+    }
+}
+
+static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
+{
+    long n_out = out_size(n_in, div, abs_);
+    if (n_out < 1 || n_out > 4096) return;
+    axis_taps a;
+    char err[RGBE_ERRLEN];
+    if (axis_build(&a, n_in, (int)n_out, rad, wrap, 1, err) < 0) return;
+    double *w = malloc(sizeof(double) * (size_t)(a.ntaps > 0 ? a.ntaps : 1));
+    for (int i = 0; i < n_out; i++) {
+        double sum = 0;
+        const double *t = a.w + (size_t)i * a.ntaps;
+        wcheck(a.count[i] >= 1 && a.count[i] <= a.ntaps, "tap count", n_in, (int)n_out, rad, i);
+        wcheck(a.start[i] >= 0 && a.start[i] + a.count[i] <= n_in + 2 * a.pad, "window inside",
+               n_in, (int)n_out, rad, i);
+        for (int k = 0; k < a.count[i]; k++) {
+            wcheck(isfinite(t[k]) && t[k] >= 0, "weight finite, >= 0", n_in, (int)n_out, rad, i);
+            sum += t[k];
+        }
+        wcheck(fabs(sum - 1) <= 1e-12, "weights sum to 1", n_in, (int)n_out, rad, i);
+        axis_weights(&a, i, w);  /* the vertical axis computes them on the fly: same */
+        for (int k = 0; k < a.count[i]; k++)
+            wcheck(w[k] == t[k], "on-the-fly weights equal the table", n_in, (int)n_out, rad, i);
+    }
+    free(w);
+    axis_free(&a);
+}
+
+static int claimed_width(int *w, int *h)
+{
+    if (!fuzz_npieces || !fuzz_piece_len[0]) return -1;
+    FILE *fp = fmemopen((void *)fuzz_piece[0], fuzz_piece_len[0], "rb");
+    if (!fp) return -1;
+    rgbe_reader r;
+    int rc = rgbe_open(&r, fp, "in.hdr");
+    if (rc == 0) {
+        *w = r.hdr.width;
+        *h = r.hdr.height;
+        rgbe_close(&r);
+    }
+    fclose(fp);
+    return rc;
+}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
@@ -19,6 +76,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     err[0] = '\0';
     int rc = parse_options(argc, fuzz_argv, &o, err);
     if (rc < 0 && !err[0]) abort();
+    int pw, ph;
+    if (rc == 0 && claimed_width(&pw, &ph) == 0) {
+        fuzz_jmp_armed = 1;
+        if (setjmp(fuzz_jmp) == 0) {  /* axis_build may die() for a too-large window */
+            check_axis(pw, o.xdiv, o.xabs, o.rad, o.wrap);
+            if (ph % o.stack == 0 && (o.yabs == 0 || o.yabs % o.stack == 0))
+                check_axis((int)(ph / o.stack), o.ydiv, o.yabs / o.stack, o.rad, 0);
+        }
+        fuzz_jmp_armed = 0;
+        fuzz_free_all();
+    }
     /* keep a unit cheap: at most 1024 output columns/rows asked outright, divisors that
      * at most enlarge 16x, radii up to 64 */
     if (rc == 0 && o.xabs <= 1024 && o.yabs <= 1024 && (o.xabs || o.xdiv >= 1.0 / 16) &&
