@@ -7,7 +7,14 @@
 2. The bounce rule, at reduced ambient quality (-aa .2 -ar 64 -ad 256 -as 128, so that
    16 bounces finish): -ab 3 (the paper's), the plan's -ab, and -ab 16 as a near-converged
    reference; each point's luminance as a fraction of the reference beside the energy
-   balance's prediction 1 - rho^(n+1), and CPU seconds.
+   balance's prediction 1 - rho^(n+1), and CPU seconds (-lw 1e-4 for -ab 16, so that the
+   weight limit does not end its deep bounces).
+
+rtrace samples with -u+ (uncorrelated), so two runs of the same options differ by the
+Monte Carlo noise (about 1% per point at reduced quality, one ray per point).
+Measured (2 shared cores, 5 points x 1 ray): paper set 334 s CPU, plan with -ab 3 pinned
+350 s, largest point difference 0.18%; reduced quality -ab 3 / 8 / 16: 1.7 / 6.1 / 10.5 s,
+0.616 / 0.892 / 1 of the -ab 16 luminance (energy balance 0.515 / 0.824 / 1).
 
 The luminaires are the nominal ies2rad output (flux factor 1): every comparison is relative.
 Run: `.venv/bin/python bench/bench_plan.py [--samples N] [--skip-paper]` (paper quality
