@@ -1,7 +1,8 @@
 """devtone vs normtiff: the paper's tone mapping of a stereo panorama (stage T).
 
 Both map the same synthetic over-under HDR panorama (a smooth room-like luminance field
-from 0.05 to 2000 cd/m², coloured, with small bright luminaires and pixel noise) with
+of about 1–500 cd/m², coloured, with noise and small 2e5 cd/m² luminaires; histogram
+adjustment, not its linear fallback, maps it) with
 the Quest 2 primaries: normtiff as the paper ran it (-h -s -p ...), devtone in its
 default float mode with the same flags (and once with -w -stack 2), and devtone -compat.
 Sizes: 3840×3840 and 5760×5760 (the platform maximum). Run: python bench/run.py devtone
@@ -41,7 +42,7 @@ def to_rgbe(rgb: np.ndarray) -> np.ndarray:
 
 
 def make_picture(path: Path, n: int, rgbecat: str) -> None:
-    """An n×n over-under panorama, written flat then RLE-encoded by rgbecat."""
+    """An n×n over-under panorama, written flat then RLE-encoded by rgbecat (cached)."""
     if path.exists():
         return
     rng = np.random.default_rng(n)
@@ -54,9 +55,10 @@ def make_picture(path: Path, n: int, rgbecat: str) -> None:
             rows = np.arange(y0, min(n, y0 + 256))
             lat = ((rows % half) + 0.5) / half * np.pi - np.pi / 2
             base = 0.3 + 0.25 * np.sin(lat)[:, None] + 0.1 * np.cos(3 * x)[None, :]
-            lum = np.exp(3.0 * base + rng.normal(0, 0.15, (len(rows), n)))  # ~1…40 radiance
+            # walls 1…500 cd/m² (smoothly varying, with noise), luminaires 2e5 cd/m²
+            lum = np.exp(6.0 * base + rng.normal(0, 0.3, (len(rows), n)) - 1.5) * 0.05
             lamp = (np.sin(lat)[:, None] > 0.93) & (np.cos(4 * x)[None, :] > 0.9)
-            lum = np.where(lamp, 60.0, lum * 0.05)
+            lum = np.where(lamp, 1100.0, lum)
             col = np.stack([1.0 + 0.2 * np.cos(x + 1)[None, :].repeat(len(rows), 0),
                             np.ones((len(rows), n)),
                             0.9 + 0.2 * np.sin(2 * x)[None, :].repeat(len(rows), 0)], -1)
@@ -92,7 +94,7 @@ def main() -> None:
     common.OUT.mkdir(parents=True, exist_ok=True)
     print(f"machine: {common.machine()}")
     for n in SIZES:
-        pic = common.OUT / f"devtone_{n}.hdr"
+        pic = common.OUT / f"devtone_room_{n}.hdr"
         make_picture(pic, n, str(rgbecat))
         o1, o2 = common.OUT / "devtone_ours.tif", common.OUT / "devtone_theirs.tif"
         theirs = f"normtiff -h -s -p {QUEST2} {pic} {o2}"
