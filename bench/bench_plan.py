@@ -10,11 +10,12 @@
    balance's prediction 1 - rho^(n+1), and CPU seconds (-lw 1e-4 for -ab 16, so that the
    weight limit does not end its deep bounces).
 
-rtrace samples with -u+ (uncorrelated), so two runs of the same options differ by the
-Monte Carlo noise (about 1% per point at reduced quality, one ray per point).
-Measured (2 shared cores, 5 points x 1 ray): paper set 334 s CPU, plan with -ab 3 pinned
-350 s, largest point difference 0.18%; reduced quality -ab 3 / 8 / 16: 1.7 / 6.1 / 10.5 s,
-0.616 / 0.892 / 1 of the -ab 16 luminance (energy balance 0.515 / 0.824 / 1).
+Every run uses -u- (correlated sampling, as config.yaml does): with rtrace's default -u+
+two runs of the same options differ by the Monte Carlo noise (about 1% per point here).
+Measured with -u+ (2 shared cores, 5 points x 1 ray): paper set 334 s CPU, plan with -ab 3
+pinned 350 s, largest point difference 0.18% (noise); reduced quality -ab 3 / 8 / 16:
+1.7 / 6.1 / 10.5 s, 0.616 / 0.892 / 1 of the -ab 16 luminance (energy balance 0.515 /
+0.824 / 1).
 
 The luminaires are the nominal ies2rad output (flux factor 1): every comparison is relative.
 Run: `.venv/bin/python bench/bench_plan.py [--samples N] [--skip-paper]` (paper quality
@@ -107,7 +108,12 @@ def timed(octree, opts, ray_text, names, samples, env) -> tuple[dict[str, float]
 
 
 def argv(opts: dict) -> list[str]:
-    return [a for k, v in opts.items() if v is not None for a in (f"-{k}", *str(v).split())]
+    """rtrace arguments of an option dict, -u- first (correlated sampling: repeatable)."""
+    out = ["-u-"]
+    for k, v in opts.items():
+        if v is not None:
+            out += [f"-{k}", *str(v).split()]
+    return out
 
 
 def make_plan(env, sc, lum, user) -> dict:
@@ -125,14 +131,14 @@ def main(args: list[str] | None = None) -> None:
     env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], str(SCENE), str(OUT)])
     octree, lum, sc = build(env)
     names, ray_text = rays(sc, ns.samples)
-    auto = make_plan(env, sc, lum, {})
+    auto = make_plan(env, sc, lum, {"u": False})
     print(pl.table(auto["options"]))
     rho = auto["analysis"]["enclosure"]["rho_diffuse"]
     lines = []
 
     if not ns.skip_paper:
         print(f"  1. paper quality, {len(names)} points x {ns.samples} ray(s)")
-        pinned = make_plan(env, sc, lum, {"ab": PAPER["ab"]})
+        pinned = make_plan(env, sc, lum, {"u": False, "ab": PAPER["ab"]})
         (OUT / "plan_pinned.json").write_text(json.dumps(pinned, indent=2))
         ref, t_ref = timed(octree, argv(PAPER), ray_text, names, ns.samples, env)
         got, t_got = timed(octree, pl.plan_options(OUT / "plan_pinned.json"), ray_text,

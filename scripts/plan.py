@@ -605,6 +605,8 @@ def bounces(rho: float, eps: float, max_bounces: int) -> tuple[int, float, bool]
 
 
 def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "+" if v else "-"
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
@@ -731,10 +733,14 @@ def plan_options(path: Path | str) -> list[str]:
     opts = json.loads(Path(path).read_text())["options"]
     out: list[str] = []
     for k, o in opts.items():
-        if o["value"] is None:
+        v = o["value"]
+        if v is None:
+            continue
+        if isinstance(v, bool):              # Radiance's switches: u: false -> -u-
+            out.append(f"-{k}{'+' if v else '-'}")
             continue
         out.append(f"-{k}")
-        out.extend(str(o["value"]).split())
+        out.extend(str(v).split())
     return out
 
 
@@ -758,7 +764,8 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
         options = {k: ({"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
                        if k in user else
                        {"value": base[k], "source": "default", "reason": "plan: off"})
-                   for k in ORDER if k in user or k in base}
+                   for k in [*ORDER, *(k for k in user if k not in ORDER)]
+                   if k in user or k in base}
     else:
         options = make_plan(a, base, user, target_accuracy, max_bounces)
     return {

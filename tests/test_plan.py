@@ -327,6 +327,9 @@ def test_off_mode_is_base_plus_user(tmp_path, rad_env):
     p = pl.build_plan(["scene.rad"], tmp_path, VP, rad_env, base=PAPER, user={"ab": 1},
                       mode="off")
     assert {k: o["value"] for k, o in p["options"].items() if k in PAPER} == {**PAPER, "ab": 1}
+    p = pl.build_plan(["scene.rad"], tmp_path, VP, rad_env, base=PAPER, user={"u": False},
+                      mode="off")
+    assert p["options"]["u"] == {"value": False, "source": "user", "reason": "config rtrace.u"}
 
 
 def test_json_table_and_options(tmp_path, rad_env, capsys):
@@ -381,22 +384,24 @@ def test_office_plan(office, rad_env):
 def test_office_switched_off_options_change_nothing(office, rad_env):
     """Cheap check of the benchmark's claim: with the ambient settings equal, the options the
     plan switches off in the office (-dr, -dp, -st, -ss, -lr to -ab) leave the reference
-    points' luminances unchanged (within 1%; bench/bench_plan.py does the paper's quality)."""
+    points' luminances unchanged: with -u- bit for bit (bench/bench_plan.py does the paper's
+    quality)."""
     d, sc = office
-    cheap = {"ab": 1, "aa": 0.2, "ar": 64, "ad": 128, "as": 0}
+    cheap = {"u": False, "ab": 1, "aa": 0.2, "ar": 64, "ad": 128, "as": 0}
     p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
                       base=PAPER, user=cheap, extra=[d / "luminaires.rad"])
     out = d / "plan.json"
     pl.write_plan(p, out)
     planned = pl.plan_options(out)
-    full = [a for k, v in {**PAPER, **cheap}.items() for a in (f"-{k}", str(v))]
+    assert planned[:1] == ["-u-"] or "-u-" in planned
+    full = ["-u-", *(a for k, v in {**PAPER, **cheap}.items() if k != "u"
+                     for a in (f"-{k}", str(v)))]
     plist = pts.load_points(ROOT / "scenes/office/points.csv")
     lp = pts.trace_luminance(d / "office.oct", sc["viewpoint"], plist, planned, rad_env,
                              samples=2, cwd=d)
     lf = pts.trace_luminance(d / "office.oct", sc["viewpoint"], plist, full, rad_env,
                              samples=2, cwd=d)
-    for n in lf:
-        assert lp[n] == pytest.approx(lf[n], rel=0.01), (n, lp, lf)
+    assert lp == lf                     # correlated sampling (-u-): the same rays, exactly
 
 
 def test_plan_rule(tmp_path, rad_env):
