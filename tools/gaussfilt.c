@@ -230,13 +230,15 @@ static long out_size(long n_in, double div, long abs_)
 
 /* The weights of one axis: output i takes input start[i] … start[i]+count[i]−1 (in the
  * padded coordinates of that axis: index p stands for input p − pad, wrapped when the
- * axis is periodic) with weights that sum to 1: w[i·ntaps + k] when the table is kept
- * (the horizontal axis, used for every row), else computed by axis_weights when an
- * output row starts (the vertical axis: only the rows in progress hold weights). */
+ * axis is periodic) with weights that sum to 1. The horizontal axis keeps them in a
+ * table, used for every row: w + set[i]·ntaps. Outputs whose windows differ only by a
+ * whole number of periods (n_out/gcd(n_in, n_out) outputs, n_in/gcd inputs) share one
+ * set, unless an edge cuts the window; for 17280 -> 5760 that is one set instead of 5760.
+ * The vertical axis keeps none: axis_weights computes a row's weights when it starts. */
 typedef struct {
     int     n_in, n_out, ntaps, pad, wrap;
     double  rad;
-    int    *start, *count;
+    int    *start, *count, *set;
     double *w;
 } axis_taps;
 
@@ -244,11 +246,12 @@ static void axis_free(axis_taps *a)
 {
     free(a->start);
     free(a->count);
+    free(a->set);
     free(a->w);
 }
 
-/* Input index range [lo, hi] of output i (clipped to the input unless periodic). */
-static void axis_range(const axis_taps *a, int i, long *lo, long *hi)
+/* Input index range [lo, hi] of output i (clipped to the input if clip is set). */
+static void axis_range(const axis_taps *a, int i, int clip, long *lo, long *hi)
 {
     int n_in = a->n_in, n_out = a->n_out;
     double scale = (double)n_out / n_in;
@@ -265,18 +268,18 @@ static void axis_range(const axis_taps *a, int i, long *lo, long *hi)
         *hi = (long)ceil(x1) - 1;
         if (*hi < *lo) *hi = *lo;
     }
-    if (!a->wrap) {
+    if (clip) {
         if (*lo < 0) *lo = 0;
         if (*hi > n_in - 1) *hi = n_in - 1;
     }
 }
 
-/* The normalised weights of output i, for inputs lo … lo+n−1 (n from axis_range). */
-static void axis_weights(const axis_taps *a, int i, double *w)
+/* The normalised weights of output i over axis_range(a, i, clip). */
+static void axis_weights(const axis_taps *a, int i, int clip, double *w)
 {
     int n_in = a->n_in, n_out = a->n_out;
     long lo, hi;
-    axis_range(a, i, &lo, &hi);
+    axis_range(a, i, clip, &lo, &hi);
     int n = (int)(hi - lo + 1);
     double scale = (double)n_out / n_in, sum = 0;
     if (a->rad > 0) {
@@ -307,6 +310,16 @@ static void axis_weights(const axis_taps *a, int i, double *w)
     for (int k = 0; k < n; k++) w[k] /= sum;
 }
 
+static long gcd(long a, long b)
+{
+    while (b) {
+        long t = a % b;
+        a = b;
+        b = t;
+    }
+    return a;
+}
+
 static int axis_build(axis_taps *a, int n_in, int n_out, double rad, int wrap, int table,
                       char *err)
 {
@@ -315,37 +328,61 @@ static int axis_build(axis_taps *a, int n_in, int n_out, double rad, int wrap, i
     a->n_out = n_out;
     a->rad = rad;
     a->wrap = rad > 0 && wrap;  /* a box never reaches past the edges */
-    long maxn = 1, minlo = 0, maxhi = n_in - 1;
-    for (int i = 0; i < n_out; i++) {
-        long lo, hi;
-        axis_range(a, i, &lo, &hi);
+    int clip = !a->wrap;
+    long g = gcd(n_in, n_out), P = n_out / g, Q = n_in / g;
+    a->start = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
+    a->count = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
+    long maxn = 1, minlo = 0, maxhi = n_in - 1, nsets = P;
+    int *set = table ? xmalloc(sizeof(int) * (size_t)n_out, "filter taps") : NULL;
+    for (long i = 0; i < n_out; i++) {
+        long lo, hi, m = i % P;
+        if (!table) {  /* the window axis_weights will compute the weights for */
+            axis_range(a, (int)i, clip, &lo, &hi);
+        } else {
+            axis_range(a, (int)m, 0, &lo, &hi);  /* the phase's window, moved by periods */
+            lo += (i / P) * Q;
+            hi += (i / P) * Q;
+            if (clip && (lo < 0 || hi > n_in - 1)) {  /* cut by an edge: a set of its own */
+                axis_range(a, (int)i, 1, &lo, &hi);
+                set[i] = (int)nsets++;
+            } else {
+                set[i] = (int)m;  /* phase m's weights are computed below */
+            }
+        }
         if (hi - lo + 1 > maxn) maxn = hi - lo + 1;
         if (lo < minlo) minlo = lo;
         if (hi > maxhi) maxhi = hi;
+        a->start[i] = (int)lo;  /* pad added below */
+        a->count[i] = (int)(hi - lo + 1);
     }
-    if ((double)maxn * (table ? n_out : 1) > (double)MAX_TAP_ENTRIES ||
+    if ((double)maxn * (table ? nsets : 1) > (double)MAX_TAP_ENTRIES ||
         -minlo > RGBE_MAX_DIM || maxhi - (n_in - 1) > RGBE_MAX_DIM) {
         snprintf(err, RGBE_ERRLEN, "radius %g needs %ld taps per output pixel for %d -> %d "
                  "pixels: too large a window", rad, maxn, n_in, n_out);
+        free(set);
         return -1;
     }
     a->ntaps = (int)maxn;
     long padr = maxhi - (n_in - 1);
     a->pad = (int)(-minlo > padr ? -minlo : padr);
-    a->start = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
-    a->count = xmalloc(sizeof(int) * (size_t)n_out, "filter taps");
-    if (table)
-        a->w = xmalloc(sizeof(double) * (size_t)n_out * (size_t)maxn, "filter weights");
-    for (int i = 0; i < n_out; i++) {
-        long lo, hi;
-        axis_range(a, i, &lo, &hi);
-        a->start[i] = (int)(lo + a->pad);
-        a->count[i] = (int)(hi - lo + 1);
-        if (table) {
-            double *w = a->w + (size_t)i * maxn;
-            axis_weights(a, i, w);
-            for (int k = a->count[i]; k < maxn; k++) w[k] = 0;
+    for (long i = 0; i < n_out; i++) a->start[i] += a->pad;
+    if (table) {
+        a->set = set;
+        a->w = xmalloc(sizeof(double) * (size_t)nsets * (size_t)maxn, "filter weights");
+        for (long k = 0; k < nsets * maxn; k++) a->w[k] = 0;
+        /* each set once; a phase only if some uncut column uses it (its window is that
+         * column's, moved by whole periods, so it fits in maxn) */
+        unsigned char *done = xmalloc((size_t)P, "filter taps");
+        memset(done, 0, (size_t)P);
+        for (long i = 0; i < n_out; i++) {
+            if (set[i] >= P) {
+                axis_weights(a, (int)i, 1, a->w + (size_t)set[i] * maxn);
+            } else if (!done[set[i]]) {
+                axis_weights(a, set[i], 0, a->w + (size_t)set[i] * maxn);
+                done[set[i]] = 1;
+            }
         }
+        free(done);
     }
     return 0;
 }
@@ -515,7 +552,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
             if (source_read_raw(s, raw) < 0) die(s->rd.err);
             while (next_start < nrp && ay.start[next_start] <= ly) {
                 memset(acc + rowd * (size_t)(next_start % A), 0, sizeof(double) * rowd);
-                axis_weights(&ay, next_start, wy + (size_t)(next_start % A) * ay.ntaps);
+                axis_weights(&ay, next_start, 1, wy + (size_t)(next_start % A) * ay.ntaps);
                 next_start++;
             }
             if (next_start > next_emit) {  /* someone needs this row */
@@ -528,7 +565,7 @@ static void run_default(const options *o, source *s, int argc, char **argv)
                 }
                 for (int c = 0; c < ncols; c++) {
                     const float *q = in + 3 * (size_t)ax.start[c];
-                    const double *w = ax.w + (size_t)c * ax.ntaps;
+                    const double *w = ax.w + (size_t)ax.set[c] * ax.ntaps;
                     double r = 0, g = 0, b = 0;
                     for (int t = 0; t < ax.count[c]; t++) {
                         r += w[t] * q[3 * t];
