@@ -595,3 +595,124 @@ def test_eqrays_smallest_pictures(rad_env, w, h, rows):
              rays("-rows", str(rows[0]), str(rows[1])),
              rays("-rows", str(rows[1]), str(h)) if rows[1] < h else np.zeros((0, 6))]
     assert np.array_equal(np.concatenate(parts), whole)
+
+
+# ------------------------------------------------------------------ kill and resume
+
+KILL_CFG = merged(tiles=6, overture={"factor": 0.25}, output={"width": 48, "height": 48},
+                  rtrace={"ab": 1, "ad": 128, "as": 64, "ar": 64},
+                  calibration={"enabled": False, "samples": 1})
+KILL_TARGET = "results/office/A.hdr"
+
+
+def pixels_of(path: Path) -> bytes:
+    return path.read_bytes().split(b"\n\n", 1)[1]
+
+
+def test_killed_run_resumes(tmp_path):
+    """SIGKILL to snakemake and all its children while some tiles are finished and others
+    are rendering; the rerun (with the flag snakemake asks for) completes, renders only
+    the unfinished tiles, and its picture equals an uninterrupted run's, byte for byte
+    (rtrace -u-: the workflow is reproducible)."""
+    ref = tmp_path / "ref"
+    p = smk(ref, KILL_CFG, KILL_TARGET)
+    assert p.returncode == 0, p.out[-3000:]
+
+    wd = tmp_path / "killed"
+    wd.mkdir()
+    cfg = wd / "test-config.yaml"
+    cfg.write_text((ref / "test-config.yaml").read_text())
+    cmd = [SNAKEMAKE, KILL_TARGET, "-s", str(ROOT / "Snakefile"), "-d", str(wd), "--cores",
+           "2", "--configfile", str(cfg)]
+    bench = wd / "results/office/benchmarks"
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        done: dict[str, float] = {}
+        while time.time() < deadline and proc.poll() is None:
+            done = {f.name: f.stat().st_mtime for f in bench.glob("render_A_*.tsv")}
+            if 1 <= len(done) <= 4:    # some tiles finished, at least 2 still to come
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+    time.sleep(0.2)
+    done = {f.name: f.stat().st_mtime_ns for f in bench.glob("render_A_*.tsv")}
+    assert 1 <= len(done) < 6, done
+    assert not (wd / KILL_TARGET).exists()
+
+    again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",))
+    if again.returncode != 0 and "--unlock" in again.out:   # a stale lock: what it asks for
+        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",)).returncode == 0
+        again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",))
+    assert again.returncode == 0, again.out[-3000:]
+    print("unlock needed:", "--unlock" in again.out, "killed after", sorted(done))
+    for name, mtime in done.items():       # finished tiles were not rendered again
+        assert (bench / name).stat().st_mtime_ns == mtime, name
+    assert len([line for line in again.out.splitlines() if "rule render_tile:" in line]) \
+        == 6 - len(done), again.out[-3000:]
+    assert pixels_of(wd / KILL_TARGET) == pixels_of(ref / KILL_TARGET)
+
+
+# ------------------------------------------------------------------ broken scenes
+
+@pytest.fixture
+def scratch_scene():
+    """A copy of the office as scenes/_test_<pid>_<n>/ (the workflow reads scenes next to
+    the Snakefile), removed afterwards whatever happens."""
+    made: list[Path] = []
+
+    def make(edit) -> str:
+        name = f"_test_{os.getpid()}_{len(made)}"
+        d = ROOT / "scenes" / name
+        made.append(d)
+        shutil.copytree(ROOT / "scenes" / "office", d)
+        edit(d)
+        return name
+
+    yield make
+    for d in made:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def test_scene_naming_a_missing_file(tmp_path, scratch_scene):
+    def edit(d: Path):
+        y = (d / "scene.yaml").read_text().replace("details.rad]", "details.rad, nosuch.rad]")
+        (d / "scene.yaml").write_text(y)
+    name = scratch_scene(edit)
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and "nosuch.rad" in p.out and "does not exist" in p.out, \
+        p.out[-2000:]
+
+
+def test_bad_ies_file_fails_the_luminaire_rule(tmp_path, scratch_scene):
+    name = scratch_scene(lambda d: (d / "luminaire.ies").write_text(
+        "IESNA:LM-63-2002\nTILT=NONE\n1 3500 one 19\n"))
+    target = f"results/{name}/scene/luminaires_nominal.rad"
+    p = smk(tmp_path, merged(scene=name), target)
+    assert p.returncode != 0
+    assert "Error in rule luminaires" in p.out, p.out[-2000:]
+    log = (tmp_path / f"results/{name}/logs/luminaires_nominal.log").read_text()
+    assert "ies2rad" in log and "luminaire.ies" in log, log
+    assert not (tmp_path / target).exists(), "a failed job's output survived"
+
+
+def test_scene_oconv_rejects(tmp_path, scratch_scene):
+    def edit(d: Path):
+        with open(d / "details.rad", "a") as f:
+            f.write("\nbroken polygon shard\n0\n0\n9 0 0 0 1 0 0 0 1 0\n")  # no such modifier
+    name = scratch_scene(edit)
+    target = f"results/{name}/scene/nominal.oct"
+    p = smk(tmp_path, merged(scene=name), target)
+    assert p.returncode != 0
+    assert "Error in rule octree" in p.out, p.out[-2000:]
+    log = (tmp_path / f"results/{name}/logs/octree_nominal.log").read_text()
+    assert "oconv" in log and "broken" in log, log
+    assert not (tmp_path / target).exists(), "a failed job's octree survived"
