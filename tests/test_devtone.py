@@ -236,9 +236,12 @@ def test_default_close_to_compat(tmp_path, rad_env, pic, flags):
     grey pixel, 6.5 %, gets only ~16 of those 256 codes: steps of up to 6 %), and
     truncates three times (12-bit map, 8-bit table, integer division) where the float
     mode rounds once. Measured on these pictures: mean 0.15–0.73, max 4 (green ≤ 3).
-    The histogram-clipping loop can also stop one pass earlier or later when a few pixels
-    change bins (a discontinuity of the operator itself); on the pictures we tried that
-    shifted whole pictures by up to 1.5 levels on average.
+    Whole pictures can also shift: normtiff stretches the cumulative histogram from the
+    darkest to the brightest pixel over bins that start at the bin holding the darkest
+    one, so when that pixel lies on different sides of a bin edge in the two arithmetics
+    the curve moves by up to a bin (seen: mean 2.3, max 7 on the 5760² benchmark
+    picture), and the clipping loop can stop a pass earlier or later. These pictures do
+    not straddle an edge; the bound is for them.
     """
     px = PICTURES[pic]()
     fl = FLAGS[flags]
