@@ -1,27 +1,46 @@
 /* devtone — tone-map a Radiance picture to a display device's gamut, writing TIFF.
  *
  *   devtone [-h] [-s] [-c] [-l] [-b] [-g γ] [-d Ld] [-u Lm] [-z]
- *           [-p xr yr xg yg xb yb xw yw] [-compat] [-w] [-stack K] [-16] in.hdr out.tif
+ *           [-p xr yr xg yg xb yb xw yw] [-compat] [-w] [-stack K] [-16] [-threads N]
+ *           in.hdr|- out.tif
  *
  * The operator is normtiff's (RADIANCE_SPEC.md §C): histogram adjustment after Ward
  * Larson, Rushmeier and Piatko (1997), optionally with human contrast sensitivity
  * (the threshold-vs-intensity function) and mesopic colour, and a von Kries white
  * adaptation into the display primaries.  The flags are read left to right with
  * normtiff's meaning: -h sets the flags to contrast sensitivity + mesopic colour (an
- * assignment: it undoes an earlier -s -c -l -b; normtiff's glare, acuity and foveal bits
- * are set and dropped, as normtiff drops them); -s, -c, -l, -b toggle contrast sensitivity, mesopic colour, linear mapping, grey output.
+ * assignment: it undoes an earlier -s -c -l -b; normtiff's glare, acuity and foveal
+ * bits are set and dropped, as normtiff drops them); -s, -c, -l, -b toggle contrast
+ * sensitivity, mesopic colour, linear mapping, grey output.
+ *
+ * What normtiff (Radiance 6.0a) does beyond the spec, found by running it:
+ *   - the cumulative histogram used is the one the last clipping pass started from;
+ *   - histogram bins are valued at their centres (mean brightness, Lw of the ceiling);
+ *   - a linear mapping without contrast sensitivity takes the brightest pixel to Ld_max,
+ *     and every linear mapping has a quadratic toe: display luminance L' below 2 Ld_min
+ *     becomes L'^2 / (4 Ld_min) + Ld_min (C¹ at 2 Ld_min); it is not clipped at Ld_max,
+ *     each channel clips at 255 instead;
+ *   - a pixel's brightness is taken from its 8-bit luminance ls = (Σ clfb·m) >> 12 as
+ *     round(256 ln((ls + .5)/256)) + round(256 ln2 (E − 128)) + round(256 ln(179/EXPOSURE)),
+ *     and channel c's chroma index is clfb_c·m_c / ls;
+ *   - the mesopic blend weight is linear in luminance (the table below is fitted).
  *
  * Two arithmetics:
- *   default   the operator in floating point: one mapping for the whole picture (so both
- *             eyes of an over-under stereo panorama get the same curve), optional
- *             solid-angle weighting of the histogram (-w, -stack K), 8- or 16-bit output.
+ *   default   the operator in floating point (table-driven ln and gamma, accurate to
+ *             1e-6): one mapping for the whole picture (so both eyes of an over-under
+ *             stereo panorama get the same curve), optional solid-angle weighting of
+ *             the histogram (-w, per panel with -stack K), 8- or 16-bit output.
  *   -compat   normtiff's fixed-point arithmetic (12-bit luminance map, integer colour
  *             divisors, 8-bit gamma table), so the 8-bit pixels equal normtiff's.
  *
  * Memory: the histogram needs the whole picture before the first pixel can be mapped, so
  * the picture is read once and held in its compact RGBE form (4 bytes a pixel, the
- * smallest exact representation), then every pixel is mapped from it.  This also works
- * for a pipe on stdin and never writes a byte of output before the input is known good.
+ * smallest exact representation; less than normtiff's 5), and every pixel is mapped from
+ * it.  This works for a pipe on stdin (no rewinding) and never writes a byte of output
+ * before the input is known good.  The first pass runs on worker threads while the rows
+ * are read; the second maps chunks of rows on the workers while this thread writes the
+ * previous chunk.  Histograms are integers (-w weights in fixed point), so the output
+ * does not depend on the number of threads.
  *
  * Output: TIFF through libtiff, written to a temporary file beside the output and renamed
  * onto it only on success.  The command line goes into TIFFTAG_IMAGEDESCRIPTION, the
