@@ -716,3 +716,20 @@ def test_scene_oconv_rejects(tmp_path, scratch_scene):
     log = (tmp_path / f"results/{name}/logs/octree_nominal.log").read_text()
     assert "oconv" in log and "broken" in log, log
     assert not (tmp_path / target).exists(), "a failed job's octree survived"
+
+
+FUZZ_BIN = ROOT / "build" / "fuzz"
+
+
+@pytest.mark.parametrize("harness", ["rgbe", "eqrays", "gaussfilt", "devtone", "hdrstack"])
+def test_fuzz_harness_replays_its_regressions(harness):
+    """Each committed crash input through its own harness (built by `make -C fuzz`, with
+    clang): libFuzzer runs the files once and exits 0 when none crashes."""
+    exe = FUZZ_BIN / f"fuzz_{harness}"
+    files = sorted(FUZZ_REGRESSIONS.glob(f"{harness}-*"))
+    if not exe.exists():
+        pytest.skip(f"{exe} not built (make -C fuzz, needs clang)")
+    if not files:
+        pytest.skip(f"no regressions for {harness}")
+    p = subprocess.run([str(exe), *map(str, files)], capture_output=True, timeout=120)
+    assert p.returncode == 0, p.stderr.decode(errors="replace")[-3000:]
