@@ -630,18 +630,26 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
                                 (MESBLEND - MESLOWER));
 }
 
-/* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated),
- * li = Σ clfb·m (clfb = 4096·clf rounded), an 8-bit luminance ls = li >> 12; brightness
+/* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated,
+ * and halved with the exponent raised while one exceeds 255), li = Σ clfb·m (clfb = 4096·clf rounded), an 8-bit luminance ls = li >> 12; brightness
  * = round(256 ln((ls + .5)/256)) + round(256 ln2 (E − 128)) + the input scale's
  * brightness. */
 static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p, int cm[3],
                                  int *lsp)
 {
     if (p[3] == 0) return NOBRT;
+    int ex = p[3];
     if (t->need) {
         for (int c = 0; c < 3; c++) {
             double v = t->m.a[c][0] * p[0] + t->m.a[c][1] * p[1] + t->m.a[c][2] * p[2];
             cm[c] = v > 0 ? (v < 4095 ? (int)v : 4095) : 0;
+        }
+        /* as normtiff: a channel pushed past 255 renormalises the pixel (halve, E + 1) */
+        while ((cm[0] > 255 || cm[1] > 255 || cm[2] > 255) && ex < 255) {
+            cm[0] >>= 1;
+            cm[1] >>= 1;
+            cm[2] >>= 1;
+            ex++;
         }
     } else {
         cm[0] = p[0];
@@ -651,7 +659,7 @@ static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p,
     int ls = (t->clfb[0] * cm[0] + t->clfb[1] * cm[1] + t->clfb[2] * cm[2]) >> 12;
     if (ls > 255) ls = 255;
     *lsp = ls;
-    int32_t b = t->logi[ls] + t->brte[p[3]] + t->inpsfb;
+    int32_t b = t->logi[ls] + t->brte[ex] + t->inpsfb;
     return b < MINBRT ? NOBRT : b;
 }
 
