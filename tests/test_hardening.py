@@ -733,3 +733,17 @@ def test_fuzz_harness_replays_its_regressions(harness):
         pytest.skip(f"no regressions for {harness}")
     p = subprocess.run([str(exe), *map(str, files)], capture_output=True, timeout=120)
     assert p.returncode == 0, p.stderr.decode(errors="replace")[-3000:]
+
+
+@pytest.mark.parametrize("edit,needle", [
+    (lambda y: y + "\n  : [unbalanced\n", "not valid YAML"),
+    (lambda y: y + "colour: blue\n", "unknown key(s) colour"),
+    (lambda y: y.replace("[3.075, 1.55, 2.995]]", "[3.075, 1.55]]"), "positions"),
+])
+def test_malformed_scene_description(tmp_path, scratch_scene, edit, needle):
+    def apply(d: Path):
+        (d / "scene.yaml").write_text(edit((d / "scene.yaml").read_text()))
+    name = scratch_scene(apply)
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and needle in p.out, p.out[-2000:]
+    assert "Traceback" not in p.out, "a scene error must be one message, not a traceback"
