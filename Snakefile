@@ -53,6 +53,8 @@ include: "rules/filter.smk"
 include: "rules/tonemap.smk"
 include: "rules/validate.smk"
 include: "rules/report.smk"
+include: "rules/sweep.smk"
+include: "rules/accuracy.smk"
 
 
 rule all:

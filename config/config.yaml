@@ -75,3 +75,34 @@ calibration:
 validation:
   max_rmse: 25.0              # cd/m²; the paper reached 15.65
   stage_spread: 0.15          # each point's luminance in A-E within this fraction of its mean
+
+# What accuracy costs in time (rules/sweep.smk, rules/accuracy.smk; targets sweep, accuracy,
+# lighting, report_inputs — none is part of `all`).
+# Sweep: Gaussian radius x oversampling factor x jitter. One render per (factor, jitter):
+# jittered "os<N>", pixel centres "pc<N>" (A at 1x); a radius only re-filters.
+sweep:
+  radii: [0.5, 0.55, 0.6]     # output pixels
+  factors: [1, 2, 3]
+  jitter: [true, false]
+accuracy:
+  # the converged picture: the same overture, jittered at this factor, box-reduced (the
+  # mean of each output pixel's reference_factor² samples)
+  reference_factor: 6
+  edge_fraction: 0.1          # edge pixels: this top fraction of the reference's gradient
+  # study areas (Figure 8): [x0, y0, x1, y1] as fractions of the over-under picture
+  # (left eye: y < 0.5); a1 vertical lines, a2-a4 diagonals and curves
+  study_areas:
+    a1: [0.68, 0.17, 0.76, 0.25]   # bookshelf side: vertical edges
+    a2: [0.35, 0.29, 0.43, 0.37]   # desk corner: diagonal
+    a3: [0.38, 0.01, 0.46, 0.09]   # luminaire outline: a curve in equirect
+    a4: [0.10, 0.39, 0.18, 0.47]   # cabinet and floor line: curve
+  zoom: 16                    # 1600 % nearest neighbour
+  # Lighting: one ambient option varied at a time around rtrace's values, each a fresh
+  # ambient cache tracing the reference points and a coarse grid of directions, compared
+  # with `converged` (rtrace's values with these replaced).
+  ab: [1, 2, 3, 4, 6]
+  ad: [256, 512, 2048]
+  aa: [0.3, 0.2, 0.1]
+  converged: {ab: 8, aa: 0.1, ad: 2048, as: 1024, ar: 512}
+  point_samples: 4            # rays per reference point (a 0.5° spot)
+  grid: [12, 5]               # azimuths x altitudes (-60 .. 60°) seen from the viewpoint

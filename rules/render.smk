@@ -11,6 +11,11 @@ STAGE_RENDER = {"A": "A", "B": "os1"}
 STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 RENDERS = {"A": (1, 0.0)}
 RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
+# the sweep's and the reference's (rules/sweep.smk, rules/accuracy.smk): "os<N>" jittered and
+# "pc<N>" pixel centres at N x (pc1 is A); a factor a stage uses shares its render
+RENDERS.update({f"os{n}": (n, JITTER) for n in
+                [*config["sweep"]["factors"], config["accuracy"]["reference_factor"]]})
+RENDERS.update({f"pc{n}": (n, 0.0) for n in config["sweep"]["factors"] if n > 1})
 OVERTURE_FACTOR = float(config["overture"]["factor"])
 OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel centres
 OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
@@ -73,7 +78,7 @@ rule render_tile:
     output:
         temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),
     wildcard_constraints:
-        render="A|os[0-9]+",
+        render="A|os[0-9]+|pc[0-9]+",
         tile="[0-9]+",
     params:
         w=lambda w_: render_size(w_.render)[0],
@@ -102,7 +107,7 @@ rule assemble:
     output:
         f"{RES}/render_{{render}}.hdr",
     wildcard_constraints:
-        render="A|os[0-9]+",
+        render="A|os[0-9]+|pc[0-9]+",
     log:
         f"{RES}/logs/assemble_{{render}}.log",
     shell:

@@ -1,0 +1,86 @@
+# The sweep: Gaussian radius x oversampling factor x jitter over config `sweep` lists.
+# Each point is the render of its (factor, jitter) reduced by a Gaussian of its radius:
+# one render per (factor, jitter) — "os<N>" jittered, "pc<N>" pixel centres, "A" for pixel
+# centres at 1x (rules/render.smk), shared with the stages — so a radius never re-renders.
+# Every point's error against the converged reference: rules/accuracy.smk.
+
+SWEEP = config["sweep"]
+SAMPLING = {True: "jit", False: "pc"}
+
+
+def sweep_render(factor, sampling):
+    """The render a sweep point filters."""
+    if sampling == "jit":
+        return f"os{factor}"
+    return "A" if int(factor) == 1 else f"pc{factor}"
+
+
+# what scripts/rule_image_errors.py needs to price a picture: the benchmark files of the
+# overture and of every render's tiles (read by path: a tile's picture is temporary), sizes
+ERROR_PARAMS = {
+    "overture_bench": f"{RES}/benchmarks/overture.tsv",
+    "overture_rays": OW * OH,
+    "render_benches": {n: [f"{RES}/benchmarks/render_{n}_{i}.tsv" for i in range(len(tiles_of(n)))]
+                       for n in RENDERS},
+    "render_sizes": {n: list(render_size(n)) for n in RENDERS},
+    "size": [W, H],
+    "edge_fraction": config["accuracy"]["edge_fraction"],
+}
+
+SWEEP_POINTS = expand("x{factor}_{sampling}_r{radius}", factor=SWEEP["factors"],
+                      sampling=[SAMPLING[j] for j in SWEEP["jitter"]], radius=SWEEP["radii"])
+
+
+rule sweep_filter:
+    input:
+        lambda w_: f"{RES}/render_{sweep_render(w_.factor, w_.sampling)}.hdr",
+    output:
+        f"{RES}/sweep/x{{factor}}_{{sampling}}_r{{radius}}.hdr",
+    wildcard_constraints:
+        factor="[0-9]+",
+        sampling="jit|pc",
+        radius="[0-9.]+",
+    params:
+        cmd=lambda w_: filter_command(int(w_.factor), w_.radius),
+    log:
+        f"{RES}/logs/sweep_x{{factor}}_{{sampling}}_r{{radius}}.log",
+    benchmark:
+        f"{RES}/benchmarks/sweep_x{{factor}}_{{sampling}}_r{{radius}}.tsv"
+    resources:
+        mem_mb=500,
+    shell:
+        "{params.cmd} {input} > {output} 2> {log}"
+
+
+def sweep_entries():
+    """One row per sweep point for scripts/rule_image_errors.py."""
+    rows = []
+    for p in SWEEP_POINTS:
+        f, s, r = p.split("_")
+        factor = int(f[1:])
+        rows.append({"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
+                     "render": sweep_render(factor, s), "factor": factor,
+                     "jitter": s == "jit", "radius": float(r[1:]),
+                     "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv"})
+    return rows
+
+
+rule sweep_table:
+    input:
+        pictures=[e["picture"] for e in sweep_entries()],
+        reference=f"{RES}/reference.hdr",
+    output:
+        report(f"{RES}/sweep/sweep.csv", caption="../report/sweep.rst", category="Accuracy",
+               labels={"table": "sweep"}),
+    params:
+        entries=sweep_entries(),
+        **ERROR_PARAMS,
+    log:
+        f"{RES}/logs/sweep_table.log",
+    script:
+        "../scripts/rule_image_errors.py"
+
+
+rule sweep:
+    input:
+        f"{RES}/sweep/sweep.csv",

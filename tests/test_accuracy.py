@@ -1,0 +1,222 @@
+"""What accuracy costs in time: image metrics on synthetic pictures with known answers, the
+sweep's job list (one render per (factor, jitter)), and the report targets on a tiny
+office config."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+import yaml
+
+import metrics
+from conftest import ROOT
+from wfutil import job_counts, merged, run_ok, smk
+
+RES = "results/office"
+
+# ---------------------------------------------------------------- synthetic pictures
+
+
+def coverage(h: int, w: int, inside, k: int) -> np.ndarray:
+    """Fraction of each pixel inside a region, from k × k samples at sub-pixel centres."""
+    s = (np.arange(k) + 0.5) / k
+    y = (np.arange(h)[:, None] + s[None, :]).ravel()
+    x = (np.arange(w)[:, None] + s[None, :]).ravel()
+    inside_ = inside(y[:, None], x[None, :]).astype(float)
+    return inside_.reshape(h, k, w, k).mean(axis=(1, 3))
+
+
+def scene(h: int = 32, w: int = 32, k: int = 64) -> np.ndarray:
+    """Two eyes, each a dark wall with a bright diagonal band and a bright disc: edges at
+    every angle, 10 … 200 cd/m²."""
+    def inside(y, x):
+        yy = y % (h // 2)
+        band = np.abs((x - 0.8 * yy) - 6.3) < 3.1
+        disc = (x - 22.4) ** 2 + (yy - 8.3) ** 2 < 4.7 ** 2
+        return band | disc
+    return 10 + 190 * coverage(h, w, inside, k)
+
+
+def blur(img: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur, periodic across the seam, per eye mirrored at the poles."""
+    r = int(math.ceil(4 * sigma))
+    t = np.arange(-r, r + 1)
+    g = np.exp(-t**2 / (2 * sigma**2))
+    g /= g.sum()
+    out = []
+    for p in np.split(img, 2):
+        x = np.pad(p, ((0, 0), (r, r)), mode="wrap")
+        x = sum(g[i] * x[:, i:i + p.shape[1]] for i in range(len(g)))
+        y = np.pad(x, ((r, r), (0, 0)), mode="symmetric")
+        out.append(sum(g[i] * y[i:i + p.shape[0]] for i in range(len(g))))
+    return np.vstack(out)
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return scene()
+
+
+def test_identical_pictures_have_zero_error(ref):
+    edges = metrics.edge_mask(ref, 0.1)
+    errs = metrics.image_errors(ref, ref.copy(), edges)
+    assert errs == {"rel_rmse": 0.0, "rel_rmse_edges": 0.0, "pu_ssim_err": pytest.approx(0, abs=1e-12)}
+
+
+def test_an_offset_gives_offset_over_mean(ref):
+    w = metrics.solid_angle_weights(*ref.shape)
+    mean = (ref * w).sum() / w.sum()
+    assert metrics.rel_rmse(ref + 5.0, ref) == pytest.approx(5.0 / mean, rel=1e-12)
+    mask = np.zeros(ref.shape, bool)
+    mask[3:5, 7:9] = True
+    m = (ref * w * mask).sum() / (w * mask).sum()
+    assert metrics.rel_rmse(ref - 2.0, ref, mask) == pytest.approx(2.0 / m, rel=1e-12)
+
+
+def test_solid_angle_weights_follow_latitude():
+    w = metrics.solid_angle_weights(8, 4)
+    lat = (0.5 - (np.arange(4) + 0.5) / 4) * math.pi
+    np.testing.assert_allclose(w[:4, 0], np.cos(lat))
+    np.testing.assert_allclose(w[4:], w[:4])                # both eyes alike
+    assert (w[:, 0:1] == w).all()
+
+
+def test_edge_mask_finds_the_step_and_not_the_eye_split():
+    img = np.full((16, 16), 10.0)
+    img[:, 8:] = 100.0                                      # steps at column 8 and the seam
+    img[8:] = img[8:][:, ::-1]                              # right eye mirrored: a split
+    m = metrics.edge_mask(img, 0.25)
+    assert m.sum() == 64
+    cols = set(np.nonzero(m)[1])
+    assert cols <= {0, 7, 8, 15}                            # beside a step, seam included
+    g = metrics.log_gradient(img)
+    assert g[7, 3] == 0 and g[8, 3] == 0                    # no gradient across the split
+
+
+def test_more_blur_more_error(ref):
+    edges = metrics.edge_mask(ref, 0.1)
+    errs = [metrics.image_errors(blur(ref, s), ref, edges) for s in (0.4, 0.8, 1.6)]
+    for key in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err"):
+        vals = [e[key] for e in errs]
+        assert 0 < vals[0] < vals[1] < vals[2], (key, vals)
+    # the error lives at the edges: the edge pixels err more than the whole picture
+    assert all(e["rel_rmse_edges"] > 1.5 * e["rel_rmse"] for e in errs)
+
+
+def test_aliased_edges_order_by_samples_per_pixel(ref):
+    """Point sampling (1 ray a pixel, jaggies) errs more than 2 × 2 and 4 × 4 box
+    supersampling of the same scene; the exact area coverage (64 × 64) is the reference."""
+    edges = metrics.edge_mask(ref, 0.1)
+    sampled = {k: scene(k=k) for k in (1, 2, 4)}
+    errs = {k: metrics.image_errors(v, ref, edges) for k, v in sampled.items()}
+    for key in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err"):
+        assert errs[1][key] > errs[2][key] > errs[4][key] > 0, (key, errs)
+
+
+def test_pu21_is_the_published_curve():
+    v = metrics.pu21(np.array([0.001, 0.005, 1.0, 100.0, 10000.0, 1e6]))
+    assert v[0] == v[1] and v[-1] == v[-2]                  # clamped to 0.005 … 10000
+    assert np.all(np.diff(v[1:-1]) > 0)
+    assert v[3] == pytest.approx(256.38, abs=0.05)          # 100 cd/m² ≈ 8-bit white
+
+
+def test_pareto_front():
+    cost = [1, 2, 3, 4, 2]
+    err = [5, 3, 3, 1, 4]
+    assert metrics.pareto_front(cost, err) == [True, True, False, True, False]
+
+
+# ---------------------------------------------------------------- the workflow
+
+SMALL = {"sweep": {"radii": [0.5, 0.6], "factors": [1, 2], "jitter": [True, False]},
+         "accuracy": {"reference_factor": 3, "ab": [1, 2], "ad": [64], "aa": [0.3],
+                      "converged": {"ab": 3, "aa": 0.2, "ad": 256, "as": 128, "ar": 64},
+                      "point_samples": 2, "grid": [6, 3]}}
+
+
+def small(**over) -> dict:
+    cfg = merged(**SMALL)
+    for k, v in over.items():
+        cfg[k] = {**cfg[k], **v}
+    return cfg
+
+
+def test_old_configs_still_validate():
+    cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    schema = json.loads((ROOT / "config/schema.json").read_text())
+    jsonschema.validate(cfg, schema)
+    for key in ("sweep", "accuracy"):
+        cfg.pop(key)
+    jsonschema.validate(cfg, schema)
+    bad = {**cfg, "sweep": {"radii": [0.5], "factors": [0], "jitter": [True]}}
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, schema)
+
+
+def test_sweep_job_list_has_one_render_per_factor_and_jitter(tmp_path):
+    p = smk(tmp_path, small(), "sweep", extra=("-n",))
+    assert p.returncode == 0, p.out[-3000:]
+    counts = job_counts(p.out)
+    tiles = 4
+    # (1, jit) os1, (1, pc) A, (2, jit) os2, (2, pc) pc2, and the reference's os3
+    renders = set(re.findall(r"results/office/render_(\w+)\.hdr", p.out))
+    assert renders == {"A", "os1", "os2", "pc2", "os3"}
+    assert counts["assemble"] == 5 and counts["render_tile"] == 5 * tiles
+    assert counts["sweep_filter"] == 2 * 2 * 2 and counts["reference"] == 1
+
+
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory):
+    wd = run_ok(tmp_path_factory.mktemp("acc"), small(), "report_inputs")
+    return wd
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_tables(reported):
+    rows = {r["name"]: r for r in read_csv(reported / RES / "accuracy.csv")}
+    assert set("ABCDE") <= set(rows) and len(rows) == 5 + 8
+    for r in rows.values():
+        assert all(math.isfinite(float(r[k])) and float(r[k]) >= 0
+                   for k in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "cpu_s", "rays"))
+    assert float(rows["D"]["rays_per_px"]) == 9 + 1          # 3 × 3 rays + the overture's
+    # a sweep point on a stage's render and filter is that stage, error for error
+    assert rows["x2_jit_r0.6"]["rel_rmse"] == rows["C"]["rel_rmse"]
+    sweep = read_csv(reported / RES / "sweep/sweep.csv")
+    assert len(sweep) == 8
+    light = {r["setting"]: r for r in read_csv(reported / RES / "lighting.csv")}
+    assert float(light["converged"]["grid_rel_rmse"]) == 0
+    assert {"base", "ab2", "ad64", "aa0.3", "converged"} == set(light)
+    # fewer bounces than converged: darker (a bounce missing), and so a larger error
+    assert float(light["base"]["grid_bias"]) < float(light["ab2"]["grid_bias"]) < 0
+
+
+def test_a_new_radius_never_rerenders(reported):
+    cfg = small(sweep={"radii": [0.5, 0.55, 0.6]})
+    p = smk(reported, cfg, "sweep", extra=("-n",))
+    assert p.returncode == 0, p.out[-3000:]
+    counts = job_counts(p.out)
+    assert counts.get("sweep_filter") == 4 and "render_tile" not in counts \
+        and "assemble" not in counts, counts
+
+
+def test_report_has_the_plots(reported):
+    res = reported / RES
+    for name in ("accuracy.png", "lighting.png", "figure8.png", "preview/E.png"):
+        assert (res / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    p = smk(reported, small(), "report_inputs",
+            extra=("--report", str(reported / "report.html")))
+    assert p.returncode == 0, p.out[-3000:]
+    html = (reported / "report.html").read_text(errors="replace")
+    for name in ("accuracy.png", "lighting.png", "figure8.png", "validation.csv",
+                 "timings.csv"):
+        assert name in html, name
