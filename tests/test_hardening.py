@@ -747,3 +747,16 @@ def test_malformed_scene_description(tmp_path, scratch_scene, edit, needle):
     p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
     assert p.returncode != 0 and needle in p.out, p.out[-2000:]
     assert "Traceback" not in p.out, "a scene error must be one message, not a traceback"
+
+
+HARD = sorted(p.parent.name for p in (ROOT / "scenes" / "hard").glob("*/scene.yaml"))
+
+
+@pytest.mark.parametrize("scene", HARD)
+def test_hard_scene_loads_and_compiles(tmp_path, rad_env, scene):
+    """Each hard-case scene is a valid scene description whose files oconv accepts
+    (scripts/run_hard.py runs the whole workflow on them)."""
+    import workflow_config as wc
+    sc = wc.load_scene(f"hard/{scene}", ROOT)
+    p = run(["oconv", "-f", *sc["files"]], env=rad_env, cwd=sc["dir"])
+    assert len(p.stdout) > 100, p.stderr
