@@ -13,9 +13,11 @@
  *   - kernel exp(−ρ²/R²), ρ the distance between the output pixel's centre and the input
  *     pixel's centre, in output pixels when reducing (in input pixels on an axis that is
  *     enlarged), evaluated exactly at the true offsets (no table, no quantisation);
- *   - separable: rows are filtered horizontally once each (in double) into a ring of the
- *     rows the vertical window needs, and every output row combines those (in double);
- *   - window: |ρ| ≤ 4R on each axis. The weight left out of a 1-D window is at most
+ *   - separable: each input row is filtered horizontally once (sums in double) and added,
+ *     with its vertical weight, to the few output rows whose windows hold it (sums in
+ *     double); an output row is written when its window is complete;
+ *   - window: |ρ| ≤ 4R on each axis (and never less than the input pixels within one
+ *     input pixel of the centre). The weight left out of a 1-D window is at most
  *     erfc(4) = 1.54e-8 of the whole (3.1e-8 for the 2-D product), far below the
  *     1/256 resolution of an RGBE mantissa;
  *   - weights are normalised to sum to 1 over the input pixels that exist (edges are
@@ -34,10 +36,14 @@
  * EXPOSURE) unless -1, pixels scaled by E, the 0.05-quantised float kernel on pfilt's
  * asymmetric square window, float accumulation, EXPOSURE= omitted within [0.98, 1.02],
  * PIXASPECT= outside [0.995, 1.005], and pfilt's own seam wrap when the header's VIEW= is
- * cylindrical (-vtc) and at least 360° wide (-vh). A second pass over a pipe reads a spooled copy of the
- * picture's RGBE rows in a temporary file (tmpfile()), never memory.
+ * cylindrical (-vtc) and at least 360° wide (-vh). A second pass over a pipe reads a
+ * spooled copy of the picture's RGBE rows in a temporary file (tmpfile()), never memory.
+ * Refused with -compat (not reproduced): -wrap, -stack, XYZE input, a Gaussian that
+ * enlarges, and kernels narrower than COMPAT_MIN_RAD input pixels (see below).
+ * -t N is accepted and ignored (one thread; a reader thread gave no gain on 2 cores).
  *
- * Memory: a few input rows and the rows of the vertical window, never the whole picture.
+ * Memory: one input row, the output rows in progress (about 2·4R + 2 of them) and one
+ * weight set per column phase, never the whole picture.
  * Errors: `gaussfilt: message` on stderr, exit 1. Everything that can be checked before
  * the output header (options, sizes, radius, a two-pass read of the whole input) is; a
  * truncated or corrupt input found later ends the run with exit 1 before the last output
