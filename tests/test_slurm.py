@@ -129,18 +129,29 @@ def scontrol_job(job_id: str, env: dict) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def runs(slurm, tmp_path_factory):
-    """The tiny DAG through SLURM and, at the same time, locally; both must succeed."""
+    """Three runs of the tiny DAG: through SLURM; then, side by side (the second SLURM run
+    mostly waits on SLURM), a local one and one through SLURM that must fail: a copy of the
+    first with validation.max_rmse so small that the validate job fails."""
     base = tmp_path_factory.mktemp("slurm")
     t0 = time.monotonic()
-    on_slurm = start_smk(base / "slurm", TINY, *slurm_run_args(), env=slurm)
-    local = start_smk(base / "local", TINY, "--cores", "2")
-    rc_s, out_s = finish(on_slurm, slurm)
-    wall = time.monotonic() - t0
-    rc_l, out_l = finish(local)
-    assert rc_s == 0, out_s[-5000:]
+    rc, out = finish(start_smk(base / "slurm", TINY, *slurm_run_args(), env=slurm), slurm)
+    assert rc == 0, out[-5000:]
+    print(f"tiny DAG on SLURM: {time.monotonic() - t0:.1f} s")
+
+    failing = base / "failing"
+    shutil.copytree(base / "slurm", failing, symlinks=True)
+    assert (failing / "results/office/validation_A.csv").exists()
+    cfg = json.loads(json.dumps(TINY))
+    cfg["validation"]["max_rmse"] = 0.001
+    t1 = time.monotonic()
+    fail_proc = start_smk(failing, cfg, *slurm_run_args(), env=slurm)
+    local_proc = start_smk(base / "local", TINY, "--cores", "2")
+    rc_f, out_f = finish(fail_proc, slurm)
+    rc_l, out_l = finish(local_proc)
     assert rc_l == 0, out_l[-5000:]
-    print(f"tiny DAG on SLURM: {wall:.1f} s")
-    return {"slurm": base / "slurm", "local": base / "local", "out": out_s, "base": base}
+    print(f"failing run on SLURM beside the local run: {time.monotonic() - t1:.1f} s")
+    return {"slurm": base / "slurm", "out": out, "local": base / "local",
+            "failing": failing, "rc_failing": rc_f, "out_failing": out_f}
 
 
 def test_jobs_ran_as_slurm_jobs(runs, slurm):
@@ -207,16 +218,9 @@ def test_outputs_match_a_local_run(runs, rad_env):
 
 def test_failing_job_fails_the_workflow_without_output(runs, slurm):
     """validate exceeding its threshold on SLURM: the run fails, validate's outputs are gone
-    (they were there, from the successful run this starts from), the render stays."""
-    wd = runs["base"] / "failing"
-    shutil.copytree(runs["slurm"], wd, symlinks=True)
-    res = wd / "results/office"
-    assert (res / "validation_A.csv").exists()
-    cfg = json.loads(json.dumps(TINY))
-    cfg["validation"]["max_rmse"] = 0.001
-    t0 = time.monotonic()
-    rc, out = finish(start_smk(wd, cfg, *slurm_run_args(), env=slurm), slurm)
-    print(f"failing run on SLURM: {time.monotonic() - t0:.1f} s")
+    (they were there, from the successful run this one starts from), the render stays."""
+    rc, out = runs["rc_failing"], runs["out_failing"]
+    res = runs["failing"] / "results/office"
     assert rc != 0, out[-3000:]
     jobs = submitted(out)
     assert len(jobs) == 1, out[-3000:]                    # only validate had to run again

@@ -33,16 +33,15 @@ default-resources:
   mem_mb: 1000
   runtime: 30
 
-# Chains of jobs that run one after the other go to SLURM as one job each (one queue wait
-# instead of several): the scene (luminaires, octree, calibration, calibrated luminaires
-# and octree) with its lighting solution (overture), and each render's tiles assembled
-# into a picture, then filtered or copied into its stages. Delete a line to give that rule
-# jobs of its own.
+# Chains of short jobs that run one after the other go to SLURM as one job each (one queue
+# wait instead of several): the scene (luminaires, octree, calibration, calibrated
+# luminaires and octree), and each render's tiles assembled into a picture, then filtered
+# or copied into its stages. (Each rule in a group still starts its own Snakemake inside
+# the job, a few seconds each.) Delete a line to give that rule jobs of its own.
 groups:
   luminaires: scene
   octree: scene
   calibrate: scene
-  overture: scene
   assemble: picture
   stage_unfiltered: picture
   filter: picture
