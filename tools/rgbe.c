@@ -360,7 +360,19 @@ static int read_flat(rgbe_reader *r, unsigned char *out, const unsigned char *fi
     return 0;
 }
 
+/* The scanline readers and writers take the stream's lock once per scanline and then use
+ * the unlocked byte functions (a lock per byte costs more than the decoding). */
+static int read_row_locked(rgbe_reader *r, unsigned char *out);
+
 int rgbe_read_row_raw(rgbe_reader *r, unsigned char *out)
+{
+    flockfile(r->fp);
+    int rc = read_row_locked(r, out);
+    funlockfile(r->fp);
+    return rc;
+}
+
+static int read_row_locked(rgbe_reader *r, unsigned char *out)
 {
     int w = r->hdr.width;
     if (r->row >= r->hdr.height) {
@@ -388,7 +400,7 @@ int rgbe_read_row_raw(rgbe_reader *r, unsigned char *out)
     for (int c = 0; c < 4; c++) {
         int i = 0;
         while (i < w) {
-            int n = getc(r->fp);
+            int n = getc_unlocked(r->fp);
             if (n == EOF) return eof_error(r, "inside a run-length scanline");
             if (n > 128) {
                 n -= 128;
@@ -398,7 +410,7 @@ int rgbe_read_row_raw(rgbe_reader *r, unsigned char *out)
                            r->name, r->row, c, i, n, w);
                     return -1;
                 }
-                int v = getc(r->fp);
+                int v = getc_unlocked(r->fp);
                 if (v == EOF) return eof_error(r, "inside a run-length scanline");
                 for (int k = 0; k < n; k++) out[4 * (i + k) + c] = (unsigned char)v;
                 i += n;
@@ -410,7 +422,7 @@ int rgbe_read_row_raw(rgbe_reader *r, unsigned char *out)
                     return -1;
                 }
                 for (int k = 0; k < n; k++) {
-                    int v = getc(r->fp);
+                    int v = getc_unlocked(r->fp);
                     if (v == EOF) return eof_error(r, "inside a run-length scanline");
                     out[4 * (i + k) + c] = (unsigned char)v;
                 }
@@ -459,6 +471,7 @@ int rgbe_writer_open(rgbe_writer *w, FILE *fp, const rgbe_header *h, int width, 
 }
 
 /* One component (stride 4) of a scanline as runs and literals. */
+/* callers hold the stream's lock (rgbe_write_row_raw) */
 static int put_component(FILE *fp, const unsigned char *s, int n)
 {
     int i = 0;
@@ -477,26 +490,36 @@ static int put_component(FILE *fp, const unsigned char *s, int n)
             for (int k = i + 1; k < beg; k++)
                 if (s[4 * k] != s[4 * i]) same = 0;
             if (same) {
-                if (putc(128 + beg - i, fp) == EOF || putc(s[4 * i], fp) == EOF) return -1;
+                if (putc_unlocked(128 + beg - i, fp) == EOF || putc_unlocked(s[4 * i], fp) == EOF) return -1;
                 i = beg;
             }
         }
         while (i < beg) {  /* literals */
             int m = beg - i > 128 ? 128 : beg - i;
-            if (putc(m, fp) == EOF) return -1;
+            if (putc_unlocked(m, fp) == EOF) return -1;
             for (int k = 0; k < m; k++)
-                if (putc(s[4 * (i + k)], fp) == EOF) return -1;
+                if (putc_unlocked(s[4 * (i + k)], fp) == EOF) return -1;
             i += m;
         }
         if (cnt >= MINRUN) {
-            if (putc(128 + cnt, fp) == EOF || putc(s[4 * beg], fp) == EOF) return -1;
+            if (putc_unlocked(128 + cnt, fp) == EOF || putc_unlocked(s[4 * beg], fp) == EOF) return -1;
             i = beg + cnt;
         }
     }
     return 0;
 }
 
+static int write_row_locked(rgbe_writer *w, const unsigned char *px);
+
 int rgbe_write_row_raw(rgbe_writer *w, const unsigned char *px)
+{
+    flockfile(w->fp);
+    int rc = write_row_locked(w, px);
+    funlockfile(w->fp);
+    return rc;
+}
+
+static int write_row_locked(rgbe_writer *w, const unsigned char *px)
 {
     if (w->row >= w->height) {
         seterr(w->err, "write past the last scanline (%d)", w->height);
@@ -506,8 +529,8 @@ int rgbe_write_row_raw(rgbe_writer *w, const unsigned char *px)
     if (w->flat) {
         rc = fwrite(px, 4, (size_t)w->width, w->fp) == (size_t)w->width ? 0 : -1;
     } else {
-        if (putc(2, w->fp) == EOF || putc(2, w->fp) == EOF || putc(w->width >> 8, w->fp) == EOF ||
-            putc(w->width & 255, w->fp) == EOF)
+        if (putc_unlocked(2, w->fp) == EOF || putc_unlocked(2, w->fp) == EOF || putc_unlocked(w->width >> 8, w->fp) == EOF ||
+            putc_unlocked(w->width & 255, w->fp) == EOF)
             rc = -1;
         for (int c = 0; c < 4 && rc == 0; c++) rc = put_component(w->fp, px + c, w->width);
     }
