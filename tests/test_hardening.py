@@ -760,3 +760,17 @@ def test_hard_scene_loads_and_compiles(tmp_path, rad_env, scene):
     sc = wc.load_scene(f"hard/{scene}", ROOT)
     p = run(["oconv", "-f", *sc["files"]], env=rad_env, cwd=sc["dir"])
     assert len(p.stdout) > 100, p.stderr
+
+
+@pytest.mark.parametrize("res", ["+Y 2 +X 3", "-Y 2 -X 3", "+X 3 -Y 2", "-X 3 +Y 2"])
+def test_other_orientations(tmp_path, rad_env, res):
+    """Legal but unusual resolution lines: the stacking and filtering tools refuse them
+    by name (rotate first); devtone maps them as normtiff does (TIFF orientation tag)."""
+    pic = tmp_path / "o.hdr"
+    pic.write_bytes(header(3, 2, res=res) + PIX * 6)
+    for name in ("hdrstack", "gaussfilt", "rgbecat"):
+        p, out = read_with(name, pic, tmp_path, rad_env)
+        assert_clean_failure(name, p, out, "orientation", rad_env, tmp_path)
+    tif = tmp_path / "o.tif"
+    run([tool("devtone"), str(pic), str(tif)], env=rad_env)
+    assert tiff_pixels(tif).size > 0
