@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from conftest import BIN, read_hdr, run, tool, write_hdr
 
@@ -214,8 +214,8 @@ def test_compat_view_wrap(tmp_path, rad_env, view, opts):
        rad=st.sampled_from([None, "0.3", "0.5", "0.6", "1", "2"]), one=st.booleans(),
        seed=st.integers(0, 1000))
 def test_compat_equals_pfilt_random(tmp_path, rad_env, h, w, nx, ny, rad, one, seed):
-    if int(w / float(nx[1:]) + .5) < 1 or int(h / float(ny[1:]) + .5) < 1:
-        return  # pfilt itself crashes (division by zero) on an empty output
+    # pfilt itself crashes (division by zero) on an empty output
+    assume(int(w / float(nx[1:]) + .5) >= 1 and int(h / float(ny[1:]) + .5) >= 1)
     src = tmp_path / "in.hdr"
     write_hdr(src, picture(h, w, seed=seed), rad_env)
     opts = ["-x", nx, "-y", ny] + (["-r", rad] if rad else []) + (["-1"] if one else [])
