@@ -625,8 +625,13 @@ def test_killed_run_resumes(tmp_path):
     cmd = [SNAKEMAKE, KILL_TARGET, "-s", str(ROOT / "Snakefile"), "-d", str(wd), "--cores",
            "2", "--configfile", str(cfg)]
     bench = wd / "results/office/benchmarks"
+    # a private TMPDIR: render_tile's mktemp copy of the overture outlives a SIGKILL
+    # (its trap never runs), so the killed tiles' copies stay here, not in /tmp
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmpdir))
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+                            start_new_session=True, env=env)
     try:
         deadline = time.time() + 120
         done: dict[str, float] = {}
@@ -648,17 +653,17 @@ def test_killed_run_resumes(tmp_path):
     assert 1 <= len(done) < 6, done
     assert not (wd / KILL_TARGET).exists()
 
-    again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",))
+    again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",), env=env)
     if again.returncode != 0 and "--unlock" in again.out:   # a stale lock: what it asks for
-        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",)).returncode == 0
-        again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",))
+        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",), env=env).returncode == 0
+        again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",), env=env)
     assert again.returncode == 0, again.out[-3000:]
-    print("unlock needed:", "--unlock" in again.out, "killed after", sorted(done))
     for name, mtime in done.items():       # finished tiles were not rendered again
         assert (bench / name).stat().st_mtime_ns == mtime, name
     assert len([line for line in again.out.splitlines() if "rule render_tile:" in line]) \
         == 6 - len(done), again.out[-3000:]
     assert pixels_of(wd / KILL_TARGET) == pixels_of(ref / KILL_TARGET)
+    # (tmpdir now holds the killed tiles' tmp.*.amb copies: see the lead's notes)
 
 
 # ------------------------------------------------------------------ broken scenes
