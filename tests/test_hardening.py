@@ -779,3 +779,21 @@ def test_other_orientations(tmp_path, rad_env, res):
     tif = tmp_path / "o.tif"
     run([tool("devtone"), str(pic), str(tif)], env=rad_env)
     assert tiff_pixels(tif).size > 0
+
+
+@pytest.mark.parametrize("name", ["eqrays", "gaussfilt", "hdrstack", "rgbecat"])
+def test_full_disk_is_one_clear_message(tmp_path, rad_env, name, request):
+    """Output onto a full device (/dev/full): exit 1 with one line naming the write."""
+    if name == "eqrays" and BIN.name == "bin" and BIN.parent.name == "asan":
+        request.applymarker(pytest.mark.xfail(
+            strict=True, reason="finding F5: eqrays returns 1 on a write error without "
+            "freeing its row buffers: the sanitizer build adds a leak report"))
+    pic = pic20(tmp_path)
+    args = {"eqrays": ["-x", "64", "-y", "32"], "gaussfilt": ["-x", "/2", "-y", "/2", str(pic)],
+            "hdrstack": [str(pic), str(pic)], "rgbecat": [str(pic)]}[name]
+    with open("/dev/full", "wb") as full:
+        p = subprocess.run([tool(name), *args], env=rad_env, stdout=full,
+                           stderr=subprocess.PIPE)
+    err = p.stderr.decode(errors="replace")
+    assert p.returncode == 1, err
+    assert err.count("\n") == 1 and err.startswith(f"{name}: ") and "write error" in err, err
