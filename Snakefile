@@ -56,6 +56,9 @@ include: "rules/report.smk"
 include: "rules/sweep.smk"
 include: "rules/accuracy.smk"
 
+# cheap bookkeeping runs where snakemake runs, never as a cluster job
+localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr
+
 
 rule all:
     input:

@@ -96,7 +96,8 @@ rule render_tile:
         mem_mb=1000,
     shell:
         # a private copy of the frozen overture: the tile may add values, nobody else sees them
-        "amb=$(mktemp --suffix=.amb); trap 'rm -f $amb' EXIT; cp {input.amb} $amb; "
+        # (named after the tile, so the command line in the header is the same every run)
+        "amb={output}.amb; trap 'rm -f $amb' EXIT; cp {input.amb} $amb; "
         "{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} {params.opts} "
         "-af $amb {input.oct} > {output} 2> {log}"
 

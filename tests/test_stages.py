@@ -3,6 +3,7 @@ tiles, eye order, reproducibility, the device-derived size and the paper's toolc
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -141,7 +142,11 @@ def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
     for s in STAGES:
         a = (staged / RES / f"{s}.hdr").read_bytes()
         b = (again / RES / f"{s}.hdr").read_bytes()
-        assert a.split(b"\n\n", 1)[1] == b.split(b"\n\n", 1)[1], s   # pixels, byte for byte
+        # byte for byte, but for the work directory itself, which oconv's command line
+        # (copied into every header by rtrace) names, and rtrace's CAPDATE=/GMT= times
+        a, b = (re.sub(rb"(CAPDATE|GMT)=[^\n]*\n", b"", x.replace(str(d).encode(), b"WORKDIR"))
+                for x, d in ((a, staged), (b, again)))
+        assert a == b, s
 
 
 def test_left_eye_on_top(tmp_path, rad_env):
