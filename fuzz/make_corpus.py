@@ -5,8 +5,6 @@ headers and orientations, the options each tool documents). Run once; the fuzzer
 what they find. Usage: python3 fuzz/make_corpus.py"""
 from __future__ import annotations
 
-import hashlib
-import struct
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -71,7 +69,7 @@ def oldstyle(rows) -> bytes:
         i = 1
         while i < len(r):
             run = min(255, len(r) - i)
-            if r[i] == r[i - 1] or True and i % 5 == 0 and run > 2:
+            if r[i] == r[i - 1] or (i % 5 == 0 and run > 2):
                 n = min(run, 3)
                 out += bytes([1, 1, 1, n])
                 i += n

@@ -6,7 +6,11 @@ broken files, each expected to print one line `tool: message` naming the problem
 non-zero and leave no output that looks complete; every tool's bad option values. Absurd
 sizes run the plain build under an address-space limit (a tool that tried to allocate
 what the header claims would fail there; sanitizer builds cannot run under one).
-Numerical properties are checked on the tools' own output bytes. Known findings that
+Numerical properties are checked on the tools' own output bytes. The workflow: a run
+killed mid-tiles resumes to the same picture; broken scenes (a missing file, a bad IES
+file, geometry oconv rejects, malformed scene.yaml) fail with the problem named and no
+partial artifact; the hard-case scenes compile (scripts/run_hard.py runs them whole).
+Known findings that
 are not fixed yet are strict xfails naming the finding (fuzz/README.md): fixing one
 turns its test into an XPASS failure, the signal to drop the marker.
 """
@@ -24,9 +28,8 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-import hdrio
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
-from wfutil import SNAKEMAKE, TINY, merged, smk
+from wfutil import SNAKEMAKE, merged, smk
 
 READERS = ["rgbecat", "hdrstack", "gaussfilt", "devtone"]
 FUZZ_REGRESSIONS = ROOT / "fuzz" / "regressions"
