@@ -396,7 +396,7 @@ def test_header_records_command_line(tmp_path, rad_env):
     (["-compat", "-x", "/0.5", "-r", ".6"], "enlarging"),
     (["-compat", "-x", "/2", "-r", ".1"], "narrow"),
     (["-q"], "'-q'"),
-    (["-t", "0"], "-t: 0 is out of range"),
+    (["-t", "2"], "unknown option '-t'"),
 ])
 def test_bad_arguments(tmp_path, rad_env, args, needle):
     src = tmp_path / "in.hdr"

@@ -1,6 +1,6 @@
 /* gaussfilt — Gaussian (or box) resampling of a Radiance picture, streaming.
  *
- *   gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K] [-t N]
+ *   gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K]
  *             [-compat] [in.hdr] > out.hdr
  *
  * Options use pfilt's spelling (RADIANCE_SPEC.md §B): -x /N divides the width by the
@@ -40,7 +40,7 @@
  * spooled copy of the picture's RGBE rows in a temporary file (tmpfile()), never memory.
  * Refused with -compat (not reproduced): -wrap, -stack, XYZE input, a Gaussian that
  * enlarges, and kernels narrower than COMPAT_MIN_RAD input pixels (see below).
- * -t N is accepted and ignored (one thread; a reader thread gave no gain on 2 cores).
+ * Single-threaded: a reader thread measured no gain on a 2-core host, so there is no -t.
  *
  * Memory: one input row, the output rows in progress (about 2·4R + 2 of them) and one
  * weight set per column phase, never the whole picture.
@@ -79,12 +79,11 @@ typedef struct {
     int    compat;
     int    wrap;
     long   stack;
-    long   threads;
     const char *input;    /* NULL: stdin */
 } options;
 
 static const char usage[] =
-    "usage: gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K] [-t N]\n"
+    "usage: gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K]\n"
     "                 [-compat] [in.hdr] > out.hdr\n"
     "  -x /N | W   output width: input width / N (N real, rounded), or W pixels\n"
     "  -y /N | H   output height likewise (per panel with -stack; H must be divisible by K)\n"
@@ -94,8 +93,6 @@ static const char usage[] =
     "  -1          one pass: no auto-exposure (the default mode never has any)\n"
     "  -wrap       left and right edges are neighbours (360-degree seam)\n"
     "  -stack K    K panels stacked vertically (2 = over-under), filtered apart\n"
-    "  -t N        accepted for the workflow's sake; this version computes on one\n"
-    "              thread (a reader thread measured no gain on a 2-core host)\n"
     "  -compat     pfilt's arithmetic and header exactly: two-pass exposure unless -1,\n"
     "              0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack;\n"
     "              the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header;\n"
@@ -132,7 +129,6 @@ static int parse_options(int argc, char **argv, options *o, char *err)
     memset(o, 0, sizeof *o);
     o->expo = 1.0;
     o->stack = 1;
-    o->threads = 1;
     o->xdiv = o->ydiv = 1.0;
     int i;
     for (i = 1; i < argc; i++) {
@@ -179,9 +175,6 @@ static int parse_options(int argc, char **argv, options *o, char *err)
             o->wrap = 1;
         } else if (!strcmp(a, "-stack")) {
             if (rgbe_parse_int("-stack", v, 1, RGBE_MAX_DIM, &o->stack, err) < 0) return -1;
-            i++;
-        } else if (!strcmp(a, "-t")) {
-            if (rgbe_parse_int("-t", v, 1, 256, &o->threads, err) < 0) return -1;
             i++;
         } else {
             snprintf(err, RGBE_ERRLEN, "unknown option '%s' (gaussfilt -h lists them)", a);
