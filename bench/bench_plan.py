@@ -12,10 +12,10 @@
 
 Every run uses -u- (correlated sampling, as config.yaml does): with rtrace's default -u+
 two runs of the same options differ by the Monte Carlo noise (about 1% per point here).
-Measured with -u+ (2 shared cores, 5 points x 1 ray): paper set 334 s CPU, plan with -ab 3
-pinned 350 s, largest point difference 0.18% (noise); reduced quality -ab 3 / 8 / 16:
-1.7 / 6.1 / 10.5 s, 0.616 / 0.892 / 1 of the -ab 16 luminance (energy balance 0.515 /
-0.824 / 1).
+Measured (2 shared cores, 5 points x 1 ray, -u-): paper set 337.9 s CPU, plan with -ab 3
+pinned 345.0 s, luminances identical at every point (with -u+: 334 / 350 s, 0.18%, noise);
+reduced quality -ab 3 / 8 / 16: 1.7 / 6.2 / 10.5 s, 0.611 / 0.889 / 1 of the -ab 16
+luminance (energy balance 0.515 / 0.824 / 1).
 
 The luminaires are the nominal ies2rad output (flux factor 1): every comparison is relative.
 Run: `.venv/bin/python bench/bench_plan.py [--samples N] [--skip-paper]` (paper quality
