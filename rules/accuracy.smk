@@ -21,34 +21,36 @@ rule reference:
         f"{RES}/logs/reference.log",
     benchmark:
         f"{RES}/benchmarks/reference.tsv"
+    params:
+        cmd=f"{TOOLS}/gaussfilt -stack 2 -x /{REF_FACTOR} -y /{REF_FACTOR}",
     resources:
         mem_mb=500,
     shell:
-        "{TOOLS}/gaussfilt -stack 2 -x /{REF_FACTOR} -y /{REF_FACTOR} {input} > {output} 2> {log}"
+        "{params.cmd} {input} > {output} 2> {log}"
 
 
-def stage_entries():
-    rows = [{"name": "A", "kind": "stage", "picture": f"{RES}/A.hdr", "render": "A",
-             "factor": 1, "jitter": False, "radius": ""},
-            {"name": "B", "kind": "stage", "picture": f"{RES}/B.hdr", "render": "os1",
-             "factor": 1, "jitter": True, "radius": ""}]
-    for s in "CDE":
-        rows.append({"name": s, "kind": "stage", "picture": f"{RES}/{s}.hdr",
-                     "render": STAGE_RENDER[s], "factor": config["stages"][s]["factor"],
-                     "jitter": True, "radius": config["stages"][s]["radius"],
-                     "filter_bench": f"{RES}/benchmarks/filter_{s}.tsv"})
-    return rows
+# one row per stage for scripts/rule_image_errors.py (A, B unfiltered: no filter cost)
+STAGE_ENTRIES = [
+    {"name": "A", "kind": "stage", "picture": f"{RES}/A.hdr", "render": "A", "factor": 1,
+     "jitter": False, "radius": ""},
+    {"name": "B", "kind": "stage", "picture": f"{RES}/B.hdr", "render": "os1", "factor": 1,
+     "jitter": True, "radius": ""},
+    *({"name": s, "kind": "stage", "picture": f"{RES}/{s}.hdr", "render": STAGE_RENDER[s],
+       "factor": config["stages"][s]["factor"], "jitter": True,
+       "radius": config["stages"][s]["radius"], "filter_bench": f"{RES}/benchmarks/filter_{s}.tsv"}
+      for s in "CDE"),
+]
 
 
 rule accuracy_table:
     input:
-        pictures=[e["picture"] for e in stage_entries() + sweep_entries()],
+        pictures=[e["picture"] for e in STAGE_ENTRIES + SWEEP_ENTRIES],
         reference=f"{RES}/reference.hdr",
     output:
         report(f"{RES}/accuracy.csv", caption="../report/accuracy_csv.rst",
                category="Accuracy", labels={"table": "image error and cost"}),
     params:
-        entries=stage_entries() + sweep_entries(),
+        entries=STAGE_ENTRIES + SWEEP_ENTRIES,
         **ERROR_PARAMS,
     log:
         f"{RES}/logs/accuracy_table.log",

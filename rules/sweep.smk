@@ -8,11 +8,9 @@ SWEEP = config["sweep"]
 SAMPLING = {True: "jit", False: "pc"}
 
 
-def sweep_render(factor, sampling):
-    """The render a sweep point filters."""
-    if sampling == "jit":
-        return f"os{factor}"
-    return "A" if int(factor) == 1 else f"pc{factor}"
+# the render a sweep point filters, per (factor, sampling)
+SWEEP_RENDER = {(f, "jit"): f"os{f}" for f in SWEEP["factors"]}
+SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["factors"]})
 
 
 # what scripts/rule_image_errors.py needs to price a picture: the benchmark files of the
@@ -33,7 +31,7 @@ SWEEP_POINTS = expand("x{factor}_{sampling}_r{radius}", factor=SWEEP["factors"],
 
 rule sweep_filter:
     input:
-        lambda w_: f"{RES}/render_{sweep_render(w_.factor, w_.sampling)}.hdr",
+        lambda w_: f"{RES}/render_{SWEEP_RENDER[int(w_.factor), w_.sampling]}.hdr",
     output:
         f"{RES}/sweep/x{{factor}}_{{sampling}}_r{{radius}}.hdr",
     wildcard_constraints:
@@ -52,28 +50,24 @@ rule sweep_filter:
         "{params.cmd} {input} > {output} 2> {log}"
 
 
-def sweep_entries():
-    """One row per sweep point for scripts/rule_image_errors.py."""
-    rows = []
-    for p in SWEEP_POINTS:
-        f, s, r = p.split("_")
-        factor = int(f[1:])
-        rows.append({"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
-                     "render": sweep_render(factor, s), "factor": factor,
-                     "jitter": s == "jit", "radius": float(r[1:]),
-                     "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv"})
-    return rows
+# one row per sweep point for scripts/rule_image_errors.py
+SWEEP_ENTRIES = [
+    {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
+     "render": SWEEP_RENDER[int(p.split("_")[0][1:]), p.split("_")[1]],
+     "factor": int(p.split("_")[0][1:]), "jitter": p.split("_")[1] == "jit",
+     "radius": float(p.split("_")[2][1:]), "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv"}
+    for p in SWEEP_POINTS]
 
 
 rule sweep_table:
     input:
-        pictures=[e["picture"] for e in sweep_entries()],
+        pictures=[e["picture"] for e in SWEEP_ENTRIES],
         reference=f"{RES}/reference.hdr",
     output:
         report(f"{RES}/sweep/sweep.csv", caption="../report/sweep.rst", category="Accuracy",
                labels={"table": "sweep"}),
     params:
-        entries=sweep_entries(),
+        entries=SWEEP_ENTRIES,
         **ERROR_PARAMS,
     log:
         f"{RES}/logs/sweep_table.log",

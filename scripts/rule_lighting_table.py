@@ -7,7 +7,9 @@ Errors (each setting's luminances L against the converged solution's Lc):
 - points_rel_rmse: the same over the reference points (unweighted);
 - rmse_measured: RMSE of the points against their measured luminance, cd/m² (the
   paper's statistic; the luminaire flux was calibrated with rtrace's own options).
-CPU: the rule's benchmark (cpu_time, s, max_rss) and rtrace's own CPU (getrusage).
+CPU: the rule's benchmark (cpu_time, s, max_rss) and rtrace's own CPU (getrusage). The
+plot uses rtrace's: Snakemake samples a job's CPU every 0.5 s for its first 15 s and
+every 30 s after, so cpu_time misses the seconds after the last sample.
 """
 
 import csv
@@ -73,18 +75,18 @@ def plot(rows: list[dict], path: str) -> None:
     for ax, key, label in ((axes[0], "grid_rel_rmse", "relative RMSE, grid of directions"),
                            (axes[1], "rmse_measured", "RMSE vs measured points, cd/m²")):
         for opt, c in colours.items():
-            rs = sorted((r for r in rows if r["option"] == opt), key=lambda r: r["cpu_s"])
+            rs = sorted((r for r in rows if r["option"] == opt), key=lambda r: r["rtrace_cpu_s"])
             if not rs:
                 continue
-            x = [max(r["cpu_s"], 1e-2) for r in rs]
+            x = [max(r["rtrace_cpu_s"], 1e-2) for r in rs]
             ax.plot(x, [r[key] for r in rs], "o-", color=c, label=f"-{opt}")
             for r, xi in zip(rs, x):
                 ax.annotate(f"{r['value']:g}", (xi, r[key]), textcoords="offset points",
                             xytext=(4, 4), fontsize=8, color=c)
         conv = next(r for r in rows if r["option"] == "converged")
-        ax.plot([max(conv["cpu_s"], 1e-2)], [conv[key]], "k*", ms=12, label="converged")
+        ax.plot([max(conv["rtrace_cpu_s"], 1e-2)], [conv[key]], "k*", ms=12, label="converged")
         ax.set_xscale("log")
-        ax.set_xlabel("CPU seconds (benchmark cpu_time)")
+        ax.set_xlabel("CPU seconds of rtrace (getrusage)")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[0].set_title("against the converged solution")
