@@ -13,6 +13,7 @@ BASE = Path(workflow.basedir)      # sources live here; results go to the workin
 sys.path.insert(0, str(BASE / "scripts"))
 import radenv  # noqa: E402
 import workflow_config as wc  # noqa: E402
+import plan as planner  # noqa: E402
 
 configfile: str(BASE / "config" / "config.yaml")
 try:
@@ -48,6 +49,7 @@ if H % 2:
 
 include: "rules/common.smk"
 include: "rules/scene.smk"
+include: "rules/plan.smk"
 include: "rules/render.smk"
 include: "rules/filter.smk"
 include: "rules/tonemap.smk"

@@ -44,25 +44,35 @@ view:
   ex: 0.0                     # neck centre to bridge of the nose, m
   ez: 0.0                     # neck centre to eye height, m
 
-# rtrace options for every render of the stages (fast default quality; paper.yaml has the
-# paper's). Keys are rtrace option names without the dash; true/false give -x+ / -x-.
+# rtrace options you pin: they always win over the plan (and are reported as yours).
+# Keys are rtrace option names without the dash; true/false give -x+ / -x-.
 rtrace:
   u: false                    # -u-: correlated sampling. rtrace's default -u+ seeds its
                               # random numbers from the clock: no two runs would be equal
-  dt: 0.05
-  dj: 0
-  ds: 0.15
-  dc: 0.75
-  dr: 3
-  dp: 512
-  st: 0.15
-  ab: 2
-  aa: 0.15
-  ar: 256
-  ad: 1024
-  as: 512
-  lr: 8
-  lw: 0.005
+
+# The simulation plan (scripts/plan.py, results/<scene>/plan.json): every other rtrace
+# option is set from what the scene contains (mirrors -> -dr, rough specular -> -ss/-st,
+# specular chains -> -lr, large sources -> -ds, enclosure reflectance -> -ab), switched
+# off where the scene lacks the effect, or taken from `base`. `mode: off` uses base as is.
+plan:
+  mode: auto
+  target_accuracy: 0.05       # -ab: least n with rho^(n+1) <= this (light left out)
+  max_bounces: 3              # the default run stays fast; paper.yaml pins its own -ab
+  base:                       # fast default quality; paper.yaml has the paper's
+    dt: 0.05
+    dj: 0
+    ds: 0.15
+    dc: 0.75
+    dr: 3
+    dp: 512
+    st: 0.15
+    ab: 2
+    aa: 0.15
+    ar: 256
+    ad: 1024
+    as: 512
+    lr: 8
+    lw: 0.005
 
 # One global luminaire flux factor fitted by least squares to the measured points
 # ("calibrated in situ", as the paper did). Traced with the rtrace options above, from the

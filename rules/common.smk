@@ -1,6 +1,16 @@
 # Functions the rules share: command lines from the config (no rule lives here).
 
-RTRACE = wc.rtrace_options(config["rtrace"]).split()
+PLAN = f"{RES}/plan.json"          # rtrace options: the plan's (user pins included)
+
+
+def plan_opts(wildcards, input):
+    """The plan's rtrace options as one string (for shell rules)."""
+    return " ".join(planner.plan_options(input.plan))
+
+
+def plan_list(wildcards, input):
+    """The plan's rtrace options as a list (for script rules)."""
+    return planner.plan_options(input.plan)
 
 
 def calibration_input(wildcards):

@@ -54,12 +54,13 @@ def tiles_of(name):
 rule overture:
     input:
         oct=f"{RES}/scene/calibrated.oct",
+        plan=PLAN,
     output:
         amb=f"{RES}/overture.amb",
     params:
         rays=ray_command(OW, OH, 0, OH, 0.0)[0],
         fmt=ray_command(2, 2, 0, 2, 0.0)[1],
-        opts=" ".join(RTRACE),
+        opts=plan_opts,
     log:
         f"{RES}/logs/overture.log",
     benchmark:
@@ -74,6 +75,7 @@ rule overture:
 rule render_tile:
     input:
         oct=f"{RES}/scene/calibrated.oct",
+        plan=PLAN,
         amb=f"{RES}/overture.amb",
     output:
         temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),
@@ -86,7 +88,7 @@ rule render_tile:
         rays=lambda w_: ray_command(*render_size(w_.render), *tiles_of(w_.render)[int(w_.tile)],
                                     RENDERS[w_.render][1])[0],
         fmt=lambda w_: ray_command(2, 2, 0, 2, RENDERS[w_.render][1])[1],
-        opts=" ".join(RTRACE),
+        opts=plan_opts,
     log:
         f"{RES}/logs/render_{{render}}_{{tile}}.log",
     benchmark:

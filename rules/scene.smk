@@ -43,12 +43,13 @@ rule calibrate:
     input:
         oct=f"{RES}/scene/nominal.oct",
         points=f"{SC['dir']}/{SC['points']}",
+        plan=PLAN,
     output:
         json=f"{RES}/calibration.json",
         csv=f"{RES}/calibration.csv",
     params:
         viewpoint=SC["viewpoint"],
-        rtrace=RTRACE,
+        rtrace=plan_list,
         samples=config["calibration"]["samples"],
         enabled=config["calibration"]["enabled"],
     log:

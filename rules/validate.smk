@@ -8,11 +8,12 @@ rule trace_points:
     input:
         oct=f"{RES}/scene/calibrated.oct",
         points=f"{SC['dir']}/{SC['points']}",
+        plan=PLAN,
     output:
         f"{RES}/points_traced.json",
     params:
         viewpoint=SC["viewpoint"],
-        rtrace=RTRACE,
+        rtrace=plan_list,
         samples=config["calibration"]["samples"],
     log:
         f"{RES}/logs/trace_points.log",

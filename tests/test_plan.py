@@ -405,28 +405,13 @@ def test_office_switched_off_options_change_nothing(office, rad_env):
 
 
 def test_plan_rule(tmp_path, rad_env):
-    """rules/plan.smk in a copy of the workflow with the lead's wiring applied."""
-    wf = tmp_path / "wf"
-    wf.mkdir()
-    for part in ("Snakefile", "rules", "scripts", "config", "scenes", "cal"):
-        src = ROOT / part
-        (shutil.copytree if src.is_dir() else shutil.copy)(src, wf / part)
-    sf = wf / "Snakefile"
-    sf.write_text(sf.read_text().replace('include: "rules/validate.smk"',
-                                         'include: "rules/validate.smk"\n'
-                                         'include: "rules/plan.smk"'))
-    conf = yaml.safe_load((wf / "config/config.yaml").read_text())
-    conf["rtrace"] = {}              # the wiring: rtrace holds only what the user pins
-    (wf / "config/config.yaml").write_text(yaml.safe_dump(conf))
-    schema = json.loads((wf / "config/schema.json").read_text())
-    schema["properties"]["plan"] = {"type": "object"}
-    (wf / "config/schema.json").write_text(json.dumps(schema))
+    """The workflow's plan rule: user pins win, the table is printed at the start."""
     cfg = tmp_path / "c.yaml"
     cfg.write_text(yaml.safe_dump({"plan": {"mode": "auto", "target_accuracy": 0.05,
                                             "max_bounces": 8, "base": PAPER},
                                    "rtrace": {"aa": 0.2}}))
     smk = str(Path(sys.executable).parent / "snakemake")
-    r = subprocess.run([smk, "results/office/plan.json", "-s", str(sf), "-d",
+    r = subprocess.run([smk, "results/office/plan.json", "-s", str(ROOT / "Snakefile"), "-d",
                         str(tmp_path / "run"), "--cores", "1", "--configfile", str(cfg)],
                        capture_output=True, text=True)
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]

@@ -38,7 +38,8 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
     tiles = TINY.get("tiles", 4)
     # renders: A (pixel centres), os1 (B), os2 (C), os3 (D and E share it)
     assert counts == {
-        "luminaires": 2, "octree": 2, "calibrate": 1, "overture": 1, "trace_points": 1,
+        "luminaires": 2, "octree": 2, "plan": 1, "calibrate": 1, "overture": 1,
+        "trace_points": 1,
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
         "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 5,
         "validation_summary": 1, "provenance": 1, "all": 1,
@@ -177,10 +178,10 @@ def test_left_eye_on_top(tmp_path, rad_env):
     env["RAYPATH"] = f"{env['RAYPATH']}:{ROOT / 'scenes/office'}"
     text = "".join(f"{o[0]:.9g} {o[1]:.9g} {o[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}\n"
                    for _, _, o, d in rays)
-    # the render's own rtrace options (config.yaml's, the tiny overrides, -ab 0)
-    ropts = yaml.safe_load((ROOT / "config/config.yaml").read_text())["rtrace"]
-    ropts.update(cfg["rtrace"])
-    opts = wc.rtrace_options(ropts).split()
+    # the render's own rtrace options: the plan's, with the tiny overrides and -ab 0
+    import plan as planner
+    opts = planner.plan_options(res / "plan.json")
+    assert opts[opts.index("-ab") + 1] == "0"
     out = run(["rtrace", "-h", "-ov", "-faa", *opts, str(res / "scene/calibrated.oct")],
               env=env, input=text.encode(), cwd=wd).stdout.decode().split()
     traced = np.array(out, dtype=float).reshape(-1, 3)

@@ -84,8 +84,9 @@ def test_threshold_fails_the_workflow(tmp_path):
     p = smk(tmp_path, merged(validation={"max_rmse": 0.001}), "all")
     assert p.returncode != 0
     assert "exceeds validation.max_rmse = 0.001" in p.out
-    assert not (tmp_path / "results/office/validation_A.csv").exists()
-    assert (tmp_path / "results/office/A.hdr").exists()     # the render itself was fine
+    res = tmp_path / "results/office"
+    assert not list(res.glob("validation_*.csv")), "a failed validation leaves no table"
+    assert list(res.glob("[A-E].hdr"))                      # the renders themselves were fine
 
 
 @pytest.mark.parametrize("over,needle", [
