@@ -9,7 +9,9 @@
  * Before that, the parsed options' 1-D filters (axis_build / axis_weights, static in
  * gaussfilt.c) are built for an input size taken from the picture's resolution line and
  * checked directly: every output's weights are finite, >= 0 and sum to 1 within 1e-12,
- * and its window lies inside the input (or its periodic padding with -wrap).
+ * its window lies inside the input (or its periodic padding with -wrap), and the weight
+ * set it shares with the outputs a whole period away equals its own weights (computed
+ * for it alone, as the vertical axis does) within 1e-12.
  */
 #include <math.h>
 #include "toolmain.h"
@@ -32,10 +34,10 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
     axis_taps a;
     char err[RGBE_ERRLEN];
     if (axis_build(&a, n_in, (int)n_out, rad, wrap, 1, err) < 0) return;
-    double *w = malloc(sizeof(double) * (size_t)(a.ntaps > 0 ? a.ntaps : 1));
+    double *w = malloc(sizeof(double) * ((size_t)a.ntaps + (size_t)n_in + 2));
     for (int i = 0; i < n_out; i++) {
         double sum = 0;
-        const double *t = a.w + (size_t)i * a.ntaps;
+        const double *t = a.w + (size_t)a.set[i] * a.ntaps;  /* shared by phase */
         wcheck(a.count[i] >= 1 && a.count[i] <= a.ntaps, "tap count", n_in, (int)n_out, rad, i);
         wcheck(a.start[i] >= 0 && a.start[i] + a.count[i] <= n_in + 2 * a.pad, "window inside",
                n_in, (int)n_out, rad, i);
@@ -44,9 +46,25 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
             sum += t[k];
         }
         wcheck(fabs(sum - 1) <= 1e-12, "weights sum to 1", n_in, (int)n_out, rad, i);
-        axis_weights(&a, i, w);  /* the vertical axis computes them on the fly: same */
-        for (int k = 0; k < a.count[i]; k++)
-            wcheck(w[k] == t[k], "on-the-fly weights equal the table", n_in, (int)n_out, rad, i);
+        /* the weights computed for this very output (as the vertical axis does) equal
+         * its phase's shared set at the same inputs to rounding; the two windows may
+         * differ by a tap at the very edge (|rho| = 4R up to rounding: weight ~e^-16),
+         * which shifts the normalisation by that weight */
+        long lo, hi;
+        axis_range(&a, i, !a.wrap, &lo, &hi);
+        int own0 = (int)(lo + a.pad), nown = (int)(hi - lo + 1);
+        axis_weights(&a, i, !a.wrap, w);
+        double unmatched = 0;
+        for (int p = a.start[i]; p < a.start[i] + a.count[i]; p++)
+            if (p < own0 || p >= own0 + nown) unmatched += t[p - a.start[i]];
+        for (int p = own0; p < own0 + nown; p++)
+            if (p < a.start[i] || p >= a.start[i] + a.count[i]) unmatched += w[p - own0];
+        wcheck(unmatched <= 5e-7, "windows differ by more than an edge tap", n_in, (int)n_out,
+               rad, i);
+        for (int p = own0; p < own0 + nown; p++)
+            if (p >= a.start[i] && p < a.start[i] + a.count[i])
+                wcheck(fabs(w[p - own0] - t[p - a.start[i]]) <= 1e-12 + unmatched,
+                       "shared weight set equals the output's own", n_in, (int)n_out, rad, i);
     }
     free(w);
     axis_free(&a);

@@ -88,7 +88,7 @@ static void fuzz_free_all(void)
 
 /* ---------------------------------------------------------------- files */
 #define FUZZ_MAX_PIECES 8
-#define FUZZ_MAX_FILES 16
+#define FUZZ_MAX_FILES 80   /* > FUZZ_MAX_ARGS + stdin: every open is tracked */
 static const uint8_t *fuzz_piece[FUZZ_MAX_PIECES];
 static size_t fuzz_piece_len[FUZZ_MAX_PIECES];
 static int fuzz_npieces;
@@ -99,7 +99,12 @@ static FILE *fuzz_stdin_fp;
 
 static FILE *fuzz_track(FILE *fp)
 {
-    if (fp && fuzz_nopen < FUZZ_MAX_FILES) fuzz_open_files[fuzz_nopen++] = fp;
+    if (fp && fuzz_nopen >= FUZZ_MAX_FILES) {  /* never leave a stream untracked */
+        fclose(fp);
+        errno = EMFILE;
+        return NULL;
+    }
+    if (fp) fuzz_open_files[fuzz_nopen++] = fp;
     return fp;
 }
 static FILE *fuzz_mem(int k)
