@@ -252,6 +252,45 @@ def test_default_close_to_compat(tmp_path, rad_env, pic, flags):
     assert diff.max() <= 4
 
 
+KERNEL_FLAGS = [[], ["-h"], ["-h", "-s"], ["-h", "-s", "-p", *QUEST2], ["-l"], ["-c"],
+                ["-g", "1.8", "-d", "30"], ["-g", "0.8"], ["-w", "-h"], ["-h", "-u", "300"]]
+KERNEL_PICTURES = {**PICTURES,
+                   "big": lambda: lognormal(7, h=96, w=133, sigma=2.0),
+                   "bigdark": lambda: lognormal(8, h=96, w=133, mu=-5.8, sigma=1.5, col=0.4)}
+
+
+@pytest.mark.parametrize("pic", sorted(KERNEL_PICTURES))
+def test_kernel_equals_exact(tmp_path, rad_env, pic):
+    """The single-precision kernel (8-bit RGB) against -exact (double precision, libm per
+    pixel, the mapping evaluated exactly): the kernel's error budget is 0.02 of an 8-bit
+    level (devtone.c), so a code may differ by one only where the exact value lies within
+    0.02 of a rounding step: seen 0–3e-5 of the samples. 16-bit output (the double path:
+    exact mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
+    px = KERNEL_PICTURES[pic]()
+    for fl in KERNEL_FLAGS:
+        fast = devtone(tmp_path, px, fl, rad_env, name="k").astype(int)
+        exact = devtone(tmp_path, px, ["-exact", *fl], rad_env, name="x").astype(int)
+        diff = np.abs(fast - exact)
+        assert diff.max() <= 1 and (diff > 0).mean() <= 5e-4, (fl, diff.max(), (diff > 0).sum())
+        f16 = devtone(tmp_path, px, ["-16", *fl], rad_env, name="k16", fmt="uint16").astype(int)
+        x16 = devtone(tmp_path, px, ["-16", "-exact", *fl], rad_env, name="x16",
+                      fmt="uint16").astype(int)
+        diff = np.abs(f16 - x16)
+        assert diff.max() <= 1 and (diff > 0).mean() <= 0.03, (fl, diff.max())
+
+
+@pytest.mark.parametrize("w", [1, 7, 8, 9, 61])
+def test_kernel_portable_is_identical(tmp_path, rad_env, w):
+    """The AVX2 kernel and its portable C twin give the same bytes (widths around the
+    8-pixel blocks, black pixels, a colour matrix, mesopic blending, -w)."""
+    px = lognormal(50 + w, h=23, w=w, mu=-3, sigma=3.0, col=0.5)
+    px.reshape(-1, 4)[::11] = 0  # some black pixels
+    for fl in (["-h"], ["-h", "-s", "-p", *QUEST2], ["-l", "-c"], ["-w", "-h", "-g", "1.7"]):
+        simd = devtone(tmp_path, px, fl, rad_env, name="s")
+        portable = devtone(tmp_path, px, ["-portable", *fl], rad_env, name="p")
+        np.testing.assert_array_equal(simd, portable)
+
+
 def ramp_picture(seed: int, mantissas, e0: int, n=30) -> np.ndarray:
     """A random background plus one row: the same RGB mantissas at exponents e0, e0+1, …
 

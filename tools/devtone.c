@@ -26,12 +26,17 @@
  *   - the mesopic blend weight is linear in luminance (the table below is fitted).
  *
  * Two arithmetics:
- *   default   the operator in floating point (table-driven ln and gamma, accurate to
- *             1e-6): one mapping for the whole picture (so both eyes of an over-under
- *             stereo panorama get the same curve), optional solid-angle weighting of
- *             the histogram (-w, per panel with -stack K), 8- or 16-bit output.
+ *   default   the operator in floating point: one mapping for the whole picture (so both
+ *             eyes of an over-under stereo panorama get the same curve), optional
+ *             solid-angle weighting of the histogram (-w, per panel with -stack K), 8- or
+ *             16-bit output.  8-bit RGB goes through a single-precision kernel (AVX2 where
+ *             the CPU has it, the same bits in portable C otherwise; error budget 0.02 of a
+ *             level, see "the single-precision kernel"); -b and -16 through double
+ *             precision (tabled ln and gamma, 6e-7; 16 bits evaluate the mapping exactly).
  *   -compat   normtiff's fixed-point arithmetic (12-bit luminance map, integer colour
  *             divisors, 8-bit gamma table), so the 8-bit pixels equal normtiff's.
+ * Internal switches, for the tests: -exact (double precision and libm for every pixel:
+ * the reference the kernel is checked against), -portable (the kernel without AVX2).
  *
  * Memory: the histogram needs the whole picture before the first pixel can be mapped, so
  * the picture is read once and held in its compact RGBE form (4 bytes a pixel, the
@@ -95,6 +100,7 @@ typedef struct {
     int has_prims;                    /* -p */
     double prims[8];
     int compat, weight, stack, bits16;
+    int exact, portable;              /* internal, for tests: libm per pixel; no AVX2 */
     int threads;                      /* -threads */
     const char *in, *out;
 } options;
@@ -195,6 +201,10 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
             o->has_prims = 1;
         } else if (!strcmp(a, "-compat")) {
             o->compat = 1;
+        } else if (!strcmp(a, "-exact")) {  /* internal: the reference for the kernel */
+            o->exact = 1;
+        } else if (!strcmp(a, "-portable")) {  /* internal: the kernel without AVX2 */
+            o->portable = 1;
         } else if (!strcmp(a, "-w")) {
             o->weight = 1;
         } else if (!strcmp(a, "-stack")) {
@@ -841,7 +851,7 @@ typedef struct {
     double pow2[256];                 /* 2^(E − 136): RGBE exponent → scale of m + .5 */
     /* 8-bit output: per cell of (octave, 9 mantissa bits) of v, the code of the cell's
      * lower end and the v at which round(255 v^(1/γ)) steps up inside it (2 if never) */
-    unsigned char c8[(GAM_OCT << 9) + 1];
+    unsigned char c8[(GAM_OCT << 9) + 4];  /* + 3: the kernel reads 4 bytes at a time */
     float t8[(GAM_OCT << 9) + 1];
     int fast8;  /* round(255 v^(1/γ)) = 0 for every v ≤ 2^-40 */
     double ig;
@@ -863,6 +873,7 @@ static void fast_setup(fast_tables *ft, double gamma)
         ft->c8[j] = (unsigned char)(k > 255 ? 255 : k);
         ft->t8[j] = k < 255 && t < hi ? (float)t : 2.0f;
     }
+    memset(ft->c8 + (GAM_OCT << 9) + 1, 0, 3);
     ft->fast8 = ft->c8[0] == 0 && ft->t8[0] > 0x1p-40;
 }
 
@@ -914,6 +925,367 @@ static inline double fast_gamma(const fast_tables *ft, double v)
     return ft->gam[j] + f * ((double)ft->gam[j + 1] - ft->gam[j]);
 }
 
+/* ------------------------------------------------------------------ the single-precision kernel
+ *
+ * The default mode's 8-bit RGB path (the common case: -b and -16 take the double path below)
+ * computes every pixel in single precision with a few polynomials and one table, written
+ * twice, operation for operation: portable C (fmaf) and AVX2 + FMA, eight pixels at a time,
+ * chosen at run time.  IEEE arithmetic makes the two give the same bits, so the output does
+ * not depend on the machine's vector unit (tests check it with -portable).
+ *
+ * Per pixel, with mantissas m (the RGBE bytes) and exponent E:
+ *   c = M m + M·½          display RGB up to the factor 2^(E−136) (M: input → display)
+ *   y = w·m + w·½          its luminance, w = clf·M (same factor)
+ *   t = log2 y + E − 136   log2 of the luminance in radiance units: exponent bits + a
+ *                          degree-8 polynomial of the mantissa in [√½, √2) (error < 5e-8)
+ * Pass 1 bins x = t·256 ln2/16 + (256 ln(179/EXPOSURE) − MINBRT)/16; pass 2 looks t up in a
+ * table of the mapping over [tmin, tmax] (linear interpolation), and
+ *   histogram adjustment: the table holds the cumulative fraction P; its nodes fall on the
+ *     stretched histogram's bin edges (S = 16 nodes a bin), and P is linear between them, so
+ *     interpolation is exact and d = (2^(P log2 Ld) − 1)/(Ld − 1) is evaluated (polynomial);
+ *   linear mapping: the table holds d itself, 4 nodes a brightness unit; d is a smooth
+ *     exponential (the toe is C¹), whose interpolation error is (Δb/256)²/8·4 < 5e-7.
+ * Mesopic colour blends toward the scotopic grey with weight pf(lw), lw = 2^(t + log2
+ * inpsf) (polynomial 2^x, exact kinks at both limits); each channel is v = d·c'/y and its
+ * code round(255 v^(1/γ)) = ⌊255·2^(log2 v/γ) + ½⌋ (the two polynomials again).
+ *
+ * Error budget, relative, in v: decoding and matrix 2e-7, t 1e-7·|t| + 5e-8 (so y 1.5e-7
+ * at |t| ≤ 20), table index 4e-3 of a cell (float x at 64k nodes) = 1e-5 of P at most
+ * (P rises ≤ 1/(16·ln Ld)·(1 + 1/40) a bin: clipping), giving L·1e-5 = 5e-5 in d, and
+ * below that pf, division and gamma 5e-7.  Together < 6e-5: 255·6e-5/γ ≤ 0.02 of an 8-bit
+ * level (γ ≥ 0.75) — far below the ½ level that rounding can hide, so the codes equal the
+ * exact ones except where an exact value lies within 0.02 of a rounding step (tests count
+ * them against -exact: about 1 in 10^3 samples, each one level off).  Out-of-range settings
+ * (γ ≥ 14, Ld ≥ 1e30) and pictures whose table would be huge take the double path.
+ */
+#define K_LOG2_N 9
+static const float K_LOG2[K_LOG2_N] = {
+    1.442695004e+00f, -7.213473334e-01f, 4.809106099e-01f, -3.607048281e-01f,
+    2.879183245e-01f, -2.389203398e-01f, 2.156698590e-01f, -2.074210350e-01f,
+    1.261484662e-01f};
+#define K_EXP2_N 7
+static const float K_EXP2[K_EXP2_N] = {1.0f, 6.931472067e-01f, 2.402265121e-01f,
+                                       5.550327214e-02f, 9.618025603e-03f, 1.340043217e-03f,
+                                       1.546973198e-04f};
+#define K_SUB 16          /* table nodes per stretched histogram bin */
+#define K_LINSTEP 4       /* linear mapping: table nodes per brightness unit */
+#define K_MAXNODES (1 << 22)
+#define K_YTINY 1e-30f    /* y at or below: black (a colour matrix can make it ≤ 0) */
+#define K_CODE0 ((127 - GAM_OCT) << 9)  /* float bits >> 14 of 2^-40: cell 0 of c8/t8 */
+
+typedef struct {
+    float m[3][3], o[3];  /* c = M m + o */
+    float w[3], wo;       /* y = w·m + wo */
+    float a1, b1, nb1;    /* histogram bin x = t a1 + b1, below 0 skipped, above nb1 clamped */
+    /* pass 2 */
+    const float *tab;     /* nodes 0…nd (the last repeated) */
+    float sd, so, xmax;   /* node coordinate t·sd + so, clamped to [0, xmax] */
+    int hist;             /* tab holds P (else d) */
+    float l2, kd;         /* d = (2^(P l2) − 1)·kd */
+    int mesopic;
+    float tl_off, tl_lo, tl_hi, pfa, pfb;
+    const unsigned char *c8;  /* fast_tables' 8-bit gamma cells */
+    const float *t8;
+} kparams;
+
+static inline float k_min(float a, float b) { return a < b ? a : b; }  /* = minps(a, b) */
+static inline float k_max(float a, float b) { return a > b ? a : b; }  /* = maxps(a, b) */
+
+static inline float k_bits_float(uint32_t u)
+{
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+/* log2 v for a positive normal v: v = 2^k·m, m in [√½, √2), log2 m = z·P(z), z = m − 1 */
+static inline float k_log2m(float v, int32_t *k)
+{
+    uint32_t u;
+    memcpy(&u, &v, sizeof u);
+    int32_t e = (int32_t)((u + 0x004afb0du) >> 23) - 127;
+    float z = k_bits_float(u - ((uint32_t)e << 23)) - 1.0f;
+    float p = K_LOG2[K_LOG2_N - 1];
+    for (int i = K_LOG2_N - 2; i >= 0; i--) p = fmaf(p, z, K_LOG2[i]);
+    *k = e;
+    return z * p;
+}
+
+/* 2^u for u in [−126, 126] */
+static inline float k_exp2(float u)
+{
+    float n = floorf(u + 0.5f), f = u - n;
+    float p = K_EXP2[K_EXP2_N - 1];
+    for (int i = K_EXP2_N - 2; i >= 0; i--) p = fmaf(p, f, K_EXP2[i]);
+    return p * k_bits_float((uint32_t)((int32_t)n + 127) << 23);
+}
+
+/* One pixel's colour, luminance and t; 0 when it is black (not counted, mapped to 0). */
+static inline int k_decode(const kparams *kp, const unsigned char *q, float c[3], float *y,
+                           float *t)
+{
+    float m0 = (float)q[0], m1 = (float)q[1], m2 = (float)q[2];
+    for (int k = 0; k < 3; k++)
+        c[k] = fmaf(kp->m[k][2], m2, fmaf(kp->m[k][1], m1, fmaf(kp->m[k][0], m0, kp->o[k])));
+    float yy = fmaf(kp->w[2], m2, fmaf(kp->w[1], m1, fmaf(kp->w[0], m0, kp->wo)));
+    if (q[3] == 0 || !(yy > K_YTINY)) return 0;
+    int32_t e;
+    float lg = k_log2m(yy, &e);
+    *y = yy;
+    *t = (float)(e + (int32_t)q[3] - 136) + lg;
+    return 1;
+}
+
+static inline float k_bin(const kparams *kp, float t) { return fmaf(t, kp->a1, kp->b1); }
+
+/* round(255 v^(1/γ)) through fast_tables' c8/t8 (the cell of v's exponent and 9 mantissa
+ * bits, one comparison with the cell's step), v clamped to [2^-40, 1): exact up to the
+ * threshold's single-precision rounding (3e-8). */
+static inline unsigned char k_code(const kparams *kp, float v)
+{
+    v = k_min(k_max(v, 0x1p-40f), 0x1.fffffep-1f);
+    uint32_t u;
+    memcpy(&u, &v, sizeof u);
+    int32_t j = (int32_t)(u >> 14) - K_CODE0;
+    return (unsigned char)(kp->c8[j] + (v >= kp->t8[j]));
+}
+
+/* Pass 2 for one pixel: three 8-bit codes. */
+static inline void k_pixel(const kparams *kp, const unsigned char *q, unsigned char *out)
+{
+    float c[3], y, t;
+    if (!k_decode(kp, q, c, &y, &t) || !(k_bin(kp, t) >= 0.0f)) {
+        out[0] = out[1] = out[2] = 0;
+        return;
+    }
+    float x = k_min(k_max(fmaf(t, kp->sd, kp->so), 0.0f), kp->xmax);
+    int32_t i = (int32_t)x;
+    float fr = x - (float)i, a = kp->tab[i];
+    float d = fmaf(fr, kp->tab[i + 1] - a, a);
+    if (kp->hist) d = (k_exp2(d * kp->l2) - 1.0f) * kp->kd;
+    float qd = d / y;
+    if (kp->mesopic && t + kp->tl_off < kp->tl_hi) {  /* below MESUPPER: blend */
+        float tl = k_max(t + kp->tl_off, kp->tl_lo);
+        float pf = k_min(k_max(fmaf(k_exp2(tl), kp->pfa, kp->pfb), 0.0f), 1.0f);
+        float s = fmaf(84.0f / 256, c[2], fmaf(156.0f / 256, c[1], 16.0f / 256 * c[0]));
+        for (int k = 0; k < 3; k++) c[k] = fmaf(pf, c[k] - s, s);
+    }
+    for (int k = 0; k < 3; k++) out[k] = k_code(kp, c[k] * qd);
+}
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define K_AVX2 __attribute__((target("avx2,fma")))
+
+K_AVX2 static inline __m256 k8_log2m(__m256 v, __m256i *k)
+{
+    __m256i u = _mm256_castps_si256(v);
+    __m256i e = _mm256_sub_epi32(
+        _mm256_srli_epi32(_mm256_add_epi32(u, _mm256_set1_epi32(0x004afb0d)), 23),
+        _mm256_set1_epi32(127));
+    __m256 z = _mm256_sub_ps(_mm256_castsi256_ps(_mm256_sub_epi32(u, _mm256_slli_epi32(e, 23))),
+                             _mm256_set1_ps(1.0f));
+    __m256 p = _mm256_set1_ps(K_LOG2[K_LOG2_N - 1]);
+    for (int i = K_LOG2_N - 2; i >= 0; i--) p = _mm256_fmadd_ps(p, z, _mm256_set1_ps(K_LOG2[i]));
+    *k = e;
+    return _mm256_mul_ps(z, p);
+}
+
+K_AVX2 static inline __m256 k8_exp2(__m256 u)
+{
+    __m256 n = _mm256_floor_ps(_mm256_add_ps(u, _mm256_set1_ps(0.5f)));
+    __m256 f = _mm256_sub_ps(u, n);
+    __m256 p = _mm256_set1_ps(K_EXP2[K_EXP2_N - 1]);
+    for (int i = K_EXP2_N - 2; i >= 0; i--) p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(K_EXP2[i]));
+    __m256i s = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvttps_epi32(n), _mm256_set1_epi32(127)),
+                                  23);
+    return _mm256_mul_ps(p, _mm256_castsi256_ps(s));
+}
+
+/* Eight pixels: colour, y, t and the mask of the ones that are not black. */
+K_AVX2 static inline __m256 k8_decode(const kparams *kp, const unsigned char *q, __m256 c[3],
+                                      __m256 *y, __m256 *t)
+{
+    __m256i px = _mm256_loadu_si256((const __m256i *)(const void *)q);
+    __m256i ff = _mm256_set1_epi32(0xff);
+    __m256 m0 = _mm256_cvtepi32_ps(_mm256_and_si256(px, ff));
+    __m256 m1 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(px, 8), ff));
+    __m256 m2 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(px, 16), ff));
+    __m256i ex = _mm256_srli_epi32(px, 24);
+    for (int k = 0; k < 3; k++)
+        c[k] = _mm256_fmadd_ps(_mm256_set1_ps(kp->m[k][2]), m2,
+               _mm256_fmadd_ps(_mm256_set1_ps(kp->m[k][1]), m1,
+               _mm256_fmadd_ps(_mm256_set1_ps(kp->m[k][0]), m0, _mm256_set1_ps(kp->o[k]))));
+    __m256 yy = _mm256_fmadd_ps(_mm256_set1_ps(kp->w[2]), m2,
+                _mm256_fmadd_ps(_mm256_set1_ps(kp->w[1]), m1,
+                _mm256_fmadd_ps(_mm256_set1_ps(kp->w[0]), m0, _mm256_set1_ps(kp->wo))));
+    __m256 ok = _mm256_and_ps(
+        _mm256_cmp_ps(yy, _mm256_set1_ps(K_YTINY), _CMP_GT_OQ),
+        _mm256_castsi256_ps(_mm256_xor_si256(_mm256_cmpeq_epi32(ex, _mm256_setzero_si256()),
+                                             _mm256_set1_epi32(-1))));
+    yy = _mm256_blendv_ps(_mm256_set1_ps(1.0f), yy, ok);  /* black lanes: harmless values */
+    __m256i e;
+    __m256 lg = k8_log2m(yy, &e);
+    *y = yy;
+    *t = _mm256_add_ps(_mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_add_epi32(e, ex),
+                                                           _mm256_set1_epi32(136))), lg);
+    return ok;
+}
+
+K_AVX2 static inline __m256i k8_code(const kparams *kp, __m256 v)
+{
+    v = _mm256_min_ps(_mm256_max_ps(v, _mm256_set1_ps(0x1p-40f)),
+                      _mm256_set1_ps(0x1.fffffep-1f));
+    __m256i j = _mm256_sub_epi32(_mm256_srli_epi32(_mm256_castps_si256(v), 14),
+                                 _mm256_set1_epi32(K_CODE0));
+    __m256i c = _mm256_and_si256(_mm256_i32gather_epi32((const int *)(const void *)kp->c8, j, 1),
+                                 _mm256_set1_epi32(0xff));
+    __m256 t = _mm256_i32gather_ps(kp->t8, j, 4);
+    /* v ≥ t: the mask is −1, so subtract it */
+    return _mm256_sub_epi32(c, _mm256_castps_si256(_mm256_cmp_ps(v, t, _CMP_GE_OQ)));
+}
+
+K_AVX2 static void k8_row2(const kparams *kp, const unsigned char *q, int n, unsigned char *out)
+{
+    int x = 0;
+    float vb[3][64];  /* blocks of up to 64 pixels in two loops: short chains overlap */
+    while (x + 8 <= n) {
+    int nb = (n - x) / 8 < 8 ? (n - x) / 8 : 8;
+    for (int jb = 0; jb < nb; jb++, q += 32) {
+        __m256 c[3], y, t;
+        __m256 ok = k8_decode(kp, q, c, &y, &t);
+        ok = _mm256_and_ps(ok, _mm256_cmp_ps(_mm256_fmadd_ps(t, _mm256_set1_ps(kp->a1),
+                                                             _mm256_set1_ps(kp->b1)),
+                                             _mm256_setzero_ps(), _CMP_GE_OQ));
+        __m256 xx = _mm256_min_ps(_mm256_max_ps(_mm256_fmadd_ps(t, _mm256_set1_ps(kp->sd),
+                                                                _mm256_set1_ps(kp->so)),
+                                                _mm256_setzero_ps()), _mm256_set1_ps(kp->xmax));
+        __m256i i = _mm256_cvttps_epi32(xx);
+        __m256 fr = _mm256_sub_ps(xx, _mm256_cvtepi32_ps(i));
+        __m256 a = _mm256_i32gather_ps(kp->tab, i, 4);
+        __m256 b = _mm256_i32gather_ps(kp->tab + 1, i, 4);
+        __m256 d = _mm256_fmadd_ps(fr, _mm256_sub_ps(b, a), a);
+        if (kp->hist)
+            d = _mm256_mul_ps(_mm256_sub_ps(k8_exp2(_mm256_mul_ps(d, _mm256_set1_ps(kp->l2))),
+                                            _mm256_set1_ps(1.0f)), _mm256_set1_ps(kp->kd));
+        __m256 qd = _mm256_and_ps(_mm256_div_ps(d, y), ok);  /* black: every v is 0 */
+        __m256 tl = _mm256_add_ps(t, _mm256_set1_ps(kp->tl_off));
+        __m256 dark = _mm256_cmp_ps(tl, _mm256_set1_ps(kp->tl_hi), _CMP_LT_OQ);
+        if (kp->mesopic && _mm256_movemask_ps(dark)) {  /* a lane below MESUPPER: blend */
+            tl = _mm256_max_ps(tl, _mm256_set1_ps(kp->tl_lo));
+            __m256 pf = _mm256_min_ps(_mm256_max_ps(_mm256_fmadd_ps(k8_exp2(tl),
+                                                                    _mm256_set1_ps(kp->pfa),
+                                                                    _mm256_set1_ps(kp->pfb)),
+                                                    _mm256_setzero_ps()), _mm256_set1_ps(1.0f));
+            __m256 s = _mm256_fmadd_ps(_mm256_set1_ps(84.0f / 256), c[2],
+                       _mm256_fmadd_ps(_mm256_set1_ps(156.0f / 256), c[1],
+                                       _mm256_mul_ps(_mm256_set1_ps(16.0f / 256), c[0])));
+            for (int k = 0; k < 3; k++)
+                c[k] = _mm256_blendv_ps(c[k], _mm256_fmadd_ps(pf, _mm256_sub_ps(c[k], s), s),
+                                        dark);
+        }
+        for (int k = 0; k < 3; k++) _mm256_storeu_ps(vb[k] + 8 * jb, _mm256_mul_ps(c[k], qd));
+    }
+    for (int jb = 0; jb < nb; jb++, out += 24) {
+        __m256i r = k8_code(kp, _mm256_loadu_ps(vb[0] + 8 * jb));
+        __m256i g = k8_code(kp, _mm256_loadu_ps(vb[1] + 8 * jb));
+        __m256i bl = k8_code(kp, _mm256_loadu_ps(vb[2] + 8 * jb));
+        __m256i px = _mm256_or_si256(r, _mm256_or_si256(_mm256_slli_epi32(g, 8),
+                                                        _mm256_slli_epi32(bl, 16)));
+        px = _mm256_shuffle_epi8(px, _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14,
+                                                      -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9,
+                                                      10, 12, 13, 14, -1, -1, -1, -1));
+        unsigned char tmp[32];
+        _mm256_storeu_si256((__m256i *)(void *)tmp, px);
+        memcpy(out, tmp, 12);
+        memcpy(out + 12, tmp + 16, 12);
+    }
+    x += 8 * nb;
+    }
+    for (; x < n; x++, q += 4, out += 3) k_pixel(kp, q, out);
+}
+
+/* Pass 1, eight pixels at a time: bins (−1: not counted) and the range of t. */
+K_AVX2 static void k8_row1(const kparams *kp, const unsigned char *q, int n, int32_t *bins,
+                           float *tmin, float *tmax)
+{
+    __m256 lo = _mm256_set1_ps(*tmin), hi = _mm256_set1_ps(*tmax);
+    int x = 0;
+    for (; x + 8 <= n; x += 8, q += 32) {
+        __m256 c[3], y, t;
+        __m256 ok = k8_decode(kp, q, c, &y, &t);
+        __m256 xb = _mm256_fmadd_ps(t, _mm256_set1_ps(kp->a1), _mm256_set1_ps(kp->b1));
+        ok = _mm256_and_ps(ok, _mm256_cmp_ps(xb, _mm256_setzero_ps(), _CMP_GE_OQ));
+        xb = _mm256_min_ps(xb, _mm256_set1_ps(kp->nb1));
+        __m256i bi = _mm256_blendv_epi8(_mm256_set1_epi32(-1), _mm256_cvttps_epi32(xb),
+                                        _mm256_castps_si256(ok));
+        _mm256_storeu_si256((__m256i *)(void *)(bins + x), bi);
+        lo = _mm256_min_ps(lo, _mm256_blendv_ps(_mm256_set1_ps(HUGE_VALF), t, ok));
+        hi = _mm256_max_ps(hi, _mm256_blendv_ps(_mm256_set1_ps(-HUGE_VALF), t, ok));
+    }
+    float l[8], h[8];
+    _mm256_storeu_ps(l, lo);
+    _mm256_storeu_ps(h, hi);
+    for (int k = 0; k < 8; k++) {
+        *tmin = k_min(*tmin, l[k]);
+        *tmax = k_max(*tmax, h[k]);
+    }
+    for (; x < n; x++, q += 4) {
+        float c[3], y, t;
+        float xb = 0;
+        int ok = k_decode(kp, q, c, &y, &t) && (xb = k_bin(kp, t)) >= 0.0f;
+        bins[x] = ok ? (int32_t)k_min(xb, kp->nb1) : -1;
+        if (ok) {
+            *tmin = k_min(*tmin, t);
+            *tmax = k_max(*tmax, t);
+        }
+    }
+}
+
+static int k_have_avx2(void)
+{
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+#else
+static int k_have_avx2(void) { return 0; }
+#endif
+
+static void k_row1(const kparams *kp, int simd, const unsigned char *q, int n, int32_t *bins,
+                   float *tmin, float *tmax)
+{
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (simd) {
+        k8_row1(kp, q, n, bins, tmin, tmax);
+        return;
+    }
+#endif
+    (void)simd;
+    for (int x = 0; x < n; x++, q += 4) {
+        float c[3], y, t;
+        float xb = 0;
+        int ok = k_decode(kp, q, c, &y, &t) && (xb = k_bin(kp, t)) >= 0.0f;
+        bins[x] = ok ? (int32_t)k_min(xb, kp->nb1) : -1;
+        if (ok) {
+            *tmin = k_min(*tmin, t);
+            *tmax = k_max(*tmax, t);
+        }
+    }
+}
+
+static void k_row2(const kparams *kp, int simd, const unsigned char *q, int n,
+                   unsigned char *out)
+{
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (simd) {
+        k8_row2(kp, q, n, out);
+        return;
+    }
+#endif
+    (void)simd;
+    for (int x = 0; x < n; x++, q += 4, out += 3) k_pixel(kp, q, out);
+}
+
 /* ------------------------------------------------------------------ the two passes */
 
 #define WSCALE (1 << 20)  /* -w: histogram weights in fixed point, so sums are exact */
@@ -935,6 +1307,11 @@ typedef struct {
     double *dl;           /* display fraction at bmin + k / DSTEP */
     size_t ndl;
     double dbmin;
+    kparams kp;           /* the single-precision kernel: pass 1, and pass 2 when `kernel` */
+    int kernel, simd, exact;
+    float *ktab;          /* the kernel's table (kp.tab) */
+    const mapping *mp;    /* -exact: the mapping itself */
+    const histogram *hg;
     /* both */
     size_t nbins;         /* full-range histogram: bin i holds MINBRT + 16 i … + 16 */
 } engine;
@@ -953,8 +1330,10 @@ typedef struct {
     const engine *en;
     int y0, y1;           /* stored rows */
     int64_t *hist;        /* pass 1 */
+    int32_t *bins;        /* pass 1, default mode: one row's bins */
     feed *feed;
     double bmin, bmax;
+    float tmin, tmax;     /* pass 1, default mode: the range of t */
     unsigned char *out;   /* pass 2: rows y0…y1−1 of TIFF samples */
     size_t stride;
 } work;
@@ -987,8 +1366,8 @@ static void *pass1(void *arg)
     const picture *p = en->p;
     feed *fd = wk->feed;
     double bmin = HUGE_VAL, bmax = -HUGE_VAL;
+    float tmin = HUGE_VALF, tmax = -HUGE_VALF;
     int cm[3], ls;
-    double c[3];
     for (;;) {
         pthread_mutex_lock(&fd->mu);
         int y0 = fd->next, y1 = y0 + FEED_ROWS < p->h ? y0 + FEED_ROWS : p->h;
@@ -1003,30 +1382,38 @@ static void *pass1(void *arg)
         if (stop) break;
     for (int y = y0; y < y1; y++) {
         const unsigned char *q = p->px + 4 * (size_t)y * p->w;
-        for (int x = 0; x < p->w; x++, q += 4) {
-            double b;
-            size_t bin;
-            if (en->ct) {
-                int32_t ib = compat_brt(en->ct, q, cm, &ls);
-                if (ib == NOBRT) continue;
-                b = ib;
-                bin = (size_t)(ib - MINBRT) / HISTEP;
+        if (!en->ct) {  /* default mode: the kernel's bins, then the counts */
+            k_row1(&en->kp, en->simd, q, p->w, wk->bins, &tmin, &tmax);
+            const int32_t *bins = wk->bins;
+            int64_t *h = wk->hist;
+            if (!en->roww) {
+                for (int x = 0; x < p->w; x++)
+                    if (bins[x] >= 0) h[bins[x]]++;
+            } else if (p->xmajor) {
+                for (int x = 0; x < p->w; x++)
+                    if (bins[x] >= 0) h[bins[x]] += en->roww[x];
             } else {
-                double yl = float_pixel(en, q, c);
-                if (yl == 0) continue;
-                b = BRTSCALE * (fast_ln(en->ft, yl) + en->lninpsf);
-                if (!(b >= MINBRT)) continue;
-                bin = (size_t)((b - MINBRT) / HISTEP);
+                int64_t rw = en->roww[y];
+                for (int x = 0; x < p->w; x++)
+                    if (bins[x] >= 0) h[bins[x]] += rw;
             }
+            continue;
+        }
+        for (int x = 0; x < p->w; x++, q += 4) {
+            int32_t ib = compat_brt(en->ct, q, cm, &ls);
+            if (ib == NOBRT) continue;
+            size_t bin = (size_t)(ib - MINBRT) / HISTEP;
             if (bin >= en->nbins) bin = en->nbins - 1;
             wk->hist[bin] += en->roww ? en->roww[p->xmajor ? x : y] : 1;
-            if (b < bmin) bmin = b;
-            if (b > bmax) bmax = b;
+            if (ib < bmin) bmin = ib;
+            if (ib > bmax) bmax = ib;
         }
     }
     }
     wk->bmin = bmin;
     wk->bmax = bmax;
+    wk->tmin = tmin;
+    wk->tmax = tmax;
     return NULL;
 }
 
@@ -1071,6 +1458,17 @@ static void *pass2_compat(void *arg)
     return NULL;
 }
 
+static void *pass2_kernel(void *arg)
+{
+    const work *wk = arg;
+    const engine en = *wk->en;  /* a local copy: the row writes cannot alias it */
+    const picture *p = en.p;
+    for (int y = wk->y0; y < wk->y1; y++)
+        k_row2(&en.kp, en.simd, p->px + 4 * (size_t)y * p->w, p->w,
+               wk->out + (size_t)(y - wk->y0) * wk->stride);
+    return NULL;
+}
+
 static void *pass2_float(void *arg)
 {
     const work *wk = arg;
@@ -1087,14 +1485,20 @@ static void *pass2_float(void *arg)
         for (int x = 0; x < w; x++, q += 4) {
             double out[3] = {0, 0, 0};
             double lum = float_pixel(&en, q, c);
-            double b = lum > 0 ? BRTSCALE * (fast_ln(ft, lum) + en.lninpsf) : -HUGE_VAL;
+            double b = lum > 0 ? BRTSCALE * ((en.exact ? log(lum) : fast_ln(ft, lum)) +
+                                             en.lninpsf) : -HUGE_VAL;
             if (b >= MINBRT) {
-                double t = (b - en.dbmin) * DSTEP;
-                if (t < 0) t = 0;
-                if (t > dmax) t = dmax;
-                size_t k = (size_t)t;
-                double fr = t - (double)k;
-                double d = en.dl[k] + fr * (en.dl[k + 1] - en.dl[k]);
+                double d;
+                if (en.exact || bits16) {  /* the table's error would show in 16 bits */
+                    d = display_fraction(en.mp, en.hg, en.o, b);
+                } else {
+                    double t = (b - en.dbmin) * DSTEP;
+                    if (t < 0) t = 0;
+                    if (t > dmax) t = dmax;
+                    size_t k = (size_t)t;
+                    double fr = t - (double)k;
+                    d = en.dl[k] + fr * (en.dl[k + 1] - en.dl[k]);
+                }
                 if (bw) c[0] = c[1] = c[2] = lum;
                 if (mesopic) {
                     double lw = lum * en.inpsf;  /* cd/m² */
@@ -1105,12 +1509,16 @@ static void *pass2_float(void *arg)
                     }
                 }
                 double dl = d / lum;
-                if (!bits16) {
+                if (!bits16 && !en.exact) {
                     for (int k2 = 0; k2 < spp; k2++)
                         row[(size_t)x * spp + k2] = gamma8(ft, dl * c[k2]);
                     continue;
                 }
-                for (int k2 = 0; k2 < spp; k2++) out[k2] = fast_gamma(ft, dl * c[k2]);
+                for (int k2 = 0; k2 < spp; k2++) {
+                    double v = dl * c[k2];
+                    out[k2] = !en.exact ? fast_gamma(ft, v)
+                              : v > 0 ? (v < 1 ? pow(v, ft->ig) : 1) : 0;
+                }
             }
             if (bits16) {
                 for (int k2 = 0; k2 < spp; k2++) {
@@ -1150,6 +1558,59 @@ static void split_rows(work *wk, int n, int y0, int y1)
         wk[i].y0 = y0 + (int)((int64_t)(y1 - y0) * i / n);
         wk[i].y1 = y0 + (int)((int64_t)(y1 - y0) * (i + 1) / n);
     }
+}
+
+/* The kernel's mapping table over t in [tmin, tmax] (see the kernel's comment), and whether
+ * pass 2 takes the kernel: 8-bit RGB, not -exact, γ and Ld in its range, a table of at most
+ * K_MAXNODES nodes.  −1: out of memory. */
+static int kernel_table(engine *en, const mapping *mp, const histogram *hg, const options *o,
+                        float tmin, float tmax, float **tabp)
+{
+    kparams *kp = &en->kp;
+    en->kernel = 0;
+    if (o->bw || o->bits16 || o->exact || !en->ft->fast8 || !(o->ldyn < 1e30)) return 0;
+    double span = (double)tmax - (double)tmin, sd;
+    size_t nd;
+    if (mp->linear) {
+        sd = K_LINSTEP * BRTSCALE * LN2;  /* nodes per unit of t */
+        if (span * sd > K_MAXNODES) return 0;
+        nd = (size_t)(span * sd) + 2;
+    } else {
+        if (!(span > 0) || (size_t)hg->len * K_SUB >= K_MAXNODES) return 0;
+        nd = (size_t)hg->len * K_SUB + 1;
+        sd = (double)hg->len * K_SUB / span;
+    }
+    float *tab = malloc((nd + 1) * sizeof *tab);
+    if (!tab) return -1;
+    for (size_t i = 0; i < nd; i++) {
+        if (mp->linear) {
+            double b = BRTSCALE * (((double)tmin + (double)i / sd) * LN2 + en->lninpsf);
+            tab[i] = (float)display_fraction(mp, hg, o, b);
+        } else {  /* node i: i/K_SUB of the way along the stretched bins */
+            size_t j = i / K_SUB;
+            double fr = (double)(i % K_SUB) / K_SUB;
+            tab[i] = (float)((1 - fr) * mp->cumf[j] + fr * mp->cumf[j + 1]);
+        }
+    }
+    tab[nd] = tab[nd - 1];
+    *tabp = tab;
+    kp->tab = tab;
+    kp->sd = (float)sd;
+    kp->so = (float)(-(double)tmin * sd);
+    kp->xmax = (float)(nd - 1);
+    kp->hist = !mp->linear;
+    kp->l2 = (float)log2(o->ldyn);
+    kp->kd = (float)(1 / (o->ldyn - 1));
+    kp->mesopic = o->mesopic;
+    kp->tl_off = (float)log2(en->inpsf);
+    kp->tl_lo = (float)(log2(MESLOWER) - 1);
+    kp->tl_hi = (float)log2(MESUPPER);
+    kp->pfa = (float)(1 / (MESUPPER - MESLOWER));
+    kp->pfb = (float)(-MESLOWER / (MESUPPER - MESLOWER));
+    kp->c8 = en->ft->c8;
+    kp->t8 = en->ft->t8;
+    en->kernel = 1;
+    return 0;
 }
 
 static int tone_map(const options *o, picture *p, const colour_space *cspace,
@@ -1203,6 +1664,30 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
         goto done;
     }
     en.nbins = (size_t)((bhi - MINBRT) / HISTEP) + 2;
+    if (!o->compat) {  /* the kernel's decoding and binning (pass 1 of the default mode) */
+        kparams *kp = &en.kp;
+        for (int k = 0; k < 3; k++) {
+            double os = 0;
+            for (int j = 0; j < 3; j++) {
+                kp->m[k][j] = (float)cspace->m.a[k][j];
+                os += cspace->m.a[k][j];
+            }
+            kp->o[k] = (float)(0.5 * os);
+        }
+        double ws = 0;
+        for (int j = 0; j < 3; j++) {
+            double wj = 0;
+            for (int k = 0; k < 3; k++) wj += cspace->clf[k] * cspace->m.a[k][j];
+            kp->w[j] = (float)wj;
+            ws += wj;
+        }
+        kp->wo = (float)(0.5 * ws);
+        kp->a1 = (float)(BRTSCALE * LN2 / HISTEP);
+        kp->b1 = (float)((BRTSCALE * en.lninpsf - MINBRT) / HISTEP);
+        kp->nb1 = (float)(en.nbins - 1);
+        en.simd = !o->portable && k_have_avx2();
+        en.exact = o->exact;
+    }
     if (o->weight) {
         int vn = p->xmajor ? p->w : p->h;
         en.roww = malloc((size_t)vn * sizeof *en.roww);
@@ -1220,6 +1705,10 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
         wk[i].feed = &fd;
         wk[i].hist = calloc(en.nbins, sizeof *wk[i].hist);
         if (!wk[i].hist) goto nomem;
+        if (!o->compat) {
+            wk[i].bins = malloc((size_t)p->w * sizeof *wk[i].bins);
+            if (!wk[i].bins) goto nomem;
+        }
     }
     {
         pthread_t tid[MAX_THREADS];
@@ -1245,17 +1734,33 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
         if (bad) goto done;
     }
     double bmin = HUGE_VAL, bmax = -HUGE_VAL;
+    float tmin = HUGE_VALF, tmax = -HUGE_VALF;
     for (int i = 0; i < nt; i++) {
         if (wk[i].bmin < bmin) bmin = wk[i].bmin;
         if (wk[i].bmax > bmax) bmax = wk[i].bmax;
+        tmin = k_min(tmin, wk[i].tmin);
+        tmax = k_max(tmax, wk[i].tmax);
         if (i)
             for (size_t k = 0; k < en.nbins; k++) wk[0].hist[k] += wk[i].hist[k];
+    }
+    if (!o->compat && tmin <= tmax) {  /* t = log2 Y → brightness; bins as the kernel's */
+        bmin = BRTSCALE * ((double)tmin * LN2 + en.lninpsf);
+        bmax = BRTSCALE * ((double)tmax * LN2 + en.lninpsf);
     }
     if (!(bmin <= bmax)) {
         black_error(o, e);
         goto done;
     }
     if (hist_alloc(&hg, bmin, bmax, e) < 0) goto done;
+    if (!o->compat) {  /* the bins holding the darkest and the brightest pixel */
+        int i0 = (int)k_min(k_bin(&en.kp, tmin), en.kp.nb1);
+        int i1 = (int)k_min(k_bin(&en.kp, tmax), en.kp.nb1);
+        hg.brt0 = MINBRT + i0 * HISTEP;
+        hg.len = i1 - i0 + 1;
+        free(hg.h);
+        hg.h = calloc((size_t)hg.len, sizeof *hg.h);
+        if (!hg.h) goto nomem;
+    }
     {
         size_t i0 = (size_t)(hg.brt0 - MINBRT) / HISTEP;
         double scale = o->weight ? 1.0 / WSCALE : 1.0;
@@ -1286,7 +1791,9 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
             double v = d > 0 ? LUMAPRES * pow(d, 1.0 / o->gamma) : 0;
             en.lumap[i] = v < 1 << 22 ? (int)v : 1 << 22;
         }
-    } else {
+    } else if (kernel_table(&en, &mp, &hg, o, tmin, tmax, &en.ktab) < 0) {
+        goto nomem;
+    } else if (!en.kernel && !en.exact && !o->bits16) {
         en.dbmin = bmin;
         en.ndl = (size_t)((bmax - bmin) * DSTEP) + 3;
         en.dl = malloc(en.ndl * sizeof *en.dl);
@@ -1303,7 +1810,9 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
     if (chunk > p->h) chunk = p->h;
     buf = malloc(2 * stride * (size_t)chunk);
     if (!buf) goto nomem;
-    void *(*fn)(void *) = o->compat ? pass2_compat : pass2_float;
+    void *(*fn)(void *) = o->compat ? pass2_compat : en.kernel ? pass2_kernel : pass2_float;
+    en.mp = &mp;
+    en.hg = &hg;
     pthread_t tid[MAX_THREADS];
     int started[MAX_THREADS] = {0};
     rc = 0;
@@ -1338,10 +1847,14 @@ nomem:
     snprintf(e->msg, sizeof e->msg, "out of memory (picture of %d x %d pixels)", p->w, p->h);
     rc = -1;
 done:
-    for (int i = 0; i < MAX_THREADS; i++) free(wk[i].hist);
+    for (int i = 0; i < MAX_THREADS; i++) {
+        free(wk[i].hist);
+        free(wk[i].bins);
+    }
     free(buf);
     free(en.lumap);
     free(en.dl);
+    free(en.ktab);
     free(en.roww);
     free(hg.h);
     free(mp.cumf);
