@@ -1358,32 +1358,15 @@ static inline double float_pixel(const engine *en, const unsigned char *q, doubl
     return y > 1e-300 ? y : 0;
 }
 
-static void *pass1(void *arg)
+/* Pass 1 over stored rows y0…y1−1: the worker's histogram and brightness range. */
+static void pass1_rows(work *wk, const engine *en, int y0, int y1)
 {
-    work *wk = arg;
-    const engine enc = *wk->en;
-    const engine *en = &enc;
     const picture *p = en->p;
-    feed *fd = wk->feed;
-    double bmin = HUGE_VAL, bmax = -HUGE_VAL;
-    float tmin = HUGE_VALF, tmax = -HUGE_VALF;
     int cm[3], ls;
-    for (;;) {
-        pthread_mutex_lock(&fd->mu);
-        int y0 = fd->next, y1 = y0 + FEED_ROWS < p->h ? y0 + FEED_ROWS : p->h;
-        if (y0 >= p->h || fd->stop) {
-            pthread_mutex_unlock(&fd->mu);
-            break;
-        }
-        fd->next = y1;
-        while (fd->ready < y1 && !fd->stop) pthread_cond_wait(&fd->cv, &fd->mu);
-        int stop = fd->stop;
-        pthread_mutex_unlock(&fd->mu);
-        if (stop) break;
     for (int y = y0; y < y1; y++) {
         const unsigned char *q = p->px + 4 * (size_t)y * p->w;
         if (!en->ct) {  /* default mode: the kernel's bins, then the counts */
-            k_row1(&en->kp, en->simd, q, p->w, wk->bins, &tmin, &tmax);
+            k_row1(&en->kp, en->simd, q, p->w, wk->bins, &wk->tmin, &wk->tmax);
             const int32_t *bins = wk->bins;
             int64_t *h = wk->hist;
             if (!en->roww) {
@@ -1404,16 +1387,35 @@ static void *pass1(void *arg)
             if (ib == NOBRT) continue;
             size_t bin = (size_t)(ib - MINBRT) / HISTEP;
             if (bin >= en->nbins) bin = en->nbins - 1;
-            wk->hist[bin] += en->roww ? en->roww[p->xmajor ? x : y] : 1;
-            if (ib < bmin) bmin = ib;
-            if (ib > bmax) bmax = ib;
+            wk->hist[bin]++;
+            if (ib < wk->bmin) wk->bmin = ib;
+            if (ib > wk->bmax) wk->bmax = ib;
         }
     }
+}
+
+/* A pass-1 worker: takes blocks of rows as the reading thread makes them ready. */
+static void *pass1(void *arg)
+{
+    work *wk = arg;
+    const engine enc = *wk->en;
+    const engine *en = &enc;
+    const picture *p = en->p;
+    feed *fd = wk->feed;
+    for (;;) {
+        pthread_mutex_lock(&fd->mu);
+        int y0 = fd->next, y1 = y0 + FEED_ROWS < p->h ? y0 + FEED_ROWS : p->h;
+        if (y0 >= p->h || fd->stop) {
+            pthread_mutex_unlock(&fd->mu);
+            break;
+        }
+        fd->next = y1;
+        while (fd->ready < y1 && !fd->stop) pthread_cond_wait(&fd->cv, &fd->mu);
+        int stop = fd->stop;
+        pthread_mutex_unlock(&fd->mu);
+        if (stop) break;
+        pass1_rows(wk, en, y0, y1);
     }
-    wk->bmin = bmin;
-    wk->bmax = bmax;
-    wk->tmin = tmin;
-    wk->tmax = tmax;
     return NULL;
 }
 
@@ -1703,6 +1705,8 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
     for (int i = 0; i < nt; i++) {
         wk[i].en = &en;
         wk[i].feed = &fd;
+        wk[i].bmin = wk[i].tmin = HUGE_VALF;
+        wk[i].bmax = wk[i].tmax = -HUGE_VALF;
         wk[i].hist = calloc(en.nbins, sizeof *wk[i].hist);
         if (!wk[i].hist) goto nomem;
         if (!o->compat) {
@@ -1720,7 +1724,12 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
         flockfile(p->fp);
         for (int y = 0; y < p->h && !bad; y++) {
             bad = read_row(p, y, e) < 0;
-            if (bad || (y + 1) % FEED_ROWS == 0 || y + 1 == p->h) {
+            if (nt == 1 && !bad && ((y + 1) % FEED_ROWS == 0 || y + 1 == p->h)) {
+                /* alone: count each block while it is still in the cache */
+                int b0 = y / FEED_ROWS * FEED_ROWS;
+                pass1_rows(&wk[0], &en, b0, y + 1);
+                fd.next = y + 1;
+            } else if (bad || (y + 1) % FEED_ROWS == 0 || y + 1 == p->h) {
                 pthread_mutex_lock(&fd.mu);
                 fd.ready = y + 1;
                 fd.stop = bad;
