@@ -88,21 +88,24 @@ rule contact_sheet:
 
 
 # ---------------------------------------------------------------- lighting accuracy
-# One ambient option at a time (ab, ad, aa over the config lists) around rtrace's values;
-# a value equal to rtrace's own is the "base" setting. "converged": rtrace's values with
-# accuracy.converged's replacing them.
-BASE_RTRACE = dict(config["rtrace"])
-LIGHTING = {"base": BASE_RTRACE, "converged": {**BASE_RTRACE, **ACC["converged"]}}
+# One ambient option at a time (ab, ad, aa over the config lists) around rtrace's own
+# options; "converged": rtrace's own with accuracy.converged's replacing them. rtrace's own
+# are the plan's (plan.json, when rules/common.smk defines PLAN: known once the plan rule
+# ran) or else the config's rtrace block (known now: a value equal to it is "base").
+LIGHTING_PLAN = {"plan": PLAN} if "PLAN" in globals() else {}
+BASE_RTRACE = {} if LIGHTING_PLAN else dict(config["rtrace"])
+LIGHTING = {"base": {}, "converged": dict(ACC["converged"])}     # overrides of rtrace's own
 LIGHTING_ROWS = []                  # (option, value, setting)
 for _opt in ("ab", "ad", "aa"):
     for _v in ACC[_opt]:
         _name = "base" if BASE_RTRACE.get(_opt) == _v else f"{_opt}{_v}"
-        LIGHTING.setdefault(_name, {**BASE_RTRACE, _opt: _v})
+        LIGHTING.setdefault(_name, {_opt: _v})
         LIGHTING_ROWS.append((_opt, _v, _name))
 
 
 rule lighting_point:
     input:
+        unpack(lambda w_: LIGHTING_PLAN),
         oct=f"{RES}/scene/calibrated.oct",
         points=f"{SC['dir']}/{SC['points']}",
     output:
@@ -110,7 +113,8 @@ rule lighting_point:
     wildcard_constraints:
         setting="|".join(sorted(LIGHTING, key=len, reverse=True)).replace(".", r"\."),
     params:
-        rtrace=lambda w_: wc.rtrace_options(LIGHTING[w_.setting]).split(),
+        base=wc.rtrace_options(config["rtrace"]).split(),
+        overrides=lambda w_: LIGHTING[w_.setting],
         viewpoint=SC["viewpoint"],
         samples=ACC["point_samples"],
         grid=ACC["grid"],
@@ -135,7 +139,6 @@ rule lighting_table:
     params:
         rows=LIGHTING_ROWS,
         settings=sorted(LIGHTING),
-        options={k: wc.rtrace_options(v) for k, v in LIGHTING.items()},
         benches={s: f"{RES}/benchmarks/lighting_{s}.tsv" for s in LIGHTING},
     log:
         f"{RES}/logs/lighting_table.log",

@@ -23,6 +23,32 @@ import hdrio  # noqa: E402
 import points as pts  # noqa: E402
 
 
+def override(opts: list[str], new: dict) -> list[str]:
+    """rtrace arguments with some options replaced (or added): ["-ab", "2", "-u-"] with
+    {"ab": 8} -> ["-ab", "8", "-u-"]. An option is a token "-" + letter; its values are
+    the tokens up to the next option (negative numbers are values)."""
+    parsed: dict[str, list[str]] = {}
+    key = None
+    for t in opts:
+        if len(t) > 1 and t[0] == "-" and t[1].isalpha():
+            key = t[1:]
+            parsed[key] = []
+        elif key is None:
+            raise ValueError(f"rtrace options: value {t!r} before any option")
+        else:
+            parsed[key].append(t)
+    for k, v in new.items():
+        switches = [s for s in parsed if s.rstrip("+-") == k and s != k]
+        for s in switches:
+            del parsed[s]
+        if isinstance(v, bool):
+            parsed.pop(k, None)
+            parsed[f"{k}{'+' if v else '-'}"] = []
+        else:
+            parsed[k] = str(v).split()
+    return [tok for k, vals in parsed.items() for tok in (f"-{k}", *vals)]
+
+
 def grid_directions(n_az: int, n_alt: int) -> np.ndarray:
     az = np.arange(n_az) * 2 * math.pi / n_az
     alt = np.radians(np.linspace(-60, 60, n_alt)) if n_alt > 1 else np.zeros(1)
@@ -62,8 +88,14 @@ def trace(octree: str, viewpoint, plist, samples: int, grid, opts: list[str],
 
 def run(sm) -> None:
     plist = pts.load_points(Path(sm.input.points))
+    if "plan" in sm.input.keys():
+        import plan as planner
+        base = planner.plan_options(sm.input.plan)
+    else:
+        base = list(sm.params.base)
+    opts = override(base, dict(sm.params.overrides))
     doc = trace(sm.input.oct, sm.params.viewpoint, plist, sm.params.samples,
-                sm.params.grid, list(sm.params.rtrace), dict(os.environ))
+                sm.params.grid, opts, dict(os.environ))
     Path(sm.output[0]).write_text(json.dumps(doc, indent=1) + "\n")
     with open(sm.log[0], "w") as log:
         print(" ".join(doc["options"]), json.dumps(doc["points"]),

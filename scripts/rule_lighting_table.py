@@ -54,11 +54,12 @@ def rows_of(sm) -> list[dict]:
             for s, f in zip(sm.params.settings, sm.input.settings)}
     measured = {p.name: p.measured for p in pts.load_points(Path(sm.input.points))}
     rows = []
-    for opt, val, setting in [*sm.params.rows, ("converged", "", "converged")]:
+    for opt, val, setting in [("base", "", "base"), *sm.params.rows,
+                              ("converged", "", "converged")]:
         b = read_benchmark(sm.params.benches[setting])
         d = docs[setting]
         rows.append({"option": opt, "value": val, "setting": setting,
-                     "rtrace": sm.params.options[setting],
+                     "rtrace": " ".join(d["options"]),
                      **errors(d, docs["converged"], measured),
                      "cpu_s": b["cpu_time"], "wall_s": b["s"], "max_rss_mb": b["max_rss"],
                      "rtrace_cpu_s": d["rtrace_cpu_s"], "rays": d["rays"]})

@@ -195,9 +195,15 @@ def test_tables(reported):
     assert len(sweep) == 8
     light = {r["setting"]: r for r in read_csv(reported / RES / "lighting.csv")}
     assert float(light["converged"]["grid_rel_rmse"]) == 0
-    assert {"base", "ab2", "ad64", "aa0.3", "converged"} == set(light)
+    # ab1 is "base" when rtrace's options are the config's (ab 1 here), its own job when
+    # they come from the plan (known only once it ran)
+    assert {"base", "ab2", "ad64", "aa0.3", "converged"} <= set(light) <= \
+        {"base", "ab1", "ab2", "ad64", "aa0.3", "converged"}
+    assert light["base"]["rtrace"].split().count("-ab") == 1
+    ab1 = light.get("ab1", light["base"])
     # fewer bounces than converged: darker (a bounce missing), and so a larger error
-    assert float(light["base"]["grid_bias"]) < float(light["ab2"]["grid_bias"]) < 0
+    assert float(ab1["grid_bias"]) < float(light["ab2"]["grid_bias"]) < 0
+    assert float(ab1["grid_rel_rmse"]) > float(light["ab2"]["grid_rel_rmse"]) > 0
 
 
 def test_a_new_radius_never_rerenders(reported):
@@ -220,3 +226,12 @@ def test_report_has_the_plots(reported):
     for name in ("accuracy.png", "lighting.png", "figure8.png", "validation.csv",
                  "timings.csv"):
         assert name in html, name
+
+
+def test_lighting_overrides_replace_options_in_place():
+    from rule_lighting import override
+    opts = ["-ab", "2", "-u-", "-av", "0", "0", "0", "-lr", "-10"]
+    assert override(opts, {"ab": 8, "u": True, "aa": 0.05}) == \
+        ["-ab", "8", "-av", "0", "0", "0", "-lr", "-10", "-u+", "-aa", "0.05"]
+    with pytest.raises(ValueError):
+        override(["2", "-ab"], {})
