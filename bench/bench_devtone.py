@@ -6,12 +6,16 @@ adjustment, not its linear fallback, maps it) with
 the Quest 2 primaries: normtiff as the paper ran it (-h -s -p ...), devtone in its
 default float mode with the same flags (and once with -w -stack 2), and devtone -compat.
 Sizes: 3840×3840 and 5760×5760 (the platform maximum). Run: python bench/run.py devtone
+(DEVTONE_BENCH_CALLGRIND=1 adds instruction counts, a figure the machine's load does not
+move; DEVTONE_BENCH_SIZES and DEVTONE_BENCH_REPEATS change sizes and repeats).
 """
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +87,20 @@ def cpu_seconds(cmd: str, env: dict[str, str], repeats: int) -> float:
     return samples[len(samples) // 2]
 
 
+def instructions(cmd: str, env: dict[str, str]) -> int:
+    """Instructions executed (valgrind callgrind): a count the machine's load does not
+    change. Slow (about 50x), so only with DEVTONE_BENCH_CALLGRIND=1."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "cg.out"
+        p = subprocess.run(["sh", "-c", f"valgrind --tool=callgrind --callgrind-out-file={out} "
+                            f"{cmd}"], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            raise RuntimeError(f"callgrind failed: {cmd}\n{p.stderr[-2000:]}")
+        m = re.search(r"Collected\s*:\s*(\d+)", p.stderr)
+        return int(m.group(1)) if m else 0
+
+
 def main() -> None:
     env = radenv.radiance_env("pyradiance")
     root = HERE.parent
@@ -108,6 +126,11 @@ def main() -> None:
             print(f"  CPU (user+sys, ours with -threads 1): ours {c_ours:.3f} s, theirs "
                   f"{c_theirs:.3f} s, ratio {c_theirs / c_ours:.2f}x; load average "
                   f"{os.getloadavg()[0]:.1f}")
+            if os.environ.get("DEVTONE_BENCH_CALLGRIND") == "1":
+                i_ours = instructions(one.replace(" 2>/dev/null", ""), env)
+                i_theirs = instructions(theirs, env)
+                print(f"  instructions (callgrind): ours {i_ours / 1e9:.3f} G, theirs "
+                      f"{i_theirs / 1e9:.3f} G, ratio {i_theirs / max(i_ours, 1):.2f}x")
         if os.environ.get("DEVTONE_BENCH_KEEP") is None:
             for p in (o1, o2):
                 p.unlink(missing_ok=True)

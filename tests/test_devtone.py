@@ -262,9 +262,9 @@ KERNEL_PICTURES = {**PICTURES,
 @pytest.mark.parametrize("pic", sorted(KERNEL_PICTURES))
 def test_kernel_equals_exact(tmp_path, rad_env, pic):
     """The single-precision kernel (8-bit RGB) against -exact (double precision, libm per
-    pixel, the mapping evaluated exactly): the kernel's error budget is 0.02 of an 8-bit
+    pixel, the mapping evaluated exactly): the kernel's error bound is 0.05 of an 8-bit
     level (devtone.c), so a code may differ by one only where the exact value lies within
-    0.02 of a rounding step: seen 0–3e-5 of the samples. 16-bit output (the double path:
+    0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture). 16-bit output (the double path:
     exact mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
     px = KERNEL_PICTURES[pic]()
     for fl in KERNEL_FLAGS:

@@ -541,6 +541,7 @@ static int open_picture(const char *path, picture *p, errbuf *e)
         return -1;
     }
     p->fp = fp;
+    setvbuf(fp, NULL, _IOFBF, 1 << 20);  /* fewer read calls (advice: failure is harmless) */
     if (rgbe_open(&p->r, fp, name) < 0) {
         snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
         if (fp != stdin) fclose(fp);
@@ -940,23 +941,36 @@ static inline double fast_gamma(const fast_tables *ft, double v)
  *                          degree-8 polynomial of the mantissa in [√½, √2) (error < 5e-8)
  * Pass 1 bins x = t·256 ln2/16 + (256 ln(179/EXPOSURE) − MINBRT)/16; pass 2 looks t up in a
  * table of the mapping over [tmin, tmax] (linear interpolation), and
- *   histogram adjustment: the table holds the cumulative fraction P; its nodes fall on the
- *     stretched histogram's bin edges (S = 16 nodes a bin), and P is linear between them, so
- *     interpolation is exact and d = (2^(P log2 Ld) − 1)/(Ld − 1) is evaluated (polynomial);
+ *   histogram adjustment: the table holds d = (Ld^P − 1)/(Ld − 1) at nodes on the stretched
+ *     histogram's bin edges (S = 16 nodes a bin), where the cumulative fraction P has its
+ *     kinks; between them P is linear and d a convex exponential of it, so interpolation
+ *     errs by ≤ (ln Ld·ΔP)²/8 relative, ΔP being a node's rise, and near P = 0 (d ∝ P) by
+ *     ≤ ln Ld·ΔP/2 relative, falling as 1/k at the k-th node;
  *   linear mapping: the table holds d itself, 4 nodes a brightness unit; d is a smooth
  *     exponential (the toe is C¹), whose interpolation error is (Δb/256)²/8·4 < 5e-7.
  * Mesopic colour blends toward the scotopic grey with weight pf(lw), lw = 2^(t + log2
- * inpsf) (polynomial 2^x, exact kinks at both limits); each channel is v = d·c'/y and its
- * code round(255 v^(1/γ)) = ⌊255·2^(log2 v/γ) + ½⌋ (the two polynomials again).
+ * inpsf) (polynomial 2^x; both limits are exact kinks, evaluated per pixel); each channel is
+ * v = d·c'/y, and its code round(255 v^(1/γ)) comes from fast_tables' c8/t8: the cell of
+ * v's exponent and top 9 mantissa bits holds the code at its lower end and the v where the
+ * code steps up inside it, so the rounding is exact but for t8's single precision (3e-8).
  *
- * Error budget, relative, in v: decoding and matrix 2e-7, t 1e-7·|t| + 5e-8 (so y 1.5e-7
- * at |t| ≤ 20), table index 4e-3 of a cell (float x at 64k nodes) = 1e-5 of P at most
- * (P rises ≤ 1/(16·ln Ld)·(1 + 1/40) a bin: clipping), giving L·1e-5 = 5e-5 in d, and
- * below that pf, division and gamma 5e-7.  Together < 6e-5: 255·6e-5/γ ≤ 0.02 of an 8-bit
- * level (γ ≥ 0.75) — far below the ½ level that rounding can hide, so the codes equal the
- * exact ones except where an exact value lies within 0.02 of a rounding step (tests count
- * them against -exact: about 1 in 10^3 samples, each one level off).  Out-of-range settings
- * (γ ≥ 14, Ld ≥ 1e30) and pictures whose table would be huge take the double path.
+ * Error, relative, in v (a code moves by 255/γ·v^(1/γ) times it: ≤ 340× for γ ≥ .75):
+ *   decoding, matrix, division, pf and products < 5e-7 together; the logarithm: polynomial
+ *   5e-8 plus the rounding of t, 6e-8·|t| (|t| < 40): < 3e-6 in log2 Y, which moves the
+ *   mapping position by as much (d's slope in log Y is about 1); the node coordinate x is
+ *   rounded to its float spacing, ≤ 2^-24·x: 4e-3 of a node at 64k nodes (2e-4 at the
+ *   benchmark's 3k), moving P by that fraction of one node's rise, ΔP = Δcumf/16 (after
+ *   clipping a bin holds ≤ 1/(16 ln Ld) + 1/40 of the total, 0.04 for Ld = 100; a contrast-
+ *   sensitivity ceiling is of the same order, so ΔP ≤ 0.0025): ≤ 1e-5 in P, ≤ ln Ld·1e-5
+ *   ≈ 5e-5 in d (where d ∝ P, at the dark end, x is small and so is its rounding); the
+ *   interpolation ≤ (4.6·0.0025)²/8 = 2e-5.  In all < 1e-4: ≤ 0.03 of an 8-bit level.  The
+ *   exception is the first nodes above the darkest pixel, where d ∝ P is interpolated with
+ *   up to ln Ld·ΔP/2 = 6e-3 relative error, but on outputs of a few codes (d ≈ 1e-4):
+ *   ≤ 0.05 of a level.  So the codes equal the exact ones except where an exact value lies
+ *   within 0.05 of a rounding step; test_kernel_equals_exact counts those against -exact
+ *   (0–1e-4 of the samples, one level each).  Settings outside the kernel's range (γ above
+ *   4.4, where values below 2^-40 would not all map to 0; Ld ≥ 1e30) and tables above
+ *   K_MAXNODES take the double path.
  */
 #define K_LOG2_N 9
 static const float K_LOG2[K_LOG2_N] = {
@@ -980,8 +994,6 @@ typedef struct {
     /* pass 2 */
     const float *tab;     /* nodes 0…nd (the last repeated) */
     float sd, so, xmax;   /* node coordinate t·sd + so, clamped to [0, xmax] */
-    int hist;             /* tab holds P (else d) */
-    float l2, kd;         /* d = (2^(P l2) − 1)·kd */
     int mesopic;
     float tl_off, tl_lo, tl_hi, pfa, pfb;
     const unsigned char *c8;  /* fast_tables' 8-bit gamma cells */
@@ -1062,7 +1074,6 @@ static inline void k_pixel(const kparams *kp, const unsigned char *q, unsigned c
     int32_t i = (int32_t)x;
     float fr = x - (float)i, a = kp->tab[i];
     float d = fmaf(fr, kp->tab[i + 1] - a, a);
-    if (kp->hist) d = (k_exp2(d * kp->l2) - 1.0f) * kp->kd;
     float qd = d / y;
     if (kp->mesopic && t + kp->tl_off < kp->tl_hi) {  /* below MESUPPER: blend */
         float tl = k_max(t + kp->tl_off, kp->tl_lo);
@@ -1165,9 +1176,6 @@ K_AVX2 static void k8_row2(const kparams *kp, const unsigned char *q, int n, uns
         __m256 a = _mm256_i32gather_ps(kp->tab, i, 4);
         __m256 b = _mm256_i32gather_ps(kp->tab + 1, i, 4);
         __m256 d = _mm256_fmadd_ps(fr, _mm256_sub_ps(b, a), a);
-        if (kp->hist)
-            d = _mm256_mul_ps(_mm256_sub_ps(k8_exp2(_mm256_mul_ps(d, _mm256_set1_ps(kp->l2))),
-                                            _mm256_set1_ps(1.0f)), _mm256_set1_ps(kp->kd));
         __m256 qd = _mm256_and_ps(_mm256_div_ps(d, y), ok);  /* black: every v is 0 */
         __m256 tl = _mm256_add_ps(t, _mm256_set1_ps(kp->tl_off));
         __m256 dark = _mm256_cmp_ps(tl, _mm256_set1_ps(kp->tl_hi), _CMP_LT_OQ);
@@ -1591,7 +1599,8 @@ static int kernel_table(engine *en, const mapping *mp, const histogram *hg, cons
         } else {  /* node i: i/K_SUB of the way along the stretched bins */
             size_t j = i / K_SUB;
             double fr = (double)(i % K_SUB) / K_SUB;
-            tab[i] = (float)((1 - fr) * mp->cumf[j] + fr * mp->cumf[j + 1]);
+            double pp = (1 - fr) * mp->cumf[j] + fr * mp->cumf[j + 1];
+            tab[i] = (float)((exp(log(o->ldyn) * pp) - 1) / (o->ldyn - 1));
         }
     }
     tab[nd] = tab[nd - 1];
@@ -1600,9 +1609,6 @@ static int kernel_table(engine *en, const mapping *mp, const histogram *hg, cons
     kp->sd = (float)sd;
     kp->so = (float)(-(double)tmin * sd);
     kp->xmax = (float)(nd - 1);
-    kp->hist = !mp->linear;
-    kp->l2 = (float)log2(o->ldyn);
-    kp->kd = (float)(1 / (o->ldyn - 1));
     kp->mesopic = o->mesopic;
     kp->tl_off = (float)log2(en->inpsf);
     kp->tl_lo = (float)(log2(MESLOWER) - 1);
