@@ -1,7 +1,7 @@
 """Rule script: the study-area contact sheet (the paper's Figure 8) and stage previews.
 
 Display mapping, the same fixed operator for every panel: v = clip(L / Lw, 0, 1)^(1/2.2)
-with Lw = 2 × the reference's median luminance (a linear exposure, clipped, gamma 2.2;
+with Lw = the reference's 95th-percentile luminance (a linear exposure, clipped, gamma 2.2;
 grey from luminance on the contact sheet, as the paper's 8-bit grey crops; per channel
 in the previews). Fixed, so that panels differ only where the pictures do — a
 histogram tone mapper would choose a different curve for each.
@@ -31,7 +31,7 @@ def read_cd(path: str, env: dict[str, str]) -> np.ndarray:
 
 
 def white(ref_cd: np.ndarray) -> float:
-    return 2.0 * float(np.median(ref_cd @ hdrio.LUM_WEIGHTS))
+    return float(np.percentile(ref_cd @ hdrio.LUM_WEIGHTS, 95))
 
 
 def display(x: np.ndarray, lw: float) -> np.ndarray:
