@@ -526,9 +526,12 @@ typedef struct {
     double prims[8];
     int xmajor, scan_neg, pix_neg;
     int xyze;               /* FORMAT=32-bit_rle_xyze: pixels are CIE XYZ */
+    char *iobuf;            /* the input stream's buffer (a file's, not stdin's) */
     rgbe_reader r;          /* open until every row is read */
     FILE *fp;
 } picture;
+
+#define IOBUF (1 << 20)
 
 /* Opens the picture, reads its header and allocates its pixels (not read yet). */
 static int open_picture(const char *path, picture *p, errbuf *e)
@@ -541,7 +544,8 @@ static int open_picture(const char *path, picture *p, errbuf *e)
         return -1;
     }
     p->fp = fp;
-    setvbuf(fp, NULL, _IOFBF, 1 << 20);  /* fewer read calls (advice: failure is harmless) */
+    if (fp != stdin && (p->iobuf = malloc(IOBUF)) != NULL)
+        setvbuf(fp, p->iobuf, _IOFBF, IOBUF);  /* 1 read call a MiB, not a page */
     if (rgbe_open(&p->r, fp, name) < 0) {
         snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
         if (fp != stdin) fclose(fp);
@@ -590,6 +594,8 @@ static void close_picture(picture *p)
         if (p->fp != stdin) fclose(p->fp);
         p->fp = NULL;
     }
+    free(p->iobuf);
+    p->iobuf = NULL;
     free(p->px);
     p->px = NULL;
 }
@@ -744,6 +750,10 @@ static int tiff_open(tiff_out *t, const options *o, const picture *p, const char
     };
     uint16_t orientation = orient[p->xmajor][p->scan_neg][p->pix_neg];
     int spp = o->bw ? 1 : 3, bits = o->bits16 ? 16 : 8;
+    /* strips of about 256 KiB: one write call each (libtiff's default, 8 KiB, makes a write
+     * and a seek per row of a large picture) */
+    size_t rowbytes = (size_t)p->w * spp * (bits / 8);
+    uint32_t rps = rowbytes >= (256u << 10) ? 1 : (uint32_t)((256u << 10) / rowbytes);
     int ok = TIFFSetField(t->tif, TIFFTAG_IMAGEWIDTH, (uint32_t)p->w) &&
              TIFFSetField(t->tif, TIFFTAG_IMAGELENGTH, (uint32_t)p->h) &&
              TIFFSetField(t->tif, TIFFTAG_BITSPERSAMPLE, (uint16_t)bits) &&
@@ -758,7 +768,7 @@ static int tiff_open(tiff_out *t, const options *o, const picture *p, const char
              TIFFSetField(t->tif, TIFFTAG_RESOLUTIONUNIT, RESUNIT_INCH) &&
              TIFFSetField(t->tif, TIFFTAG_SOFTWARE, "radpano devtone") &&
              TIFFSetField(t->tif, TIFFTAG_IMAGEDESCRIPTION, cmdline) &&
-             TIFFSetField(t->tif, TIFFTAG_ROWSPERSTRIP, TIFFDefaultStripSize(t->tif, 0));
+             TIFFSetField(t->tif, TIFFTAG_ROWSPERSTRIP, TIFFDefaultStripSize(t->tif, rps));
     if (ok && o->has_prims) {
         float prim[6], white[2];
         for (int k = 0; k < 6; k++) prim[k] = (float)o->prims[k];
