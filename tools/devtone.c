@@ -531,7 +531,7 @@ typedef struct {
     FILE *fp;
 } picture;
 
-#define IOBUF (1 << 20)
+#define IOBUF (1 << 18)
 
 /* Opens the picture, reads its header and allocates its pixels (not read yet). */
 static int open_picture(const char *path, picture *p, errbuf *e)
@@ -545,7 +545,7 @@ static int open_picture(const char *path, picture *p, errbuf *e)
     }
     p->fp = fp;
     if (fp != stdin && (p->iobuf = malloc(IOBUF)) != NULL)
-        setvbuf(fp, p->iobuf, _IOFBF, IOBUF);  /* 1 read call a MiB, not a page */
+        setvbuf(fp, p->iobuf, _IOFBF, IOBUF);  /* a read call per 256 KiB, not per page */
     if (rgbe_open(&p->r, fp, name) < 0) {
         snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
         if (fp != stdin) fclose(fp);
@@ -1830,7 +1830,7 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
      * workers map chunk k + 1 */
     int spp = o->bw ? 1 : 3;
     size_t stride = (size_t)p->w * spp * (o->bits16 ? 2 : 1);
-    int chunk = (int)((1u << 21) / stride);
+    int chunk = (int)((1u << 20) / stride);  /* 1 MiB chunks: 2 MiB in all */
     if (chunk < nt) chunk = nt;
     if (chunk > p->h) chunk = p->h;
     buf = malloc(2 * stride * (size_t)chunk);
