@@ -30,7 +30,7 @@
  *             eyes of an over-under stereo panorama get the same curve), optional
  *             solid-angle weighting of the histogram (-w, per panel with -stack K), 8- or
  *             16-bit output.  8-bit RGB goes through a single-precision kernel (AVX2 where
- *             the CPU has it, the same bits in portable C otherwise; error budget 0.02 of a
+ *             the CPU has it, the same bits in portable C otherwise; error bound 0.05 of a
  *             level, see "the single-precision kernel"); -b and -16 through double
  *             precision (tabled ln and gamma, 6e-7; 16 bits evaluate the mapping exactly).
  *   -compat   normtiff's fixed-point arithmetic (12-bit luminance map, integer colour
@@ -43,9 +43,10 @@
  * smallest exact representation; less than normtiff's 5), and every pixel is mapped from
  * it.  This works for a pipe on stdin (no rewinding) and never writes a byte of output
  * before the input is known good.  The first pass runs on worker threads while the rows
- * are read; the second maps chunks of rows on the workers while this thread writes the
- * previous chunk.  Histograms are integers (-w weights in fixed point), so the output
- * does not depend on the number of threads.
+ * are read (with -threads 1 the reading thread counts each block of 16 rows while it is
+ * still in the cache); the second maps 1 MiB chunks of rows on the workers while this
+ * thread writes the previous chunk.  Histograms are integers (-w weights in fixed point),
+ * so the output does not depend on the number of threads.
  *
  * Output: TIFF through libtiff, written to a temporary file beside the output and renamed
  * onto it only on success.  The command line goes into TIFFTAG_IMAGEDESCRIPTION, the
@@ -939,7 +940,7 @@ static inline double fast_gamma(const fast_tables *ft, double v)
 /* ------------------------------------------------------------------ the single-precision kernel
  *
  * The default mode's 8-bit RGB path (the common case: -b and -16 take the double path below)
- * computes every pixel in single precision with a few polynomials and one table, written
+ * computes every pixel in single precision with two polynomials and two tables, written
  * twice, operation for operation: portable C (fmaf) and AVX2 + FMA, eight pixels at a time,
  * chosen at run time.  IEEE arithmetic makes the two give the same bits, so the output does
  * not depend on the machine's vector unit (tests check it with -portable).
