@@ -36,7 +36,7 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
     if (axis_build(&a, n_in, (int)n_out, rad, wrap, 1, err) < 0) return;
     double *w = malloc(sizeof(double) * ((size_t)a.ntaps + (size_t)n_in + 2));
     for (int i = 0; i < n_out; i++) {
-        double sum = 0;
+        long double sum = 0;  /* the check's own sum must not add n·eps of error */
         const double *t = a.w + (size_t)a.set[i] * a.ntaps;  /* shared by phase */
         wcheck(a.count[i] >= 1 && a.count[i] <= a.ntaps, "tap count", n_in, (int)n_out, rad, i);
         wcheck(a.start[i] >= 0 && a.start[i] + a.count[i] <= n_in + 2 * a.pad, "window inside",
@@ -45,7 +45,7 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
             wcheck(isfinite(t[k]) && t[k] >= 0, "weight finite, >= 0", n_in, (int)n_out, rad, i);
             sum += t[k];
         }
-        wcheck(fabs(sum - 1) <= 1e-12, "weights sum to 1", n_in, (int)n_out, rad, i);
+        wcheck(fabsl(sum - 1) <= 1e-12L, "weights sum to 1", n_in, (int)n_out, rad, i);
         /* the weights computed for this very output (as the vertical axis does) equal
          * its phase's shared set at the same inputs to rounding; the two windows may
          * differ by a tap at the very edge (|rho| = 4R up to rounding: weight ~e^-16),
