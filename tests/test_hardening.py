@@ -628,8 +628,7 @@ def test_killed_run_resumes(tmp_path):
     cmd = [SNAKEMAKE, KILL_TARGET, "-s", str(ROOT / "Snakefile"), "-d", str(wd), "--cores",
            "2", "--configfile", str(cfg)]
     bench = wd / "results/office/benchmarks"
-    # a private TMPDIR: render_tile's mktemp copy of the overture outlives a SIGKILL
-    # (its trap never runs), so the killed tiles' copies stay here, not in /tmp
+    # a private TMPDIR, to see that nothing the killed jobs made is left in it
     tmpdir = tmp_path / "tmpdir"
     tmpdir.mkdir()
     env = dict(os.environ, TMPDIR=str(tmpdir))
@@ -666,7 +665,9 @@ def test_killed_run_resumes(tmp_path):
     assert len([line for line in again.out.splitlines() if "rule render_tile:" in line]) \
         == 6 - len(done), again.out[-3000:]
     assert pixels_of(wd / KILL_TARGET) == pixels_of(ref / KILL_TARGET)
-    # (tmpdir now holds the killed tiles' tmp.*.amb copies: see the lead's notes)
+    # the killed tiles' private ambient copies (their trap never ran) are gone too
+    assert not list(tmpdir.glob("*.amb")) and not list((wd / "results").rglob("*.amb.*"))
+    assert not list((wd / "results/office/tiles").glob("*.amb")), "a tile's ambient copy"
 
 
 # ------------------------------------------------------------------ broken scenes
