@@ -22,6 +22,8 @@ except WorkflowError:
     # one line naming the key and the problem, instead of the whole schema dump
     raise WorkflowError(wc.config_error(config, BASE / "config" / "schema.json"))
 
+# This Python's bin/ (the venv: oiiotool, snakemake) on PATH, activated or not.
+os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
 # Radiance for every rule: bin/ on PATH, cal/ + lib/ on RAYPATH; fail now if it is not there.
 try:
     os.environ.update(radenv.radiance_env(config["radiance"]))

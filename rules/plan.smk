@@ -24,6 +24,5 @@ rule plan:
     log:
         f"{RES}/logs/plan.log",
     priority: 100
-    localrule: True
     script:
         "../scripts/plan.py"

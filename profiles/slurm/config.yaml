@@ -41,6 +41,7 @@ default-resources:
 groups:
   luminaires: scene
   octree: scene
+  plan: scene          # between the nominal luminaire and the calibration: same group
   calibrate: scene
   assemble: picture
   stage_unfiltered: picture
