@@ -169,11 +169,23 @@ def test_jobs_ran_as_slurm_jobs(runs, slurm):
     q = subprocess.run(["squeue", "--states=all", "--name", run_id, "-h", "-o", "%i"],
                        capture_output=True, text=True, env=slurm, check=True).stdout.split()
     assert sorted(q) == sorted(jobs)
-    # each rule job of the DAG ran inside one of them (grouped rules share one SLURM job)
+    # each rule job of the DAG ran inside one of them (grouped rules share one SLURM job),
+    # but for the workflow's localrules (bookkeeping): they run beside snakemake itself, or,
+    # grouped with a cluster rule, inside the group's job, where (like every rule the job's
+    # inner snakemake runs) they are logged as "localrule"
+    localrules = {"all", "stage_unfiltered", "validation_summary", "provenance",
+                  "export_png", "export_exr"}
     ran: dict[str, int] = {}
     for log in jobs.values():
-        for rule in re.findall(r"^rule (\w+):$", log.read_text(), flags=re.M):
+        text = log.read_text()
+        names = re.findall(r"^rule (\w+):$", text, flags=re.M)
+        names += [r for r in re.findall(r"^localrule (\w+):$", text, flags=re.M)
+                  if r in localrules]
+        for rule in names:
             ran[rule] = ran.get(rule, 0) + 1
+    for rule in re.findall(r"^localrule (\w+):$", out, flags=re.M):
+        assert rule in localrules, rule
+        ran[rule] = ran.get(rule, 0) + 1
     assert ran == counts, (ran, counts)
     print(f"{sum(counts.values())} rule jobs in {len(jobs)} SLURM jobs: {counts}")
 
