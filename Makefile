@@ -9,13 +9,14 @@ STAMP   := $(VENV)/.installed
 SMK     := $(VENV)/bin/snakemake
 CORES   ?= 2
 
-.PHONY: run test tools asan bench clean libtiff setup help
+.PHONY: run test tools asan bench clean libtiff setup help hard
 
 help:
 	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
 	@echo "make test   set up, build the C tools (+ sanitizer build), run the whole test suite"
 	@echo "make tools  build the C tools into build/bin/"
 	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
+	@echo "make hard   the workflow on the hard-case scenes (scenes/hard/) at a small size"
 	@echo "make clean  remove build/, results/ and .snakemake/ (keeps .venv/)"
 
 $(STAMP): requirements.txt
@@ -39,6 +40,9 @@ run: setup tools
 
 test: setup tools asan
 	$(VPY) -m pytest -q tests
+
+hard: setup tools
+	$(VPY) scripts/run_hard.py
 
 bench: setup tools build/bin/maxrss
 	$(VPY) bench/run.py

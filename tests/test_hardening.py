@@ -17,6 +17,7 @@ turns its test into an XPASS failure, the signal to drop the marker.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import shutil
 import signal
@@ -209,8 +210,6 @@ def test_directory_fails(tmp_path, rad_env, name):
     assert_clean_failure(name, p, out, "adir.hdr", rad_env, tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason="finding F3: a directory reads as 'empty file' "
-                   "(rgbe_open does not check ferror/EISDIR)")
 def test_directory_is_named_a_directory(tmp_path, rad_env):
     d = tmp_path / "adir.hdr"
     d.mkdir()
@@ -351,8 +350,6 @@ def test_fuzz_regressions_run_clean(tmp_path, rad_env):
             (f, p.stderr[-2000:])
 
 
-@pytest.mark.xfail(strict=True, reason="finding F1: a header line starting with a NUL byte "
-                   "is kept as an empty line, which ends the copied header")
 def test_nul_in_header_is_refused_or_copied_readably(tmp_path, rad_env):
     pic = tmp_path / "nul.hdr"
     pic.write_bytes(b"#?RADIANCE\n\0\0junk\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 3\n" + PIX * 3)
@@ -363,9 +360,6 @@ def test_nul_in_header_is_refused_or_copied_readably(tmp_path, rad_env):
         assert b"NUL" in p.stderr or b"nul" in p.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="finding F2: rgbe_from_float(+inf) is undefined "
-                   "(frexp(inf), inf*0 cast to unsigned char); -compat's float sums of "
-                   "near-overflow pixels give black (0,0,0,128), as pfilt's do")
 def test_compat_overflowing_sum_is_not_black(tmp_path, rad_env):
     pic = tmp_path / "hot.hdr"
     pic.write_bytes(const_picture(20, 3, b"\xff\xff\xff\xff"))
@@ -639,7 +633,9 @@ def test_killed_run_resumes(tmp_path):
         done: dict[str, float] = {}
         while time.time() < deadline and proc.poll() is None:
             done = {f.name: f.stat().st_mtime for f in bench.glob("render_A_*.tsv")}
-            if 1 <= len(done) <= 4:    # some tiles finished, at least 2 still to come
+            # some tiles finished (two: the first has surely been recorded by then), at
+            # least two still to come
+            if 2 <= len(done) <= 4:
                 break
             time.sleep(0.02)
         assert proc.poll() is None, "the run ended before it could be killed"
@@ -651,9 +647,19 @@ def test_killed_run_resumes(tmp_path):
             pass
         proc.wait()
     time.sleep(0.2)
-    done = {f.name: f.stat().st_mtime_ns for f in bench.glob("render_A_*.tsv")}
-    assert 1 <= len(done) < 6, done
     assert not (wd / KILL_TARGET).exists()
+    # a tile is finished when snakemake recorded it so: a SIGKILL can land after a tile's
+    # benchmark file is written and before snakemake marks the job complete; such a tile
+    # is incomplete and rightly rendered again. Ask snakemake which tiles it will render.
+    dry = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete", "-n"), env=env)
+    if dry.returncode != 0 and "--unlock" in dry.out:       # a stale lock: what it asks for
+        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",), env=env).returncode == 0
+        dry = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete", "-n"), env=env)
+    assert dry.returncode == 0, dry.out[-3000:]
+    planned = {f"render_A_{t}.tsv" for t in re.findall(r"render=A, tile=(\d+)", dry.out)}
+    done = {f.name: f.stat().st_mtime_ns for f in bench.glob("render_A_*.tsv")
+            if f.name not in planned}
+    assert 1 <= len(done) < 6, (done, planned)
 
     again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",), env=env)
     if again.returncode != 0 and "--unlock" in again.out:   # a stale lock: what it asks for
@@ -788,10 +794,6 @@ def test_other_orientations(tmp_path, rad_env, res):
 @pytest.mark.parametrize("name", ["eqrays", "gaussfilt", "hdrstack", "rgbecat"])
 def test_full_disk_is_one_clear_message(tmp_path, rad_env, name, request):
     """Output onto a full device (/dev/full): exit 1 with one line naming the write."""
-    if name == "eqrays" and BIN.name == "bin" and BIN.parent.name == "asan":
-        request.applymarker(pytest.mark.xfail(
-            strict=True, reason="finding F5: eqrays returns 1 on a write error without "
-            "freeing its row buffers: the sanitizer build adds a leak report"))
     pic = pic20(tmp_path)
     args = {"eqrays": ["-x", "64", "-y", "32"], "gaussfilt": ["-x", "/2", "-y", "/2", str(pic)],
             "hdrstack": [str(pic), str(pic)], "rgbecat": [str(pic)]}[name]

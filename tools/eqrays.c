@@ -405,21 +405,22 @@ int main(int argc, char **argv)
     }
     static char obuf[1 << 16];
     setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
-    for (long row = o.row0; row < o.row1; row++) {
+    int rc = 0;
+    for (long row = o.row0; row < o.row1 && rc == 0; row++) {
         make_row(&o, &tc, row, rays);
         if (write_row(stdout, o.format, rays, o.width, buf) < 0) {
             fprintf(stderr, PROG ": write error on stdout at row %ld: %s\n", row,
                     strerror(errno));
-            return 1;
+            rc = 1;
         }
     }
-    if (fflush(stdout) != 0) {
+    if (rc == 0 && fflush(stdout) != 0) {
         fprintf(stderr, PROG ": write error on stdout: %s\n", strerror(errno));
-        return 1;
+        rc = 1;
     }
     free(rays);
     free(buf);
     free(tc.saz);
     free(tc.caz);
-    return 0;
+    return rc;
 }

@@ -32,9 +32,9 @@ void rgbe_from_float(double r, double g, double b, unsigned char out[4])
         out[0] = out[1] = out[2] = out[3] = 0;
         return;
     }
-    int e;
-    double f = frexp(m, &e);
-    if (e + 128 > 255) {  /* beyond the largest representable value: clamp */
+    int e = 0;
+    double f = isfinite(m) ? frexp(m, &e) : 0.0;
+    if (!isfinite(m) || e + 128 > 255) {  /* beyond the largest representable value: clamp */
         out[0] = out[1] = out[2] = 255;
         out[3] = 255;
         return;
@@ -196,7 +196,10 @@ int rgbe_open(rgbe_reader *r, FILE *fp, const char *name)
         long n = read_line(fp, line, size);
         lineno++;
         if (n == -1) {
-            if (lineno == 1 && line[0] == '\0')
+            if (ferror(fp))
+                seterr(r->err, "%s: header line %d: read error (%s)", r->name, lineno,
+                       strerror(errno));
+            else if (lineno == 1 && line[0] == '\0')
                 seterr(r->err, "%s: empty file, not a Radiance picture", r->name);
             else
                 seterr(r->err, "%s: header line %d: end of file inside the header", r->name,
@@ -206,6 +209,11 @@ int rgbe_open(rgbe_reader *r, FILE *fp, const char *name)
         if (n == -2) {
             seterr(r->err, "%s: header line %d: longer than %zu bytes", r->name, lineno,
                    size - 1);
+            goto fail;
+        }
+        if (memchr(line, '\0', (size_t)n)) {
+            seterr(r->err, "%s: header line %d: contains a NUL byte (not a text header)",
+                   r->name, lineno);
             goto fail;
         }
         total += (size_t)n + 1;
