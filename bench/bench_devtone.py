@@ -26,23 +26,11 @@ sys.path.insert(0, str(HERE.parent / "scripts"))
 
 import common  # noqa: E402
 import radenv  # noqa: E402
+from hdrio import to_rgbe  # noqa: E402
 
 QUEST2 = ".708 .292 .170 .797 .131 .046 .3127 .3290"
 SIZES = [int(s) for s in os.environ.get("DEVTONE_BENCH_SIZES", "3840 5760").split()]
 REPEATS = int(os.environ.get("DEVTONE_BENCH_REPEATS", "3"))
-
-
-def to_rgbe(rgb: np.ndarray) -> np.ndarray:
-    """Radiance's encoding (RADIANCE_SPEC.md §A), rows of float32 RGB → RGBE bytes."""
-    m = rgb.max(axis=-1)
-    ok = m > 1e-32
-    f, e = np.frexp(np.where(ok, m, 1.0))
-    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
-    out = np.empty(rgb.shape[:-1] + (4,), np.uint8)
-    for c in range(3):
-        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
-    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
-    return out
 
 
 def make_picture(path: Path, n: int, rgbecat: str) -> None:

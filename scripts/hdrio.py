@@ -19,6 +19,23 @@ def luminance(rgb: np.ndarray, exposure: float = 1.0) -> np.ndarray:
     return EFFICACY * (rgb @ LUM_WEIGHTS) / exposure
 
 
+def to_rgbe(rgb: np.ndarray) -> np.ndarray:
+    """Radiance's encoding (RADIANCE_SPEC.md §A) of an H×W×3 float picture → H×W×4 bytes.
+
+    Written from the spec in numpy, independent of the C library, so tests can check the
+    C encoder against it."""
+    rgb = np.asarray(rgb, dtype=np.float64)
+    m = rgb.max(axis=-1)
+    ok = m > 1e-32
+    f, e = np.frexp(np.where(ok, m, 1.0))
+    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
+    out = np.zeros(rgb.shape[:-1] + (4,), np.uint8)
+    for c in range(3):
+        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
+    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
+    return out
+
+
 def header_info(path: Path, env: dict[str, str]) -> dict[str, object]:
     """EXPOSURE product, the header lines and size (via getinfo and the resolution line)."""
     text = subprocess.run(["getinfo", str(path)], env=env, capture_output=True, text=True,

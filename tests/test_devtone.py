@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import run, tool
+from hdrio import to_rgbe  # noqa: E402
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
 HSETTINGS = settings(max_examples=12, deadline=None,
@@ -27,19 +28,6 @@ HSETTINGS = settings(max_examples=12, deadline=None,
 
 
 # ---------------------------------------------------------------- pictures
-
-def to_rgbe(rgb: np.ndarray) -> np.ndarray:
-    """Radiance's encoding (RADIANCE_SPEC.md §A) of an H×W×3 float picture."""
-    rgb = np.asarray(rgb, dtype=np.float64)
-    m = rgb.max(axis=-1)
-    ok = m > 1e-32
-    f, e = np.frexp(np.where(ok, m, 1.0))
-    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
-    out = np.zeros(rgb.shape[:-1] + (4,), np.uint8)
-    for c in range(3):
-        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
-    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
-    return out
 
 
 def write_rgbe(path: Path, px: np.ndarray, header=(), res: str | None = None) -> Path:
@@ -213,10 +201,20 @@ def test_compat_input_primaries(tmp_path, rad_env):
 
 
 @given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))
-@HSETTINGS
+@settings(HSETTINGS, derandomize=True)    # the same examples every run: CI is repeatable
 def test_compat_equals_normtiff_random(tmp_path, rad_env, seed, sigma, mu):
     """Pictures the implementation was not tuned on (no mesopic, no matrix: exact)."""
     px = lognormal(seed, h=9, w=13, mu=mu, sigma=sigma)
+    for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+        theirs = normtiff(tmp_path, px, fl, rad_env)
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.xfail(strict=True, reason="open finding: on this dark picture (found by the "
+                   "random test above) -compat differs from normtiff by 1 level on one sample")
+def test_compat_dark_picture_found_by_hypothesis(tmp_path, rad_env):
+    px = lognormal(1401, h=9, w=13, mu=-3.84765625, sigma=2.32421875)
     for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
         ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
         theirs = normtiff(tmp_path, px, fl, rad_env)

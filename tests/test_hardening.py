@@ -31,6 +31,7 @@ import pytest
 
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
 from wfutil import SNAKEMAKE, merged, smk
+from hdrio import to_rgbe  # noqa: E402
 
 READERS = ["rgbecat", "hdrstack", "gaussfilt", "devtone"]
 FUZZ_REGRESSIONS = ROOT / "fuzz" / "regressions"
@@ -75,20 +76,6 @@ def const_picture(w: int, h: int, pixel: bytes) -> bytes:
     if 8 <= w <= 32767:
         return header(w, h) + rle_const_row(w, pixel) * h
     return header(w, h) + pixel * (w * h)
-
-
-def to_rgbe(rgb: np.ndarray) -> np.ndarray:
-    """Radiance's encoding (RADIANCE_SPEC.md §A) of an H×W×3 float picture."""
-    rgb = np.asarray(rgb, dtype=np.float64)
-    m = rgb.max(axis=-1)
-    ok = m > 1e-32
-    f, e = np.frexp(np.where(ok, m, 1.0))
-    s = np.where(ok, f * 256.0 / np.where(ok, m, 1.0), 0.0)
-    out = np.zeros(rgb.shape[:-1] + (4,), np.uint8)
-    for c in range(3):
-        out[..., c] = np.where(ok & (rgb[..., c] > 0), rgb[..., c] * s, 0).astype(np.uint8)
-    out[..., 3] = np.where(ok, e + 128, 0).astype(np.uint8)
-    return out
 
 
 def decode(px: np.ndarray) -> np.ndarray:
