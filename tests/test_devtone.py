@@ -140,20 +140,12 @@ FLAGS = {
     "z": ["-z"],
 }
 
-def mesopic_on(flags) -> bool:
-    """normtiff's flag logic: -h assigns (mesopic on), -c toggles."""
-    last_h = max((i for i, f in enumerate(flags) if f == "-h"), default=-1)
-    toggles = sum(1 for f in flags[last_h + 1:] if f == "-c")
-    return (last_h >= 0) != (toggles % 2 == 1)
-
-
-# Known residuals (measured over 12 random pictures of each kind, see the report):
-# the mesopic blend of dark pixels: 4 of 26784 samples one level off; the colour matrix
-# (-p, or PRIMARIES= in the input): 4–12 of 26784 samples up to 3 levels off (the
-# matrix truncates mantissas, and ours differs from normtiff's in the last digits).
-# Everything else is exact.
-MESOPIC_TOLERANCE = 0.002
-MATRIX_TOLERANCE = 0.002
+# Known residual (tools/devtone.c's header): the colour matrix (-p, or PRIMARIES= in the
+# input) truncates mantissa products, and normtiff's single-precision matrix differs
+# from ours by ~1e-6, so a product that close to an integer truncates the other way:
+# measured 16–34 of 73728 samples (≤ 0.05 %), up to 3 levels (cmp over 18 random 64×64
+# pictures). Everything else, the mesopic blend included, is exact.
+MATRIX_TOLERANCE = 0.001
 MATRIX_MAX = 3
 
 
@@ -166,14 +158,23 @@ def test_compat_equals_normtiff(tmp_path, rad_env, pic, flags):
     theirs = normtiff(tmp_path, px, fl, rad_env)
     assert ours.shape == theirs.shape
     diff = np.abs(ours.astype(int) - theirs.astype(int))
-    if pic == "dark" and mesopic_on(fl):
-        assert diff.max() <= (MATRIX_MAX if "-p" in fl else 1)
-        assert (diff > 0).mean() <= MESOPIC_TOLERANCE + ("-p" in fl) * MATRIX_TOLERANCE
-    elif "-p" in fl:
+    if "-p" in fl:
         assert diff.max() <= MATRIX_MAX
         assert (diff > 0).mean() <= MATRIX_TOLERANCE
     else:
         assert diff.max() == 0, f"{(diff > 0).sum()} of {diff.size} samples differ"
+
+
+@pytest.mark.parametrize("flags", [["-h"], ["-h", "-s"], ["-h", "-b"]])
+def test_compat_mesopic_range(tmp_path, rad_env, flags):
+    """Every brightness of the mesopic range (e^-6.5 … e^2.5 cd/m², 40000 saturated pixels:
+    the blend weight of each brightness is seen many times) gives normtiff's pixels."""
+    rng = np.random.default_rng(7)
+    lum = np.exp(rng.uniform(-6.5, 2.5, (200, 200))) / 179
+    px = to_rgbe(lum[..., None] * np.exp(rng.normal(0, 0.8, (200, 200, 3))))
+    ours = devtone(tmp_path, px, ["-compat", *flags], rad_env)
+    theirs = normtiff(tmp_path, px, flags, rad_env)
+    np.testing.assert_array_equal(ours, theirs)
 
 
 def test_compat_exposure_header(tmp_path, rad_env):
@@ -203,17 +204,17 @@ def test_compat_input_primaries(tmp_path, rad_env):
 @given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))
 @settings(HSETTINGS, derandomize=True)    # the same examples every run: CI is repeatable
 def test_compat_equals_normtiff_random(tmp_path, rad_env, seed, sigma, mu):
-    """Pictures the implementation was not tuned on (no mesopic, no matrix: exact)."""
+    """Pictures the implementation was not tuned on (no matrix: exact)."""
     px = lognormal(seed, h=9, w=13, mu=mu, sigma=sigma)
-    for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
+    for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"], ["-h"], ["-h", "-s"]):
         ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
         theirs = normtiff(tmp_path, px, fl, rad_env)
         np.testing.assert_array_equal(ours, theirs)
 
 
-@pytest.mark.xfail(strict=True, reason="open finding: on this dark picture (found by the "
-                   "random test above) -compat differs from normtiff by 1 level on one sample")
 def test_compat_dark_picture_found_by_hypothesis(tmp_path, rad_env):
+    """Found by the random test: one lumap entry 2405.0000016 in double precision that
+    normtiff's single-precision cumulative fractions put below 2405 (fixed)."""
     px = lognormal(1401, h=9, w=13, mu=-3.84765625, sigma=2.32421875)
     for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
         ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)

@@ -23,7 +23,16 @@
  *   - a pixel's brightness is taken from its 8-bit luminance ls = (Σ clfb·m) >> 12 as
  *     round(256 ln((ls + .5)/256)) + round(256 ln2 (E − 128)) + round(256 ln(179/EXPOSURE)),
  *     and channel c's chroma index is clfb_c·m_c / ls;
- *   - the mesopic blend weight is linear in luminance (the table below is fitted).
+ *   - the mesopic blend weight is linear in luminance, 0 at 5.62e-3 and 256 at 5.62 cd/m²,
+ *     capped at 255 up to the mesopic limit (inferred: see MESBLENDHI);
+ *   - the cumulative histogram fractions are single precision (-compat rounds them).
+ * Where -compat still differs (measured: tests/test_devtone.py states the bounds):
+ *   - the colour matrix (-p, PRIMARIES=): normtiff's matrix differs from the exact one by
+ *     ~1e-6 (single-precision arithmetic in an order we do not know); a mantissa product
+ *     within that of an integer truncates the other way: ~0.05 % of samples, ≤ 3 levels;
+ *   - a linear mapping's brightest pixel: normtiff's scale carries a rounding of ~1e-8
+ *     that puts the top lumap entry at 4095 instead of 4096 in some pictures (~1 in 300
+ *     low-dynamic-range pictures, one level on its brightest pixels).
  *
  * Two arithmetics:
  *   default   the operator in floating point: one mapping for the whole picture (so both
@@ -79,8 +88,10 @@
 #define GAMTSZ     4096         /* compat: gamma table size */
 #define MESUPPER   5.64         /* cd/m²: above, photopic colour */
 #define MESLOWER   5.63e-3      /* cd/m²: below, scotopic grey */
-#define MESBLEND   5.62         /* compat: the blend weight's upper end, fitted against
-                                   normtiff's output (5.64 leaves 1.5 % of dark samples off) */
+#define MESBLENDHI 5.62         /* compat: the blend weight runs linearly in luminance from */
+#define MESBLENDLO 5.62e-3      /* 0 at MESBLENDLO to 256 at MESBLENDHI, at most 255 below
+                                   MESUPPER: inferred from normtiff's output on 4e4 mesopic
+                                   pixels (each one's output admits a range of weights) */
 #define DEF_GAMMA  2.2
 #define DEF_LDYN   100.0
 #define DEF_LMAX   100.0
@@ -454,7 +465,9 @@ static int compute_mapping(const histogram *hg, const options *o, int integral, 
     for (;;) {
         double s = 0;
         for (int i = 0; i < hg->len; i++) {
-            cumf[i] = s / t;
+            /* normtiff keeps the cumulative fractions in single precision: -compat rounds
+             * them so (it decides ~1 lumap entry in 1e5 that falls next to an integer) */
+            cumf[i] = o->compat ? (double)((float)s / (float)t) : s / t;
             s += h[i];
         }
         cumf[hg->len] = 1.0;
@@ -643,9 +656,11 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
     t->inpsfb = brt_round(BRTSCALE * log(RGBE_WHITE_EFFICACY / exposure));
     t->mesup = brt_round(BRTSCALE * log(MESUPPER));
     t->meslow = brt_round(BRTSCALE * log(MESLOWER));
-    for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++)
-        t->photofact[i] = (int)(256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESLOWER) /
-                                (MESBLEND - MESLOWER));
+    for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++) {
+        int pf = (int)(256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESBLENDLO) /
+                       (MESBLENDHI - MESBLENDLO));
+        t->photofact[i] = pf < 0 ? 0 : pf > 255 ? 255 : pf;
+    }
 }
 
 /* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated,
