@@ -213,11 +213,10 @@ ABSURD = {"100000 x 100000": header(100000, 100000),
 
 @pytest.mark.parametrize("case", sorted(ABSURD))
 @pytest.mark.parametrize("name", READERS)
-def test_absurd_size_refused_without_allocating(tmp_path, rad_env, name, case, request):
-    if name in ("devtone", "rgbecat"):
-        request.applymarker(pytest.mark.xfail(
-            strict=True, reason=f"finding F4: {name} allocates W x H x 4 bytes from the "
-            "header's claim before reading a scanline"))
+def test_absurd_size_refused_without_allocating(tmp_path, rad_env, name, case):
+    """A header claiming gigabytes, under a 200 MB address-space limit: the reader fails at
+    the missing rows (memory follows the rows read; finding F4 fixed in devtone and
+    rgbecat), not for memory."""
     pic = tmp_path / "absurd.hdr"
     pic.write_bytes(ABSURD[case])
     p, out = read_with(name, pic, tmp_path, rad_env, bin_dir=PLAIN_BIN, limit_mb=200)

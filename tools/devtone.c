@@ -49,8 +49,9 @@
  *
  * Memory: the histogram needs the whole picture before the first pixel can be mapped, so
  * the picture is read once and held in its compact RGBE form (4 bytes a pixel, the
- * smallest exact representation; less than normtiff's 5), and every pixel is mapped from
- * it.  This works for a pipe on stdin (no rewinding) and never writes a byte of output
+ * smallest exact representation; less than normtiff's 5), in 16 MiB blocks allocated as
+ * the rows arrive (a header's claimed size costs nothing until its rows exist), and every
+ * pixel is mapped from it.  This works for a pipe on stdin (no rewinding) and never writes a byte of output
  * before the input is known good.  The first pass runs on worker threads while the rows
  * are read (with -threads 1 the reading thread counts each block of 16 rows while it is
  * still in the cache); the second maps 1 MiB chunks of rows on the workers while this
@@ -535,7 +536,10 @@ static double display_fraction(const mapping *mp, const histogram *hg, const opt
 
 typedef struct {
     int w, h;               /* pixels per stored row, stored rows */
-    unsigned char *px;      /* RGBE, w*h*4, filled row by row while the first pass runs */
+    unsigned char **blk;    /* RGBE rows in blocks of rpb rows (4·w bytes a row), each block
+                               allocated when its first row arrives: memory follows the
+                               rows actually read, not the header's claim */
+    int rpb, nblk;
     double exposure;
     double prims[8];
     int xmajor, scan_neg, pix_neg;
@@ -546,6 +550,7 @@ typedef struct {
 } picture;
 
 #define IOBUF (1 << 18)
+#define PIXBLOCK ((size_t)16 << 20)  /* bytes of stored rows per allocation */
 
 /* Opens the picture, reads its header and allocates its pixels (not read yet). */
 static int open_picture(const char *path, picture *p, errbuf *e)
@@ -583,18 +588,38 @@ static int open_picture(const char *path, picture *p, errbuf *e)
                  p->w, p->h);
         return -1;
     }
-    p->px = malloc(n * 4);
-    if (!p->px) {
-        snprintf(e->msg, sizeof e->msg, "%.200s: out of memory for %d x %d pixels", name, p->w,
-                 p->h);
+    size_t rowbytes = (size_t)p->w * 4;
+    p->rpb = rowbytes >= PIXBLOCK ? 1 : (int)(PIXBLOCK / rowbytes);
+    p->nblk = (p->h + p->rpb - 1) / p->rpb;
+    p->blk = calloc((size_t)p->nblk, sizeof *p->blk);  /* ≤ 8 bytes per row */
+    if (!p->blk) {
+        snprintf(e->msg, sizeof e->msg, "%.200s: out of memory for the row table of %d rows",
+                 name, p->h);
         return -1;
     }
     return 0;
 }
 
+/* Row y of the stored picture (its block must have been read). */
+static inline unsigned char *pic_row(const picture *p, int y)
+{
+    return p->blk[y / p->rpb] + (size_t)(y % p->rpb) * (size_t)p->w * 4;
+}
+
+/* Reads row y (rows arrive in order); the first row of a block allocates the block. */
 static int read_row(picture *p, int y, errbuf *e)
 {
-    if (rgbe_read_row_raw(&p->r, p->px + (size_t)y * p->w * 4) < 0) {
+    int b = y / p->rpb;
+    if (!p->blk[b]) {
+        int rows = p->h - b * p->rpb < p->rpb ? p->h - b * p->rpb : p->rpb;
+        p->blk[b] = malloc((size_t)rows * (size_t)p->w * 4);
+        if (!p->blk[b]) {
+            snprintf(e->msg, sizeof e->msg, "%s: out of memory at row %d of %d x %d pixels",
+                     p->r.name, y, p->w, p->h);
+            return -1;
+        }
+    }
+    if (rgbe_read_row_raw(&p->r, pic_row(p, y)) < 0) {
         snprintf(e->msg, sizeof e->msg, "%s", p->r.err);
         return -1;
     }
@@ -610,8 +635,9 @@ static void close_picture(picture *p)
     }
     free(p->iobuf);
     p->iobuf = NULL;
-    free(p->px);
-    p->px = NULL;
+    for (int b = 0; p->blk && b < p->nblk; b++) free(p->blk[b]);
+    free(p->blk);
+    p->blk = NULL;
 }
 
 /* ------------------------------------------------------------------ compat arithmetic */
@@ -1398,7 +1424,7 @@ static void pass1_rows(work *wk, const engine *en, int y0, int y1)
     const picture *p = en->p;
     int cm[3], ls;
     for (int y = y0; y < y1; y++) {
-        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        const unsigned char *q = pic_row(p, y);
         if (!en->ct) {  /* default mode: the kernel's bins, then the counts */
             k_row1(&en->kp, en->simd, q, p->w, wk->bins, &wk->tmin, &wk->tmax);
             const int32_t *bins = wk->bins;
@@ -1464,7 +1490,7 @@ static void *pass2_compat(void *arg)
     int cm[3], ls;
     unsigned char cs[3];
     for (int y = wk->y0; y < wk->y1; y++) {
-        const unsigned char *q = p->px + 4 * (size_t)y * p->w;
+        const unsigned char *q = pic_row(p, y);
         unsigned char *row = wk->out + (size_t)(y - wk->y0) * wk->stride;
         for (int x = 0; x < p->w; x++, q += 4) {
             int32_t b = compat_brt(t, q, cm, &ls);
@@ -1500,7 +1526,7 @@ static void *pass2_kernel(void *arg)
     const engine en = *wk->en;  /* a local copy: the row writes cannot alias it */
     const picture *p = en.p;
     for (int y = wk->y0; y < wk->y1; y++)
-        k_row2(&en.kp, en.simd, p->px + 4 * (size_t)y * p->w, p->w,
+        k_row2(&en.kp, en.simd, pic_row(p, y), p->w,
                wk->out + (size_t)(y - wk->y0) * wk->stride);
     return NULL;
 }
@@ -1516,7 +1542,7 @@ static void *pass2_float(void *arg)
     const double full = bits16 ? 65535.0 : 255.0, dmax = (double)(en.ndl - 2);
     double c[3];
     for (int y = wk->y0; y < wk->y1; y++) {
-        const unsigned char *q = p->px + 4 * (size_t)y * w;
+        const unsigned char *q = pic_row(p, y);
         unsigned char *row = wk->out + (size_t)(y - wk->y0) * wk->stride;
         for (int x = 0; x < w; x++, q += 4) {
             double out[3] = {0, 0, 0};

@@ -94,11 +94,25 @@ int main(int argc, char **argv)
         }
     } else {
         if (rgbe_require_standard(&r) < 0) die(r.err);
-        /* read everything first: a bad input never leaves a partial picture on stdout */
-        unsigned char *all = malloc((size_t)w * h * 4);
-        if (!all) die("out of memory for the whole picture");
-        for (int y = 0; y < h; y++)
-            if (rgbe_read_row_raw(&r, all + (size_t)y * w * 4) < 0) die(r.err);
+        /* read everything first: a bad input never leaves a partial picture on stdout; the
+         * buffer grows with the rows read, so a header's claim allocates nothing */
+        size_t rowbytes = (size_t)w * 4, cap = 0;
+        unsigned char *all = NULL;
+        for (int y = 0; y < h; y++) {
+            if ((size_t)(y + 1) * rowbytes > cap) {
+                size_t rows = cap / rowbytes * 2 + 16;
+                if (rows > (size_t)h) rows = (size_t)h;
+                unsigned char *grown = realloc(all, rows * rowbytes);
+                if (!grown) {
+                    fprintf(stderr, "rgbecat: %s: out of memory at row %d of %d x %d pixels\n",
+                            name, y, w, h);
+                    exit(1);
+                }
+                all = grown;
+                cap = rows * rowbytes;
+            }
+            if (rgbe_read_row_raw(&r, all + (size_t)y * rowbytes) < 0) die(r.err);
+        }
         if (rgbe_header_add_args(&r.hdr, argc, argv) < 0) die("out of memory");
         rgbe_writer wr;
         if (rgbe_writer_open(&wr, stdout, &r.hdr, w, h) < 0) die(wr.err);
