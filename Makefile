@@ -57,7 +57,13 @@ clean:
 
 # Fuzzing (clang + libFuzzer, fuzz/README.md): build every harness, run each for
 # FUZZ_SECONDS on its corpus in fuzz/corpus/<harness>/; a crash stops it (fuzz/artifacts/).
+# FUZZ_NEW=dir: new inputs go to dir/<harness>/ and the committed corpus is only read (CI).
 FUZZ_SECONDS ?= 60
-.PHONY: fuzz
-fuzz: libtiff
-	$(MAKE) -C fuzz run FUZZ_SECONDS=$(FUZZ_SECONDS)
+FUZZ_NEW ?=
+.PHONY: fuzz fuzz-build clang
+clang:
+	@scripts/ensure-clang
+fuzz-build: libtiff clang
+	$(MAKE) -C fuzz all
+fuzz: fuzz-build
+	$(MAKE) -C fuzz run FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_NEW=$(abspath $(FUZZ_NEW))

@@ -9,6 +9,8 @@ TOP     := ..
 OUT     := $(TOP)/build/fuzz
 HARNESSES := fuzz_rgbe fuzz_eqrays fuzz_gaussfilt fuzz_devtone fuzz_hdrstack
 FUZZ_SECONDS ?= 60
+# FUZZ_NEW=dir (absolute): new inputs go to dir/<harness>/, corpus/ is only read
+FUZZ_NEW ?=
 # -close_fd_mask=3: the tools' own stdout/stderr messages are not printed (sanitizer
 # reports still are); -timeout: a unit slower than this is a finding
 FUZZ_FLAGS ?= -timeout=20 -rss_limit_mb=2048 -close_fd_mask=3 -print_final_stats=1
@@ -31,6 +33,7 @@ run: all
 	@for h in $(HARNESSES); do \
 	  mkdir -p corpus/$$h; \
 	  echo "== $$h: $(FUZZ_SECONDS) s"; \
+	  new=; if [ -n "$(FUZZ_NEW)" ]; then new=$(FUZZ_NEW)/$$h; mkdir -p $$new; fi; \
 	  $(OUT)/$$h $(FUZZ_FLAGS) -max_total_time=$(FUZZ_SECONDS) \
-	    -artifact_prefix=artifacts/$$h- $$(test -f dict/$$h.dict && echo -dict=dict/$$h.dict) corpus/$$h || exit 1; \
+	    -artifact_prefix=artifacts/$$h- $$(test -f dict/$$h.dict && echo -dict=dict/$$h.dict) $$new corpus/$$h || exit 1; \
 	done

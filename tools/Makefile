@@ -6,7 +6,8 @@ CFLAGS  ?= -O2 -g
 WARN    := -std=c11 -Wall -Wextra -Werror -pedantic -ffp-contract=off
 CPPFLAGS += -D_POSIX_C_SOURCE=200809L
 LDLIBS  := -lm
-SANFLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+# float-cast-overflow: not part of GCC's "undefined" (a float → int conversion out of range)
+SANFLAGS := -O1 -g -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer -fno-sanitize-recover=all
 
 TOP     := ..
 BIN     := $(TOP)/build/bin
