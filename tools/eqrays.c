@@ -329,6 +329,25 @@ static int parse_options(int argc, char **argv, options *o, char *err)
         o->row0 = 0;
         o->row1 = o->height;
     }
+    if (!(o->ipd >= 0)) {
+        snprintf(err, RGBE_ERRLEN, "-ipd %g: the interpupillary distance must be >= 0 (a "
+                 "negative one would swap the eyes: the top half is the left eye)", o->ipd);
+        return -1;
+    }
+    if (o->format == OUT_FLOAT && !o->mono && o->ipd > 0) {
+        /* single-precision origins: their spacing far from the scene origin must stay well
+         * below the eye offset, or the two eyes' rays start from quantised points */
+        double r = fabs(o->vp[0]) + fabs(o->vp[1]) + fabs(o->vp[2]) + fabs(o->ex) +
+                   fabs(o->ez) + 0.5 * o->ipd;
+        double spacing = r * 0x1p-23;
+        if (spacing > 0.1 * 0.5 * o->ipd) {
+            snprintf(err, RGBE_ERRLEN, "-vp %g %g %g: single-precision rays (-ff) this far from "
+                     "the origin are spaced %.3g apart, more than 10%% of the eye offset %g "
+                     "(use -fd, or move the scene nearer the origin)", o->vp[0], o->vp[1],
+                     o->vp[2], spacing, 0.5 * o->ipd);
+            return -1;
+        }
+    }
     if (o->compat && o->pole) {
         snprintf(err, RGBE_ERRLEN, "-pole: not available with -compat (the cal files "
                  "have no pole merge)");
