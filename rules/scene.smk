@@ -1,10 +1,15 @@
 # Scene preparation: luminaires from the IES file (nominal, then calibrated), octrees,
 # and the in-situ calibration of the luminaire flux against the measured points.
+# A scene without a `luminaire:` (its own files hold every source) gets an empty
+# luminaire file and no flux factor (k = 1).
+
+LUM = SC["luminaire"]
+
 
 rule luminaires:
     input:
         unpack(calibration_input),
-        ies=f"{SC['dir']}/{SC['luminaire']['ies']}",
+        **({"ies": f"{SC['dir']}/{LUM['ies']}"} if LUM else {}),
     output:
         rad=f"{RES}/scene/luminaires_{{variant}}.rad",
         lum=f"{RES}/scene/luminaire_{{variant}}.rad",
@@ -12,8 +17,8 @@ rule luminaires:
     wildcard_constraints:
         variant="nominal|calibrated",
     params:
-        cct_k=SC["luminaire"]["cct_k"],
-        positions=SC["luminaire"]["positions"],
+        cct_k=LUM["cct_k"] if LUM else None,
+        positions=LUM["positions"] if LUM else [],
     log:
         f"{RES}/logs/luminaires_{{variant}}.log",
     script:
@@ -51,7 +56,8 @@ rule calibrate:
         viewpoint=SC["viewpoint"],
         rtrace=plan_list,
         samples=config["calibration"]["samples"],
-        enabled=config["calibration"]["enabled"],
+        enabled=config["calibration"]["enabled"] and LUM is not None,
+        reason=None if LUM else "the scene has no luminaire: no flux factor to fit",
     log:
         f"{RES}/logs/calibrate.log",
     benchmark:

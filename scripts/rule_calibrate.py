@@ -17,7 +17,7 @@ import validation  # noqa: E402
 
 
 def calibrate(octree: str, points_csv: str, viewpoint, rtrace_opts: list[str], samples: int,
-              enabled: bool, out_json: str, out_csv: str) -> dict:
+              enabled: bool, out_json: str, out_csv: str, reason: str | None = None) -> dict:
     plist = pts.load_points(Path(points_csv))
     nominal = pts.trace_luminance(Path(octree), viewpoint, plist, rtrace_opts, dict(os.environ),
                                   spot_deg=0.5, samples=samples)
@@ -26,7 +26,7 @@ def calibrate(octree: str, points_csv: str, viewpoint, rtrace_opts: list[str], s
     sim = [nominal[n] for n in names]
     k = validation.fit_flux_factor(measured, sim) if enabled else 1.0
     result = {
-        "method": "least squares over the reference points: k = sum(m*s)/sum(s^2)",
+        "method": reason or "least squares over the reference points: k = sum(m*s)/sum(s^2)",
         "enabled": enabled,
         "k": k,
         "spot_half_angle_deg": 0.5,
@@ -51,6 +51,7 @@ if "snakemake" in globals():
     sm = snakemake  # noqa: F821
     with open(sm.log[0], "w") as log:
         r = calibrate(sm.input.oct, sm.input.points, sm.params.viewpoint, sm.params.rtrace,
-                      sm.params.samples, sm.params.enabled, sm.output.json, sm.output.csv)
+                      sm.params.samples, sm.params.enabled, sm.output.json, sm.output.csv,
+                      sm.params.get("reason"))
         print(f"flux factor k = {r['k']:.6g}; RMSE nominal {r['rmse_nominal']:.2f}, "
               f"fitted {r['rmse_fit']:.2f} cd/m2", file=log)

@@ -35,11 +35,22 @@ def make_luminaires(ies: str, cct_k: float, positions: list[list[float]], prefix
     Path(out_rad).write_text("".join(placed))
 
 
+def no_luminaire(out_rad: str, lum: str, dat: str, log) -> None:
+    """A scene whose own files hold every source: empty luminaire files (comments only)."""
+    note = "# no luminaire in this scene's description: its files hold every light source\n"
+    for f in (out_rad, lum, dat):
+        Path(f).write_text(note)
+    print(note.strip(), file=log)
+
+
 def main(sm) -> None:
     k = 1.0
     if sm.input.get("calibration"):
         k = float(json.loads(Path(sm.input.calibration).read_text())["k"])
     with open(sm.log[0], "w") as log:
+        if not sm.input.get("ies"):
+            no_luminaire(sm.output.rad, sm.output.lum, sm.output.dat, log)
+            return
         prefix = str(sm.output.lum)[: -len(".rad")]     # ies2rad writes <prefix>.rad/.dat
         make_luminaires(sm.input.ies, sm.params.cct_k, sm.params.positions, prefix, k,
                         sm.output.rad, log)

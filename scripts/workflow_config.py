@@ -7,7 +7,8 @@ from typing import Any
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENE_KEYS = {"name", "description", "files", "luminaire", "viewpoint", "points"}
+SCENE_KEYS = {"name", "description", "files", "viewpoint", "points"}
+OPTIONAL_SCENE_KEYS = {"luminaire"}  # without it the scene's own files hold every source
 
 
 class SceneError(ValueError):
@@ -29,17 +30,19 @@ def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
     missing = SCENE_KEYS - sc.keys()
     if missing:
         raise SceneError(f"scene '{name}': {path} lacks key(s) {', '.join(sorted(missing))}")
-    unknown = sc.keys() - SCENE_KEYS
+    unknown = sc.keys() - SCENE_KEYS - OPTIONAL_SCENE_KEYS
     if unknown:
         raise SceneError(f"scene '{name}': {path} has unknown key(s) {', '.join(sorted(unknown))}")
-    lum = sc["luminaire"]
-    if not isinstance(lum, dict) or not {"ies", "cct_k", "positions"} <= lum.keys():
-        raise SceneError(f"scene '{name}': luminaire needs ies, cct_k and positions")
-    if not lum["positions"] or any(len(p) != 3 for p in lum["positions"]):
-        raise SceneError(f"scene '{name}': luminaire.positions must be a list of [x, y, z]")
-    if len(sc["viewpoint"]) != 3:
+    lum = sc.setdefault("luminaire", None)
+    if lum is not None:
+        if not isinstance(lum, dict) or not {"ies", "cct_k", "positions"} <= lum.keys():
+            raise SceneError(f"scene '{name}': luminaire needs ies, cct_k and positions")
+        if (not isinstance(lum["positions"], list) or not lum["positions"]
+                or any(not isinstance(p, list) or len(p) != 3 for p in lum["positions"])):
+            raise SceneError(f"scene '{name}': luminaire.positions must be a list of [x, y, z]")
+    if not isinstance(sc["viewpoint"], list) or len(sc["viewpoint"]) != 3:
         raise SceneError(f"scene '{name}': viewpoint must be [x, y, z], got {sc['viewpoint']}")
-    files = [*sc["files"], lum["ies"], sc["points"]]
+    files = [*sc["files"], *([lum["ies"]] if lum else []), sc["points"]]
     for f in files:
         if not (folder / f).is_file():
             raise SceneError(f"scene '{name}': file '{f}' named in {path} does not exist")

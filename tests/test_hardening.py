@@ -705,6 +705,34 @@ def test_bad_ies_file_fails_the_luminaire_rule(tmp_path, scratch_scene):
     assert not (tmp_path / target).exists(), "a failed job's output survived"
 
 
+def test_scene_without_luminaire_calibrates_nothing(tmp_path):
+    """hard/black_room has no `luminaire:` (lamp.rad is a plain Radiance light): the
+    luminaire file is empty and the calibration, though enabled, fits no flux factor."""
+    import json
+    import workflow_config as wc
+    assert wc.load_scene("hard/black_room", ROOT)["luminaire"] is None
+    cfg = merged(scene="hard/black_room")
+    cfg["calibration"] = {"enabled": True, "samples": 1}
+    p = smk(tmp_path, cfg, "results/hard/black_room/calibration.json")
+    assert p.returncode == 0, p.out[-3000:]
+    res = tmp_path / "results/hard/black_room"
+    lum = (res / "scene/luminaires_nominal.rad").read_text()
+    assert all(line.startswith("#") for line in lum.splitlines()), lum
+    cal = json.loads((res / "calibration.json").read_text())
+    assert cal["k"] == 1.0 and cal["enabled"] is False
+    assert "no luminaire" in cal["method"]
+    # the scene's own source lights the points
+    assert all(v > 0 for v in cal["nominal"].values()), cal
+
+
+def test_scene_luminaire_entry_checked(tmp_path, scratch_scene):
+    name = scratch_scene(lambda d: (d / "scene.yaml").write_text(
+        (d / "scene.yaml").read_text().replace("positions:", "places:")))
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and "luminaire needs ies, cct_k and positions" in p.out, \
+        p.out[-2000:]
+
+
 def test_scene_oconv_rejects(tmp_path, scratch_scene):
     def edit(d: Path):
         with open(d / "details.rad", "a") as f:
