@@ -705,6 +705,32 @@ def test_bad_ies_file_fails_the_luminaire_rule(tmp_path, scratch_scene):
     assert not (tmp_path / target).exists(), "a failed job's output survived"
 
 
+def test_killed_devtone_leaves_no_file(tmp_path, rad_env):
+    """SIGKILL while devtone writes its TIFF: the file it writes has no name until it is
+    complete (O_TMPFILE), so nothing is left in the folder, not even a temporary file."""
+    pic = tmp_path / "big.hdr"
+    pic.write_bytes(const_picture(8000, 8000, PIX))  # 192 MB of TIFF to write
+    out = tmp_path / "out.tif"
+    proc = subprocess.Popen([str(PLAIN_BIN / "devtone"), "-threads", "1", str(pic), str(out)],
+                            env=rad_env, stderr=subprocess.PIPE)
+    fd_dir, seen = Path(f"/proc/{proc.pid}/fd"), None
+    deadline = time.monotonic() + 60
+    while seen is None and proc.poll() is None and time.monotonic() < deadline:
+        for fd in list(fd_dir.glob("*")):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith(str(tmp_path)) and not target.endswith("big.hdr"):
+                seen = target
+        time.sleep(0.001)
+    proc.kill()
+    proc.wait()
+    assert seen is not None, "devtone finished before its output file was seen open"
+    assert "(deleted)" in seen or "#" in seen, f"the file being written has a name: {seen}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.hdr"]
+
+
 def test_scene_without_luminaire_calibrates_nothing(tmp_path):
     """hard/black_room has no `luminaire:` (lamp.rad is a plain Radiance light): the
     luminaire file is empty and the calibration, though enabled, fits no flux factor."""

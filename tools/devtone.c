@@ -62,9 +62,13 @@
  * onto it only on success.  The command line goes into TIFFTAG_IMAGEDESCRIPTION, the
  * tool's name into TIFFTAG_SOFTWARE.
  */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE  /* O_TMPFILE: an output file without a name until it is complete */
+#endif
 #include "rgbe.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <math.h>
 #include <pthread.h>
@@ -757,11 +761,51 @@ static inline void compat_chroma(const compat_tables *t, const options *o, int32
 
 /* ------------------------------------------------------------------ TIFF output */
 
+/* The TIFF is written into a file that has no name (O_TMPFILE, in the output's folder)
+ * and linked in under a temporary name, then renamed onto the output, only when complete:
+ * a killed devtone (even by SIGKILL) leaves nothing behind. Where the file system has no
+ * O_TMPFILE, a named temporary file (mkstemp) beside the output instead: then only
+ * SIGKILL can leave it. */
 typedef struct {
     TIFF *tif;
     char tmp[4096];
-    int fd;
+    int fd;      /* the file libtiff writes (closed by TIFFClose) */
+    int anon;    /* ≥ 0: the unnamed file's own descriptor (kept open for linkat) */
 } tiff_out;
+
+static void tiff_abort(tiff_out *t);
+
+static int open_unnamed(tiff_out *t, const char *out)
+{
+    t->anon = -1;
+#ifdef O_TMPFILE
+    char dir[4096];
+    const char *slash = strrchr(out, '/');
+    if (!slash) {
+        strcpy(dir, ".");
+    } else if (slash == out) {
+        strcpy(dir, "/");
+    } else {
+        size_t len = (size_t)(slash - out);
+        if (len >= sizeof dir) return -1;
+        memcpy(dir, out, len);
+        dir[len] = '\0';
+    }
+    if (access("/proc/self/fd", X_OK) != 0) return -1;  /* linkat needs /proc */
+    int fd = open(dir, O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
+    if (fd < 0) return -1;
+    t->fd = dup(fd);
+    if (t->fd < 0) {
+        close(fd);
+        return -1;
+    }
+    t->anon = fd;
+    return 0;
+#else
+    (void)out;
+    return -1;
+#endif
+}
 
 static int tiff_open(tiff_out *t, const options *o, const picture *p, const char *cmdline,
                      errbuf *e)
@@ -771,16 +815,19 @@ static int tiff_open(tiff_out *t, const options *o, const picture *p, const char
         snprintf(e->msg, sizeof e->msg, "output path too long (%d bytes)", n);
         return -1;
     }
-    t->fd = mkstemp(t->tmp);
-    if (t->fd < 0) {
-        snprintf(e->msg, sizeof e->msg, "cannot create a temporary file beside '%.200s': %s", o->out,
-                 strerror(errno));
-        return -1;
+    if (open_unnamed(t, o->out) < 0) {
+        t->fd = mkstemp(t->tmp);
+        if (t->fd < 0) {
+            snprintf(e->msg, sizeof e->msg, "cannot create a temporary file beside '%.200s': %s",
+                     o->out, strerror(errno));
+            return -1;
+        }
     }
-    t->tif = TIFFFdOpen(t->fd, t->tmp, "w");
+    t->tif = TIFFFdOpen(t->fd, t->anon >= 0 ? o->out : t->tmp, "w");
     if (!t->tif) {
         close(t->fd);
-        unlink(t->tmp);
+        if (t->anon >= 0) close(t->anon);
+        else unlink(t->tmp);
         snprintf(e->msg, sizeof e->msg, "libtiff cannot write '%.200s'", t->tmp);
         return -1;
     }
@@ -821,8 +868,7 @@ static int tiff_open(tiff_out *t, const options *o, const picture *p, const char
     }
     if (o->lzw && ok && !o->bits16) ok = TIFFSetField(t->tif, TIFFTAG_PREDICTOR, PREDICTOR_NONE);
     if (!ok || TIFFScanlineSize(t->tif) != (tmsize_t)p->w * spp * (bits / 8)) {
-        TIFFClose(t->tif);
-        unlink(t->tmp);
+        tiff_abort(t);
         snprintf(e->msg, sizeof e->msg, "libtiff refused the TIFF fields for '%.200s'", o->out);
         return -1;
     }
@@ -842,6 +888,24 @@ static int tiff_finish(tiff_out *t, const options *o, errbuf *e)
 {
     TIFFClose(t->tif);  /* closes the descriptor too */
     t->tif = NULL;
+    if (t->anon >= 0) {  /* give the complete file a (temporary) name */
+        char proc[64];
+        snprintf(proc, sizeof proc, "/proc/self/fd/%d", t->anon);
+        int linked = -1;
+        for (int k = 0; k < 100 && linked < 0; k++) {
+            snprintf(t->tmp, sizeof t->tmp, "%s.tmp%ld.%d", o->out, (long)getpid(), k);
+            linked = linkat(AT_FDCWD, proc, AT_FDCWD, t->tmp, AT_SYMLINK_FOLLOW);
+            if (linked < 0 && errno != EEXIST) break;
+        }
+        int err = errno;
+        close(t->anon);
+        t->anon = -1;
+        if (linked < 0) {
+            snprintf(e->msg, sizeof e->msg, "cannot name the output file '%.200s': %s", t->tmp,
+                     strerror(err));
+            return -1;
+        }
+    }
     if (rename(t->tmp, o->out) < 0) {
         snprintf(e->msg, sizeof e->msg, "cannot rename '%.200s' to '%.200s': %s", t->tmp, o->out,
                  strerror(errno));
@@ -855,7 +919,9 @@ static void tiff_abort(tiff_out *t)
 {
     if (t->tif) TIFFClose(t->tif);
     t->tif = NULL;
-    unlink(t->tmp);
+    if (t->anon >= 0) close(t->anon);  /* the unnamed file goes with its last descriptor */
+    else unlink(t->tmp);
+    t->anon = -1;
 }
 
 /* ------------------------------------------------------------------ histogram */
