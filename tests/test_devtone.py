@@ -140,15 +140,6 @@ FLAGS = {
     "z": ["-z"],
 }
 
-# Known residual (tools/devtone.c's header): the colour matrix (-p, or PRIMARIES= in the
-# input) truncates mantissa products, and normtiff's single-precision matrix differs
-# from ours by ~1e-6, so a product that close to an integer truncates the other way:
-# measured 16–34 of 73728 samples (≤ 0.05 %), up to 3 levels (cmp over 18 random 64×64
-# pictures). Everything else, the mesopic blend included, is exact.
-MATRIX_TOLERANCE = 0.001
-MATRIX_MAX = 3
-
-
 @pytest.mark.parametrize("pic", sorted(PICTURES))
 @pytest.mark.parametrize("flags", sorted(FLAGS))
 def test_compat_equals_normtiff(tmp_path, rad_env, pic, flags):
@@ -158,11 +149,7 @@ def test_compat_equals_normtiff(tmp_path, rad_env, pic, flags):
     theirs = normtiff(tmp_path, px, fl, rad_env)
     assert ours.shape == theirs.shape
     diff = np.abs(ours.astype(int) - theirs.astype(int))
-    if "-p" in fl:
-        assert diff.max() <= MATRIX_MAX
-        assert (diff > 0).mean() <= MATRIX_TOLERANCE
-    else:
-        assert diff.max() == 0, f"{(diff > 0).sum()} of {diff.size} samples differ"
+    assert diff.max() == 0, f"{(diff > 0).sum()} of {diff.size} samples differ"
 
 
 @pytest.mark.parametrize("flags", [["-h"], ["-h", "-s"], ["-h", "-b"]])
@@ -197,8 +184,28 @@ def test_compat_input_primaries(tmp_path, rad_env):
     header = ["PRIMARIES=0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290"]
     ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env, header)
     theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_env, header)
-    diff = np.abs(ours.astype(int) - theirs.astype(int))
-    assert diff.max() <= MATRIX_MAX and (diff > 0).mean() <= MATRIX_TOLERANCE
+    np.testing.assert_array_equal(ours, theirs)
+
+
+PRIMARY_SETS = {
+    "quest2": QUEST2,
+    "srgb-like": [".64", ".33", ".30", ".60", ".15", ".06", ".3127", ".329"],
+    "white only": [".640", ".330", ".290", ".600", ".150", ".060", ".3127", ".3290"],
+    "wide": [".68", ".31", ".21", ".71", ".145", ".05", ".31", ".316"],
+}
+
+
+@pytest.mark.parametrize("prims", sorted(PRIMARY_SETS))
+@pytest.mark.parametrize("flags", [[], ["-h", "-s"]])
+def test_compat_colour_matrix(tmp_path, rad_env, prims, flags):
+    """The colour matrix in normtiff's 16.16 fixed point: on 49152 samples some hundred
+    matrix products fall within 1e-5 of an integer (a double-precision matrix truncated
+    ~0.1 % of them the other way); every one must floor as normtiff's does."""
+    px = lognormal(11, h=128, w=128, sigma=1.5)
+    fl = [*flags, "-p", *PRIMARY_SETS[prims]]
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
+    theirs = normtiff(tmp_path, px, fl, rad_env)
+    np.testing.assert_array_equal(ours, theirs)
 
 
 @given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))
@@ -433,8 +440,7 @@ def test_tiny_sizes(tmp_path, rad_env, h, w):
     for fl in ([], ["-h"], ["-h", "-s", "-p", *QUEST2]):
         ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
         theirs = normtiff(tmp_path, px, fl, rad_env)
-        assert np.abs(ours.astype(int) - theirs.astype(int)).max() <= (MATRIX_MAX if "-p" in fl
-                                                                       else 0)
+        np.testing.assert_array_equal(ours, theirs)
         flt = devtone(tmp_path, px, fl, rad_env, name="f")
         assert flt.shape == (h, w, 3)
 

@@ -26,10 +26,11 @@
  *   - the mesopic blend weight is linear in luminance, 0 at 5.62e-3 and 256 at 5.62 cd/m²,
  *     capped at 255 up to the mesopic limit (inferred: see MESBLENDHI);
  *   - the cumulative histogram fractions are single precision (-compat rounds them).
+ *   - the colour matrix (-p, PRIMARIES=) is applied in 16.16 fixed point: entries rounded
+ *     to multiples of 2^-16, products summed exactly, the sum floored (measured: 4500–7100
+ *     probe pixels a matrix row, each within 2e-3 of an integer, bound every entry to an
+ *     interval holding exactly one multiple of 2^-16, the nearest to the exact entry).
  * Where -compat still differs (measured: tests/test_devtone.py states the bounds):
- *   - the colour matrix (-p, PRIMARIES=): normtiff's matrix differs from the exact one by
- *     ~1e-6 (single-precision arithmetic in an order we do not know); a mantissa product
- *     within that of an integer truncates the other way: ~0.05 % of samples, ≤ 3 levels;
  *   - a linear mapping's brightest pixel: normtiff's scale carries a rounding of ~1e-8
  *     that puts the top lumap entry at 4095 instead of 4096 in some pictures (~1 in 300
  *     low-dynamic-range pictures, one level on its brightest pixels).
@@ -651,7 +652,7 @@ typedef struct {
     int cdiv[3];          /* colour divisors */
     unsigned char gamb[GAMTSZ];
     int need;
-    mat3 m;
+    int64_t mi[3][3];     /* the colour matrix in 16.16 fixed point, entries rounded */
     int logi[256];        /* round(256 ln((i + .5)/256)) */
     int brte[256];        /* round(256 ln2 (E − 128)) */
     int photofact[2048];  /* mesopic blend weight (0…256) per brightness above meslow */
@@ -678,7 +679,10 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
     for (int i = 0; i < GAMTSZ; i++)
         t->gamb[i] = (unsigned char)(256 * pow((i + 0.5) / GAMTSZ, 1.0 / o->gamma));
     t->need = cs->need;
-    t->m = cs->m;
+    /* normtiff applies the colour matrix in 16.16 fixed point: each entry rounded to a
+     * multiple of 2^-16, the mantissas' products summed exactly and the sum floored */
+    for (int c = 0; c < 3; c++)
+        for (int k = 0; k < 3; k++) t->mi[c][k] = (int64_t)llround(65536.0 * cs->m.a[c][k]);
     for (int i = 0; i < 256; i++) {
         t->logi[i] = brt_round(BRTSCALE * log((i + 0.5) / 256));
         t->brte[i] = brt_round(BRTSCALE * LN2 * (i - 128));
@@ -693,8 +697,9 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
     }
 }
 
-/* One pixel in normtiff's fixed point: mantissas m (after the colour matrix, truncated,
- * and halved with the exponent raised while one exceeds 255), li = Σ clfb·m (clfb = 4096·clf rounded), an 8-bit luminance ls = li >> 12; brightness
+/* One pixel in normtiff's fixed point: mantissas m (after the colour matrix in 16.16
+ * fixed point, floored, and halved with the exponent raised while one exceeds 255),
+ * li = Σ clfb·m (clfb = 4096·clf rounded), an 8-bit luminance ls = li >> 12; brightness
  * = round(256 ln((ls + .5)/256)) + round(256 ln2 (E − 128)) + the input scale's
  * brightness. */
 static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p, int cm[3],
@@ -704,8 +709,8 @@ static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p,
     int ex = p[3];
     if (t->need) {
         for (int c = 0; c < 3; c++) {
-            double v = t->m.a[c][0] * p[0] + t->m.a[c][1] * p[1] + t->m.a[c][2] * p[2];
-            cm[c] = v > 0 ? (v < 4095 ? (int)v : 4095) : 0;
+            int64_t v = t->mi[c][0] * p[0] + t->mi[c][1] * p[1] + t->mi[c][2] * p[2];
+            cm[c] = v > 0 ? (v < ((int64_t)4095 << 16) ? (int)(v >> 16) : 4095) : 0;
         }
         /* as normtiff: a channel pushed past 255 renormalises the pixel (halve, E + 1) */
         while ((cm[0] > 255 || cm[1] > 255 || cm[2] > 255) && ex < 255) {
