@@ -776,17 +776,17 @@ def test_scene_oconv_rejects(tmp_path, scratch_scene):
 FUZZ_BIN = ROOT / "build" / "fuzz"
 
 
-@pytest.mark.parametrize("harness", ["rgbe", "eqrays", "gaussfilt", "devtone", "hdrstack"])
-def test_fuzz_harness_replays_its_regressions(harness):
-    """Each committed crash input through its own harness (built by `make -C fuzz`, with
-    clang): libFuzzer runs the files once and exits 0 when none crashes."""
+@pytest.mark.parametrize("case", sorted(p.name for p in FUZZ_REGRESSIONS.iterdir()))
+def test_fuzz_harness_replays_its_regressions(case):
+    """Each committed crash input (fuzz/regressions/<harness>-<name>) through its own
+    harness (built by `make fuzz-build`, with clang; CI builds them): libFuzzer runs the
+    file once and exits 0 when it does not crash."""
+    harness = case.split("-", 1)[0]
     exe = FUZZ_BIN / f"fuzz_{harness}"
-    files = sorted(FUZZ_REGRESSIONS.glob(f"{harness}-*"))
     if not exe.exists():
-        pytest.skip(f"{exe} not built (make -C fuzz, needs clang)")
-    if not files:
-        pytest.skip(f"no regressions for {harness}")
-    p = subprocess.run([str(exe), *map(str, files)], capture_output=True, timeout=120)
+        pytest.skip(f"{exe} not built (make fuzz-build, needs clang)")
+    p = subprocess.run([str(exe), str(FUZZ_REGRESSIONS / case)], capture_output=True,
+                       timeout=120)
     assert p.returncode == 0, p.stderr.decode(errors="replace")[-3000:]
 
 
