@@ -20,18 +20,12 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "scripts"))
 
 import common  # noqa: E402
+import fixtures  # noqa: E402
 import radenv  # noqa: E402
 
 EQRAYS = common.ROOT / "build" / "bin" / "eqrays"
 
-SCENE = """\
-void plastic wall 0 0 5 .6 .45 .3 0 0
-void plastic floor 0 0 5 .2 .3 .5 0 0
-void light lamp 0 0 3 40 35 30
-!genbox wall room 4 3 3 -i | xform -t -2 -1.5 -1.5
-floor polygon rug 0 0 12  -1 -1 -1.49  1 -1 -1.49  1 .5 -1.49  -1 .5 -1.49
-lamp sphere bulb 0 0 4 .6 -.4 1.1 .2
-"""
+SCENE = fixtures.LIT_BOX_SCENE
 
 
 def peak_kib(cmds: list[str], env) -> int:

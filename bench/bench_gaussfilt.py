@@ -26,6 +26,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "scripts"))
 
 import common  # noqa: E402
+from fixtures import peak_rss_mib  # noqa: E402
 import radenv  # noqa: E402
 
 GAUSSFILT = common.ROOT / "build" / "bin" / "gaussfilt"
@@ -60,23 +61,13 @@ def make_input(path: Path, n: int, env: dict[str, str]) -> Path:
     return path
 
 
-def peak_rss_mib(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return 0.0
-
-
 def run_once(argv: list[str], env: dict[str, str]) -> common.Sample:
     with open(os.devnull, "wb") as null:
         t0 = time.perf_counter()
         p = subprocess.Popen(argv, env=env, stdout=null, stderr=subprocess.PIPE)
         peak = 0.0
         while p.poll() is None:
-            peak = max(peak, peak_rss_mib(p.pid))
+            peak = max(peak, peak_rss_mib(p.pid) or 0.0)
             time.sleep(0.005)
         dt = time.perf_counter() - t0
     if p.returncode != 0:

@@ -29,21 +29,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 import radenv  # noqa: E402
+from fixtures import rle_const_row  # noqa: E402
 
 GAUSSFILT = ROOT / "build" / "bin" / "gaussfilt"
 RGBECAT = ROOT / "build" / "bin" / "rgbecat"
-
-
-def rle_const_row(w: int, px: bytes) -> bytes:
-    comp = []
-    for c in range(4):
-        out, left = bytearray(), w
-        while left:
-            n = min(127, left)
-            out += bytes([128 + n, px[c]]) if n >= 2 else bytes([1, px[c]])
-            left -= n
-        comp.append(bytes(out))
-    return bytes([2, 2, w >> 8, w & 255]) + b"".join(comp)
 
 
 def value(px: bytes) -> list[Fraction]:

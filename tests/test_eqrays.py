@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import run, tool
+from fixtures import LIT_BOX_SCENE  # noqa: E402 (scripts/ is on sys.path via conftest)
 
 IPD = 0.06
 
@@ -359,14 +360,7 @@ def test_formats_agree():
 
 # --------------------------------------------------------- rtrace -iff / -fa
 
-SCENE = """\
-void plastic wall 0 0 5 .6 .45 .3 0 0
-void plastic floor 0 0 5 .2 .3 .5 0 0
-void light lamp 0 0 3 40 35 30
-!genbox wall room 4 3 3 -i | xform -t -2 -1.5 -1.5
-floor polygon rug 0 0 12  -1 -1 -1.49  1 -1 -1.49  1 .5 -1.49  -1 .5 -1.49
-lamp sphere bulb 0 0 4 .6 -.4 1.1 .2
-"""
+SCENE = LIT_BOX_SCENE
 
 
 def pixels(hdr: bytes) -> bytes:

@@ -17,6 +17,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from conftest import BIN, read_hdr, run, tool, write_hdr
+from fixtures import peak_rss_mib  # noqa: E402
 
 PLAIN = Path(__file__).resolve().parent.parent / "build" / "bin" / "gaussfilt"
 
@@ -504,18 +505,6 @@ def test_random_never_crash(tmp_path, rad_env, h, w, fx, fy, rad, wrap, stack, s
 # ------------------------------------------------------------ memory
 
 MEM_BOUND_MIB = 32
-
-
-def peak_rss_mib(pid: int) -> float | None:
-    """VmHWM (peak resident set) of a running process, from /proc. (wait4's ru_maxrss
-    is useless here: a child forked from this big Python process inherits its peak.)"""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return None
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")

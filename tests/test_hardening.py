@@ -30,6 +30,7 @@ import OpenImageIO as oiio
 import pytest
 
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
+from fixtures import rle_const_row, rle_line  # noqa: E402
 from wfutil import SNAKEMAKE, merged, smk
 from hdrio import to_rgbe  # noqa: E402
 
@@ -50,26 +51,6 @@ def flat_picture(px: np.ndarray, extra=()) -> bytes:
     old-style repeat can be read into it)."""
     h, w, _ = px.shape
     return header(w, h, extra) + np.ascontiguousarray(px, np.uint8).tobytes()
-
-
-def rle_line(w: int, comps: list[bytes]) -> bytes:
-    return bytes([2, 2, w >> 8, w & 255]) + b"".join(comps)
-
-
-def rle_const_row(w: int, pixel: bytes) -> bytes:
-    """One new-style RLE scanline of w equal pixels (runs of at most 127)."""
-    comp = []
-    for c in range(4):
-        out, left = bytearray(), w
-        while left:
-            n = min(127, left)
-            if n >= 2:
-                out += bytes([128 + n, pixel[c]])
-            else:
-                out += bytes([1, pixel[c]])
-            left -= n
-        comp.append(bytes(out))
-    return rle_line(w, comp)
 
 
 def const_picture(w: int, h: int, pixel: bytes) -> bytes:
@@ -693,18 +674,6 @@ def test_scene_naming_a_missing_file(tmp_path, scratch_scene):
         p.out[-2000:]
 
 
-def test_bad_ies_file_fails_the_luminaire_rule(tmp_path, scratch_scene):
-    name = scratch_scene(lambda d: (d / "luminaire.ies").write_text(
-        "IESNA:LM-63-2002\nTILT=NONE\n1 3500 one 19\n"))
-    target = f"results/{name}/scene/luminaires_nominal.rad"
-    p = smk(tmp_path, merged(scene=name), target)
-    assert p.returncode != 0
-    assert "Error in rule luminaires" in p.out, p.out[-2000:]
-    log = (tmp_path / f"results/{name}/logs/luminaires_nominal.log").read_text()
-    assert "ies2rad" in log and "luminaire.ies" in log, log
-    assert not (tmp_path / target).exists(), "a failed job's output survived"
-
-
 def test_killed_devtone_leaves_no_file(tmp_path, rad_env):
     """SIGKILL while devtone writes its TIFF: the file it writes has no name until it is
     complete (O_TMPFILE), so nothing is left in the folder, not even a temporary file."""
@@ -759,18 +728,30 @@ def test_scene_luminaire_entry_checked(tmp_path, scratch_scene):
         p.out[-2000:]
 
 
-def test_scene_oconv_rejects(tmp_path, scratch_scene):
-    def edit(d: Path):
-        with open(d / "details.rad", "a") as f:
-            f.write("\nbroken polygon shard\n0\n0\n9 0 0 0 1 0 0 0 1 0\n")  # no such modifier
+def bad_ies(d: Path):
+    (d / "luminaire.ies").write_text("IESNA:LM-63-2002\nTILT=NONE\n1 3500 one 19\n")
+
+
+def oconv_rejects(d: Path):
+    with open(d / "details.rad", "a") as f:
+        f.write("\nbroken polygon shard\n0\n0\n9 0 0 0 1 0 0 0 1 0\n")  # no such modifier
+
+
+@pytest.mark.parametrize("edit,target,rule,log,needles", [
+    (bad_ies, "scene/luminaires_nominal.rad", "luminaires", "luminaires_nominal",
+     ("ies2rad", "luminaire.ies")),
+    (oconv_rejects, "scene/nominal.oct", "octree", "octree_nominal", ("oconv", "broken")),
+], ids=["bad IES file", "scene oconv rejects"])
+def test_broken_scene_fails_its_rule(tmp_path, scratch_scene, edit, target, rule, log,
+                                     needles):
+    """The rule that meets the problem fails, its log names it, its output is removed."""
     name = scratch_scene(edit)
-    target = f"results/{name}/scene/nominal.oct"
-    p = smk(tmp_path, merged(scene=name), target)
+    p = smk(tmp_path, merged(scene=name), f"results/{name}/{target}")
     assert p.returncode != 0
-    assert "Error in rule octree" in p.out, p.out[-2000:]
-    log = (tmp_path / f"results/{name}/logs/octree_nominal.log").read_text()
-    assert "oconv" in log and "broken" in log, log
-    assert not (tmp_path / target).exists(), "a failed job's octree survived"
+    assert f"Error in rule {rule}" in p.out, p.out[-2000:]
+    text = (tmp_path / f"results/{name}/logs/{log}.log").read_text()
+    assert all(n in text for n in needles), text
+    assert not (tmp_path / f"results/{name}/{target}").exists(), "a failed job's output survived"
 
 
 FUZZ_BIN = ROOT / "build" / "fuzz"
