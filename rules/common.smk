@@ -32,3 +32,34 @@ def tonemap_command():
         weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
         return f"{TOOLS}/devtone {flags}{weight}"
     return f"normtiff {flags}"
+
+
+# The renders' helpers (VIEW, VP, RENDERS are set at the top of rules/render.smk).
+
+def render_size(name):
+    factor = RENDERS[name][0]
+    return W * factor, H * factor
+
+
+def ray_command(w, h, y0, y1, jitter):
+    """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
+    rtrace's -f option (f: binary float, a: text)."""
+    if config["raygen"] == "eqrays":
+        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
+               f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
+        jit = f" -j {jitter} -seed {config['seed']}" if jitter else ""
+        return f"{cmd}{jit} -ff", "f"
+    # Radiance's reference path: cnt | rcalc with view360stereo.cal (jittered: the paper's
+    # equation (1), in cal/view360stereo_jitter.cal); rcalc's `cond` keeps the tile's rows
+    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
+    e = (f"XD:{w};YD:{h};X:{VP[0]};Y:{VP[1]};Z:{VP[2]};"
+         f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
+    if jitter:
+        e += f";J:{jitter / 2}"
+    if (y0, y1) != (0, h):
+        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
+    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"
+
+
+def tiles_of(name):
+    return wc.tile_ranges(render_size(name)[1], config["tiles"])

@@ -21,36 +21,6 @@ OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel c
 OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
 
 
-def render_size(name):
-    factor = RENDERS[name][0]
-    return W * factor, H * factor
-
-
-def ray_command(w, h, y0, y1, jitter):
-    """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
-    rtrace's -f option (f: binary float, a: text)."""
-    if config["raygen"] == "eqrays":
-        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
-               f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
-        if jitter:
-            cmd += f" -j {jitter} -seed {config['seed']}"
-        return cmd + " -ff", "f"
-    # Radiance's reference path: cnt | rcalc with view360stereo.cal (jittered: the paper's
-    # equation (1), in cal/view360stereo_jitter.cal); rcalc's `cond` keeps the tile's rows
-    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
-    e = (f"XD:{w};YD:{h};X:{VP[0]};Y:{VP[1]};Z:{VP[2]};"
-         f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
-    if jitter:
-        e += f";J:{jitter / 2}"
-    if (y0, y1) != (0, h):
-        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
-    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"
-
-
-def tiles_of(name):
-    return wc.tile_ranges(render_size(name)[1], config["tiles"])
-
-
 rule overture:
     input:
         oct=f"{RES}/scene/calibrated.oct",
