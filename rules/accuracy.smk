@@ -37,7 +37,8 @@ STAGE_ENTRIES = [
      "jitter": True, "radius": ""},
     *({"name": s, "kind": "stage", "picture": f"{RES}/{s}.hdr", "render": STAGE_RENDER[s],
        "factor": config["stages"][s]["factor"], "jitter": True,
-       "radius": config["stages"][s]["radius"], "filter_bench": f"{RES}/benchmarks/filter_{s}.tsv"}
+       "radius": config["stages"][s]["radius"], "filter_bench": f"{RES}/benchmarks/filter_{s}.tsv",
+       "filter_cpu": f"{RES}/cpu/filter_{s}.txt"}
       for s in "CDE"),
 ]
 

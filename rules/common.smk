@@ -2,6 +2,12 @@
 
 PLAN = f"{RES}/plan.json"          # rtrace options: the plan's (user pins included)
 
+# A costly job's shell command, timed exactly: bash's `time` of the whole pipeline (user
+# and system time of every process in it, which Snakemake's sampling `benchmark:` misses
+# in part) into {output.cpu} as "wall_s user_s sys_s"; the pipeline's own stderr is kept.
+TIMED = ("TIMEFORMAT='%R %U %S'; {{{{ time {{{{ {0}; }}}} 2>&3; }}}} 3>&2 "
+         "2> {{output.cpu}}")
+
 
 def plan_opts(wildcards, input):
     """The plan's rtrace options as one string (for shell rules)."""

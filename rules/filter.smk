@@ -7,7 +7,8 @@ rule filter:
     input:
         lambda w_: f"{RES}/render_{STAGE_RENDER[w_.stage]}.hdr",
     output:
-        f"{RES}/{{stage}}.hdr",
+        hdr=f"{RES}/{{stage}}.hdr",
+        cpu=f"{RES}/cpu/filter_{{stage}}.txt",
     wildcard_constraints:
         stage="C|D|E",
     params:
@@ -20,4 +21,4 @@ rule filter:
     resources:
         mem_mb=500,
     shell:
-        "{params.cmd} {input} > {output} 2> {log}"
+        TIMED.format("{params.cmd} {input} > {output.hdr} 2> {log}")

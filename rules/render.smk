@@ -27,6 +27,7 @@ rule overture:
         plan=PLAN,
     output:
         amb=f"{RES}/overture.amb",
+        cpu=f"{RES}/cpu/overture.txt",
     params:
         rays=ray_command(OW, OH, 0, OH, 0.0)[0],
         fmt=ray_command(2, 2, 0, 2, 0.0)[1],
@@ -38,8 +39,9 @@ rule overture:
     threads: 1
     shell:
         # the values traced are thrown away: what is kept is the ambient cache they fill
-        "rm -f {output.amb}; {params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
-        "-af {output.amb} {input.oct} > /dev/null 2> {log}"
+        "rm -f {output.amb}; " + TIMED.format(
+            "{params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
+            "-af {output.amb} {input.oct} > /dev/null 2> {log}")
 
 
 rule render_tile:
@@ -48,7 +50,8 @@ rule render_tile:
         plan=PLAN,
         amb=f"{RES}/overture.amb",
     output:
-        temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),
+        hdr=temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),
+        cpu=f"{RES}/cpu/render_{{render}}_{{tile}}.txt",
     wildcard_constraints:
         render="A|os[0-9]+|pc[0-9]+",
         tile="[0-9]+",
@@ -69,9 +72,9 @@ rule render_tile:
     shell:
         # a private copy of the frozen overture: the tile may add values, nobody else sees them
         # (named after the tile, so the command line in the header is the same every run)
-        "amb={output}.amb; trap 'rm -f $amb' EXIT; cp {input.amb} $amb; "
-        "{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} {params.opts} "
-        "-af $amb {input.oct} > {output} 2> {log}"
+        "amb={output.hdr}.amb; trap 'rm -f $amb' EXIT; cp {input.amb} $amb; " + TIMED.format(
+            "{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} "
+            "{params.opts} -af $amb {input.oct} > {output.hdr} 2> {log}")
 
 
 rule assemble:

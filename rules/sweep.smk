@@ -13,13 +13,17 @@ SWEEP_RENDER = {(f, "jit"): f"os{f}" for f in SWEEP["factors"]}
 SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["factors"]})
 
 
-# what scripts/rule_image_errors.py needs to price a picture: the benchmark files of the
-# overture and of every render's tiles (read by path: a tile's picture is temporary), sizes
+# what scripts/rule_image_errors.py needs to price a picture: the CPU files (exact, from
+# bash's `time`) and benchmark files (peak memory) of the overture and of every render's
+# tiles (read by path: a tile's picture is temporary), sizes
 ERROR_PARAMS = {
     "overture_bench": f"{RES}/benchmarks/overture.tsv",
+    "overture_cpu": f"{RES}/cpu/overture.txt",
     "overture_rays": OW * OH,
     "render_benches": {n: [f"{RES}/benchmarks/render_{n}_{i}.tsv" for i in range(len(tiles_of(n)))]
                        for n in RENDERS},
+    "render_cpus": {n: [f"{RES}/cpu/render_{n}_{i}.txt" for i in range(len(tiles_of(n)))]
+                    for n in RENDERS},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
     "size": [W, H],
     "edge_fraction": config["accuracy"]["edge_fraction"],
@@ -33,7 +37,8 @@ rule sweep_filter:
     input:
         lambda w_: f"{RES}/render_{SWEEP_RENDER[int(w_.factor), w_.sampling]}.hdr",
     output:
-        f"{RES}/sweep/x{{factor}}_{{sampling}}_r{{radius}}.hdr",
+        hdr=f"{RES}/sweep/x{{factor}}_{{sampling}}_r{{radius}}.hdr",
+        cpu=f"{RES}/cpu/sweep_x{{factor}}_{{sampling}}_r{{radius}}.txt",
     wildcard_constraints:
         factor="[0-9]+",
         sampling="jit|pc",
@@ -47,7 +52,7 @@ rule sweep_filter:
     resources:
         mem_mb=500,
     shell:
-        "{params.cmd} {input} > {output} 2> {log}"
+        TIMED.format("{params.cmd} {input} > {output.hdr} 2> {log}")
 
 
 # one row per sweep point for scripts/rule_image_errors.py
@@ -55,7 +60,8 @@ SWEEP_ENTRIES = [
     {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
      "render": SWEEP_RENDER[int(p.split("_")[0][1:]), p.split("_")[1]],
      "factor": int(p.split("_")[0][1:]), "jitter": p.split("_")[1] == "jit",
-     "radius": float(p.split("_")[2][1:]), "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv"}
+     "radius": float(p.split("_")[2][1:]), "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv",
+     "filter_cpu": f"{RES}/cpu/sweep_{p}.txt"}
     for p in SWEEP_POINTS]
 
 

@@ -55,7 +55,7 @@ def plot(rows: list[dict], path: str) -> None:
         ax.plot([], [], "*", c="tab:red", mec="k", ms=12, label="stages A-E")
         ax.plot([], [], "o", mfc="none", mec="k", ms=10, label="on the front")
         ax.set_xscale("log")
-        ax.set_xlabel("CPU seconds (overture + render tiles + filter, benchmark cpu_time)")
+        ax.set_xlabel("CPU seconds (overture + render tiles + filter, user + system)")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7, loc="upper right")

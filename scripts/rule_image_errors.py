@@ -1,7 +1,8 @@
 """Rule script: image error and cost of stage / sweep pictures against the reference.
 
-Cost of a picture = the overture + every tile of its render + its filter, each from the
-rule's `benchmark:` file (cpu_time and s summed, max_rss the largest). Rays are primary
+Cost of a picture = the overture + every tile of its render + its filter: CPU and wall
+seconds from each job's CPU file (bash's `time` of its pipeline, exact), summed; max_rss
+the largest of their `benchmark:` files. Rays are primary
 rays (the overture's and the render's; ambient rays are not counted).
 """
 
@@ -39,16 +40,37 @@ def read_benchmark(path: str) -> dict[str, float]:
     return {"cpu_time": num("cpu_time"), "s": num("s"), "max_rss": num("max_rss")}
 
 
+def read_cpu(path: str) -> dict[str, float]:
+    """A job's exact cost from its CPU file (rules/common.smk TIMED: bash's `time` of the
+    whole pipeline): wall seconds and user + system CPU seconds."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"CPU file {path} is missing (was its job run in this work "
+                                "directory?)")
+    fields = p.read_text().split()
+    if len(fields) != 3:
+        raise ValueError(f"CPU file {path}: expected 'wall user sys', got {fields!r}")
+    wall, user, system = map(float, fields)
+    return {"s": wall, "cpu_time": user + system}
+
+
+def job_cost(cpu: str | None, bench: str | None) -> dict[str, float]:
+    """cpu_time and s from the exact CPU file, max_rss from the Snakemake benchmark."""
+    if cpu is None:
+        return {"cpu_time": 0.0, "s": 0.0, "max_rss": 0.0}
+    return {**read_cpu(cpu), "max_rss": read_benchmark(bench)["max_rss"] if bench else math.nan}
+
+
 def luminance(path: str, env: dict[str, str]):
     info = hdrio.header_info(Path(path), env)
     return hdrio.luminance(hdrio.read_with_pvalue(Path(path), env), info["exposure"])
 
 
 def cost(entry: dict, p) -> dict[str, float]:
-    over = read_benchmark(p["overture_bench"])
-    tiles = [read_benchmark(b) for b in p["render_benches"][entry["render"]]]
-    filt = read_benchmark(entry["filter_bench"]) if entry.get("filter_bench") else \
-        {"cpu_time": 0.0, "s": 0.0, "max_rss": 0.0}
+    over = job_cost(p["overture_cpu"], p["overture_bench"])
+    tiles = [job_cost(c, b) for c, b in zip(p["render_cpus"][entry["render"]],
+                                            p["render_benches"][entry["render"]])]
+    filt = job_cost(entry.get("filter_cpu"), entry.get("filter_bench"))
     render_cpu = over["cpu_time"] + sum(t["cpu_time"] for t in tiles)
     w, h = p["size"]
     rw, rh = p["render_sizes"][entry["render"]]

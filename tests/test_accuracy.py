@@ -206,6 +206,27 @@ def test_tables(reported):
     assert float(ab1["grid_rel_rmse"]) > float(light["ab2"]["grid_rel_rmse"]) > 0
 
 
+def test_costs_are_the_jobs_exact_cpu_times(reported):
+    """cpu_s of a stage = user + system time (bash's `time` of each job's pipeline) of the
+    overture, every tile of its render and its filter, summed from the CPU files."""
+    cpu = reported / RES / "cpu"
+
+    def job(name: str) -> float:
+        wall, user, system = map(float, (cpu / f"{name}.txt").read_text().split())
+        assert wall > 0 and user >= 0 and system >= 0
+        return user + system
+
+    rows = {r["name"]: r for r in read_csv(reported / RES / "accuracy.csv")}
+    tiles = sorted(p.stem for p in cpu.glob("render_os3_*.txt"))
+    assert len(tiles) == 4, tiles
+    render = job("overture") + sum(job(t) for t in tiles)
+    assert render > 0
+    assert float(rows["D"]["render_cpu_s"]) == pytest.approx(render, rel=1e-9, abs=1e-9)
+    assert float(rows["D"]["cpu_s"]) == pytest.approx(render + job("filter_D"), abs=1e-9)
+    assert float(rows["x2_jit_r0.6"]["filter_cpu_s"]) == pytest.approx(
+        job("sweep_x2_jit_r0.6"), abs=1e-9)
+
+
 def test_a_new_radius_never_rerenders(reported):
     cfg = small(sweep={"radii": [0.5, 0.55, 0.6]})
     p = smk(reported, cfg, "sweep", extra=("-n",))
