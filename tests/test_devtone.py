@@ -31,10 +31,13 @@ HSETTINGS = settings(max_examples=12, deadline=None,
 
 
 def write_rgbe(path: Path, px: np.ndarray, header=(), res: str | None = None) -> Path:
-    """A flat (uncompressed) Radiance picture with exactly these RGBE bytes."""
+    """A flat (uncompressed) Radiance picture with exactly these RGBE bytes (FORMAT=
+    32-bit_rle_rgbe unless the header gives a FORMAT= line, e.g. XYZE)."""
     h, w, _ = px.shape
     text = "#?RADIANCE\n" + "".join(f"{line}\n" for line in header)
-    text += "FORMAT=32-bit_rle_rgbe\n\n" + (res or f"-Y {h} +X {w}") + "\n"
+    if not any(line.startswith("FORMAT=") for line in header):
+        text += "FORMAT=32-bit_rle_rgbe\n"
+    text += "\n" + (res or f"-Y {h} +X {w}") + "\n"
     path.write_bytes(text.encode() + np.ascontiguousarray(px, np.uint8).tobytes())
     return path
 
@@ -206,6 +209,63 @@ def test_compat_colour_matrix(tmp_path, rad_env, prims, flags):
     ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
     theirs = normtiff(tmp_path, px, fl, rad_env)
     np.testing.assert_array_equal(ours, theirs)
+
+
+XYZE = "FORMAT=32-bit_rle_xyze"
+NARROW = [".60", ".33", ".31", ".55", ".16", ".08", ".3127", ".3290"]
+
+
+def raw_mantissas(seed: int, h=32, w=32) -> np.ndarray:
+    """Random bytes with exponents around 128: unnormalised pixels (no mantissa need be
+    ≥ 128) and, through a colour matrix, colours outside the display's gamut."""
+    rng = np.random.default_rng(seed)
+    px = rng.integers(0, 256, (h, w, 4)).astype(np.uint8)
+    px[..., 3] = rng.integers(118, 136, (h, w))
+    return px
+
+
+@pytest.mark.parametrize("flags", [[], ["-h"], ["-h", "-s"], ["-c"], ["-b"], ["-l"],
+                                   ["-p", *QUEST2], ["-h", "-s", "-p", *QUEST2],
+                                   ["-b", "-p", *QUEST2]], ids=" ".join)
+@pytest.mark.parametrize("pic", ["lognormal", "raw", "exposed"])
+def test_compat_xyze_input(tmp_path, rad_env, flags, pic):
+    """XYZE input as normtiff reads it: Y/EXPOSURE is luminance in cd/m² (no 179), the
+    matrix from XYZ (equal-energy white) is signed (out-of-gamut channels count in the
+    luminance and the mesopic grey), -b takes Y itself whatever -p says."""
+    px = raw_mantissas(21) if pic == "raw" else lognormal(22, h=32, w=32, sigma=1.5)
+    header = [XYZE] + (["EXPOSURE=0.01"] if pic == "exposed" else [])
+    ours = devtone(tmp_path, px, ["-compat", *flags], rad_env, header)
+    theirs = normtiff(tmp_path, px, flags, rad_env, header)
+    np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("flags", [[], ["-h"], ["-h", "-s"], ["-b"]], ids=" ".join)
+@pytest.mark.parametrize("source", ["-p narrow", "-b -p", "PRIMARIES= -p narrow"])
+def test_compat_out_of_gamut_and_grey(tmp_path, rad_env, flags, source):
+    """A display gamut narrower than the input's (negative channels after the matrix),
+    and -b with a colour matrix (normtiff converts no colour for grey output)."""
+    px = raw_mantissas(23)
+    header = ["PRIMARIES=0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290"] \
+        if source.startswith("PRIMARIES") else []
+    fl = [*flags, *(["-b"] if source == "-b -p" else []), "-p",
+          *(QUEST2 if source == "-b -p" else NARROW)]
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env, header)
+    theirs = normtiff(tmp_path, px, fl, rad_env, header)
+    np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("mode", [["-compat"], []], ids=["compat", "default"])
+def test_xyze_luminance_is_y_over_exposure(tmp_path, rad_env, mode):
+    """Radiance's convention (ra_xyze writes EXPOSURE=1/179): an XYZE pixel's luminance is
+    Y/EXPOSURE cd/m², an RGB pixel's 179·Y/EXPOSURE. The same grey bytes as RGBE, and as
+    XYZE with EXPOSURE=1/179, are the same luminances: -b maps them identically."""
+    rng = np.random.default_rng(24)
+    m = rng.integers(128, 256, (16, 16)).astype(np.uint8)
+    px = np.stack([m, m, m, rng.integers(120, 134, (16, 16)).astype(np.uint8)], -1)
+    rgb = devtone(tmp_path, px, [*mode, "-h", "-b"], rad_env, name="rgb")  # -h then -b
+    xyz = devtone(tmp_path, px, [*mode, "-h", "-b"], rad_env, [XYZE, f"EXPOSURE={1 / 179!r}"],
+                  name="xyz")
+    np.testing.assert_array_equal(rgb, xyz)
 
 
 @given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))

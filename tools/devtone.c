@@ -29,7 +29,12 @@
  *   - the colour matrix (-p, PRIMARIES=) is applied in 16.16 fixed point: entries rounded
  *     to multiples of 2^-16, products summed exactly, the sum floored (measured: 4500–7100
  *     probe pixels a matrix row, each within 2e-3 of an integer, bound every entry to an
- *     interval holding exactly one multiple of 2^-16, the nearest to the exact entry).
+ *     interval holding exactly one multiple of 2^-16, the nearest to the exact entry);
+ *     its results are signed, truncated toward zero: an out-of-gamut colour's negative
+ *     channels count in ls and in the mesopic grey and clip to 0 only for the chroma;
+ *   - -b converts no colour: the luminance is the input's own (Y for XYZE), whatever -p;
+ *   - XYZE input (FORMAT=32-bit_rle_xyze) is luminance in cd/m² directly: its brightness
+ *     has round(256 ln(1/EXPOSURE)) where RGB has round(256 ln(179/EXPOSURE)).
  * Where -compat still differs (measured: tests/test_devtone.py states the bounds):
  *   - a linear mapping's brightest pixel: normtiff's scale carries a rounding of ~1e-8
  *     that puts the top lumap entry at 4095 instead of 4096 in some pictures (~1 in 300
@@ -356,14 +361,20 @@ static const mat3 IVK = {{{0.8156, 0.0472, 0.1372},
                           {-0.0123, 0.0167, 0.9955}}};
 
 typedef struct {
-    int need;      /* input and display primaries differ: apply m */
-    mat3 m;        /* input RGB → display RGB */
-    double clf[3]; /* display RGB → Y (luminance weights) */
+    int need;        /* input and display primaries differ: apply m */
+    mat3 m;          /* input RGB → display RGB */
+    double clf[3];   /* display RGB → Y (luminance weights) */
+    double efficacy; /* cd/m² per unit of Y: 179 for RGB input, 1 for XYZ (as normtiff) */
 } colour_space;
 
+/* As normtiff: with -b (grey output) no colour conversion at all, the luminance is the
+ * input's own (the Y row of its RGB → XYZ; Y itself for XYZ input), whatever -p says;
+ * XYZE pixels are taken as luminance in cd/m² directly (no 179 lm/W), divided by the
+ * EXPOSURE product as RGB is. */
 static int setup_colour(colour_space *cs, const double in[8], int in_xyz, const double out[8],
-                        errbuf *e)
+                        int bw, errbuf *e)
 {
+    cs->efficacy = in_xyz ? 1.0 : RGBE_WHITE_EFFICACY;
     mat3 in2xyz = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, out2xyz, xyz2out;
     if (!in_xyz && rgb2xyz(&in2xyz, in) < 0) {
         snprintf(e->msg, sizeof e->msg, "the input's primaries (%g %g, %g %g, %g %g) are "
@@ -376,6 +387,13 @@ static int setup_colour(colour_space *cs, const double in[8], int in_xyz, const 
         return -1;
     }
     for (int k = 0; k < 3; k++) cs->clf[k] = out2xyz.a[1][k];
+    if (bw) {
+        for (int k = 0; k < 3; k++) cs->clf[k] = in2xyz.a[1][k];
+        cs->need = 0;
+        memset(&cs->m, 0, sizeof cs->m);
+        for (int k = 0; k < 3; k++) cs->m.a[k][k] = 1.0;
+        return 0;
+    }
     cs->need = 0;
     for (int k = 0; k < 8; k++)
         if (!(in[k] < out[k] + 1e-5 && out[k] < in[k] + 1e-5)) cs->need = 1;
@@ -687,7 +705,7 @@ static void compat_setup(compat_tables *t, const colour_space *cs, const options
         t->logi[i] = brt_round(BRTSCALE * log((i + 0.5) / 256));
         t->brte[i] = brt_round(BRTSCALE * LN2 * (i - 128));
     }
-    t->inpsfb = brt_round(BRTSCALE * log(RGBE_WHITE_EFFICACY / exposure));
+    t->inpsfb = brt_round(BRTSCALE * log(cs->efficacy / exposure));
     t->mesup = brt_round(BRTSCALE * log(MESUPPER));
     t->meslow = brt_round(BRTSCALE * log(MESLOWER));
     for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++) {
@@ -708,15 +726,19 @@ static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p,
     if (p[3] == 0) return NOBRT;
     int ex = p[3];
     if (t->need) {
+        /* as normtiff: signed results, truncated toward zero; the negative channels of an
+         * out-of-gamut colour count in the luminance (and the mesopic grey), and are
+         * clipped to 0 only for the chroma (compat_chroma) */
         for (int c = 0; c < 3; c++) {
             int64_t v = t->mi[c][0] * p[0] + t->mi[c][1] * p[1] + t->mi[c][2] * p[2];
-            cm[c] = v > 0 ? (v < ((int64_t)4095 << 16) ? (int)(v >> 16) : 4095) : 0;
+            int64_t a = v < 0 ? -v : v;
+            int m = a < ((int64_t)4095 << 16) ? (int)(a >> 16) : 4095;
+            cm[c] = v < 0 ? -m : m;
         }
-        /* as normtiff: a channel pushed past 255 renormalises the pixel (halve, E + 1) */
+        /* as normtiff: a channel pushed past 255 renormalises the pixel (halve, E + 1;
+         * negative channels halve rounding down) */
         while ((cm[0] > 255 || cm[1] > 255 || cm[2] > 255) && ex < 255) {
-            cm[0] >>= 1;
-            cm[1] >>= 1;
-            cm[2] >>= 1;
+            for (int c = 0; c < 3; c++) cm[c] = cm[c] >= 0 ? cm[c] >> 1 : -((1 - cm[c]) >> 1);
             ex++;
         }
     } else {
@@ -724,7 +746,8 @@ static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p,
         cm[1] = p[1];
         cm[2] = p[2];
     }
-    int ls = (t->clfb[0] * cm[0] + t->clfb[1] * cm[1] + t->clfb[2] * cm[2]) >> 12;
+    int li = t->clfb[0] * cm[0] + t->clfb[1] * cm[1] + t->clfb[2] * cm[2];
+    int ls = li > 0 ? li >> 12 : 0;
     if (ls > 255) ls = 255;
     *lsp = ls;
     int32_t b = t->logi[ls] + t->brte[ex] + t->inpsfb;
@@ -733,14 +756,23 @@ static inline int32_t compat_brt(const compat_tables *t, const unsigned char *p,
 
 /* The gamma-encoded chroma of a pixel whose brightness b is not NOBRT: mesopic blend
  * toward the scotopic grey (16R + 156G + 84B)/256, then the share of channel c in the
- * luminance, clfb_c·m_c / ls, indexes a 4096-entry gamma table. */
+ * luminance, clfb_c·m_c / ls, indexes a 4096-entry gamma table.  cm may hold negative
+ * channels (an out-of-gamut colour after the colour matrix): as normtiff, the grey and
+ * the blend take them signed (the grey rounded down), a channel still negative after
+ * the blend gives 0 and one not blended gives 0, but a negative scotopic grey (below
+ * the mesopic range) gives full chroma (255) in every channel. */
 static inline void compat_chroma(const compat_tables *t, const options *o, int32_t b, int cm[3],
                                  int ls, unsigned char cs[3])
 {
     if (ls == 0) ls = 1;
     if (o->mesopic && b < t->mesup) {
-        int sl = (16 * cm[0] + 156 * cm[1] + 84 * cm[2]) >> 8;
+        int sv = 16 * cm[0] + 156 * cm[1] + 84 * cm[2];
+        int sl = sv >= 0 ? sv >> 8 : -((255 - sv) >> 8);  /* floor(sv / 256) */
         if (b < t->meslow) {
+            if (sl < 0) {
+                cs[0] = cs[1] = cs[2] = 255;
+                return;
+            }
             cm[0] = cm[1] = cm[2] = sl;
         } else {
             if (o->bw) cm[0] = cm[1] = cm[2] = ls;
@@ -754,6 +786,7 @@ static inline void compat_chroma(const compat_tables *t, const options *o, int32
         cm[0] = cm[1] = cm[2] = ls;
     }
     for (int c = 0; c < 3; c++) {
+        if (cm[c] < 0) cm[c] = 0;
         uint64_t x = (uint64_t)t->clfb[c] * (uint64_t)cm[c];  /* < 4096·4095 */
         if (x >= (uint64_t)ls << 12) {
             cs[c] = 255;
@@ -1775,7 +1808,7 @@ static int tone_map(const options *o, picture *p, const colour_space *cspace,
         en.m = cspace->m;
         en.need = cspace->need;
         memcpy(en.clf, cspace->clf, sizeof en.clf);
-        en.inpsf = RGBE_WHITE_EFFICACY / p->exposure;
+        en.inpsf = cspace->efficacy / p->exposure;
         en.lninpsf = log(en.inpsf);
         double ymax = 0;
         for (int i = 0; i < 3; i++) {
@@ -2027,7 +2060,7 @@ int main(int argc, char **argv)
         return 1;
     }
     colour_space cspace;
-    if (setup_colour(&cspace, p.prims, p.xyze, o.has_prims ? o.prims : STD_PRIMS, &e) < 0)
+    if (setup_colour(&cspace, p.prims, p.xyze, o.has_prims ? o.prims : STD_PRIMS, o.bw, &e) < 0)
         die(e.msg);
     /* the command line, for the TIFF's ImageDescription */
     rgbe_header args;
