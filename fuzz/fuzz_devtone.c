@@ -3,9 +3,9 @@
  *
  * Input: argv tokens separated by '\n', a NUL, then the picture, opened by the name
  * "in.hdr" (or "-" for stdin); the token "OUT" is replaced by an output path in the
- * harness's temporary folder (a run whose output is any other name is not made: devtone would create it). Pictures larger than 1 megapixel (by their
- * resolution line) only have their options parsed: devtone holds the whole picture
- * (4 bytes a pixel) and allocates it from the header's claim (see the report).
+ * harness's temporary folder (a run whose output is any other name is not made: devtone
+ * would create it). Any claimed size runs: devtone's memory follows the rows actually
+ * read (finding F4, fixed).
  * After a successful run the TIFF must exist and no temporary file may be left; after
  * a failed one neither may exist.
  */
@@ -29,22 +29,6 @@ static int count_files(void)
     return n;
 }
 
-static long long claimed_pixels(void)
-{
-    /* the resolution line's claim, read with the library itself */
-    if (!fuzz_npieces || !fuzz_piece_len[0]) return 0;
-    FILE *fp = fmemopen((void *)fuzz_piece[0], fuzz_piece_len[0], "rb");
-    if (!fp) return 0;
-    rgbe_reader r;
-    long long n = 0;
-    if (rgbe_open(&r, fp, "in.hdr") == 0) {
-        n = (long long)r.hdr.width * r.hdr.height;
-        rgbe_close(&r);
-    }
-    fclose(fp);
-    return n;
-}
-
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     if (!outdir[0]) {
@@ -63,7 +47,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (!strcmp(fuzz_argv[i], "-help") || !strcmp(fuzz_argv[i], "--help")) help = 1;
     int rc = help ? -1 : parse_options(argc, fuzz_argv, &o, &e);
     if (!help && rc < 0 && !e.msg[0]) abort();
-    if (rc == 0 && !strcmp(o.out, outpath) && claimed_pixels() <= (1 << 20)) {
+    if (rc == 0 && !strcmp(o.out, outpath)) {
         int status = fuzz_run_main(argc);
         int n = count_files();
         if (status == 0 && n != 1) {

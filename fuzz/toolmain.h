@@ -209,22 +209,6 @@ static int fuzz_run_main(int argc)
     return rc;
 }
 
-/* Known finding F2 (see fuzz/README.md): rgbe_from_float(+inf) takes frexp(inf), whose
- * exponent is unspecified, and converts inf·0 (NaN) to unsigned char (UB). Until
- * rgbe.c treats a non-finite maximum as an overflow, the harnesses make frexp(±inf)
- * report an exponent beyond RGBE's range, which takes rgbe.c's own clamp path — the
- * proposed fix, so the fuzzers can go on past it. Harmless once rgbe.c is fixed. */
-#include <math.h>
-static double fuzz_frexp(double x, int *e)
-{
-    if (isinf(x)) {
-        *e = 1 << 20;
-        return 0.5;
-    }
-    return frexp(x, e);
-}
-#define frexp(x, e) fuzz_frexp(x, e)
-
 /* From here on, the tool's and the library's code. */
 #define exit(c) fuzz_exit(c)
 #define malloc(n) fuzz_malloc(n)
