@@ -147,7 +147,8 @@ static void usage(FILE *fp)
         "               in.hdr|- out.tif\n"
         "  -h        human visual response: contrast sensitivity and mesopic colour\n"
         "  -s -c     toggle contrast sensitivity (so -h -s turns it off) / mesopic colour\n"
-        "  -l -b     toggle linear mapping / grey (MINISBLACK) output\n"
+        "  -l -b     toggle linear mapping / grey (MINISBLACK) output; grey output is the\n"
+        "            input's luminance, no colour conversion (whatever -p)\n"
         "  -g gamma  display gamma (2.2); below %.2f it is taken as 2.2, as normtiff does\n"
         "  -d Ld     display dynamic range Lmax/Lmin (100); below %.0f it is taken as 100\n"
         "  -u Lm     display maximum luminance in cd/m2 (100); below %.0f it is taken as 100\n"
@@ -159,7 +160,9 @@ static void usage(FILE *fp)
         "            2 for an over-under stereo panorama)\n"
         "  -16       16-bit samples (default mode only)\n"
         "  -threads N  worker threads (default: the online CPUs, at most %d); the output\n"
-        "            does not depend on N\n",
+        "            does not depend on N\n"
+        "Input: RGBE (luminance 179 lm/W x Y / EXPOSURE) or XYZE (Y / EXPOSURE, in cd/m2,\n"
+        "as ra_xyze writes it); PRIMARIES= in the header gives the input's colour space.\n",
         MIN_GAMMA, MIN_LDYN, MIN_LMAX, MAX_THREADS);
 }
 
