@@ -254,6 +254,24 @@ def test_compat_out_of_gamut_and_grey(tmp_path, rad_env, flags, source):
     np.testing.assert_array_equal(ours, theirs)
 
 
+def test_compat_linear_top_entry_residual(tmp_path, rad_env):
+    """The one known -compat residual (tools/devtone.c's header): in some linear mappings
+    normtiff's display luminance for the brightest brightness lands 1–3 ulps below Ld_max
+    (its rounding follows the EXPOSURE's, not the brightness alone), so its top lumap
+    entry is 4095 where the exact value is 4096. Bound: one level, on the brightest
+    pixels only. This picture (found by the random test) shows it on one sample."""
+    px = lognormal(6568, h=9, w=13, mu=-5.367920920535037, sigma=0.3154258256534387)
+    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env)
+    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_env)
+    diff = np.abs(ours.astype(int) - theirs.astype(int))
+    assert 0 < diff.max() <= 1 and (diff > 0).sum() <= 3
+    m = px[..., :3].astype(float) + 0.5
+    lum = (0.265 * m[..., 0] + 0.670 * m[..., 1] + 0.065 * m[..., 2]) * \
+        np.exp2(px[..., 3].astype(float) - 136)
+    off = (diff > 0).any(-1)
+    assert (lum[off] >= lum.max() * np.exp(-2 / 256)).all(), "a residual below the top"
+
+
 @pytest.mark.parametrize("mode", [["-compat"], []], ids=["compat", "default"])
 def test_xyze_luminance_is_y_over_exposure(tmp_path, rad_env, mode):
     """Radiance's convention (ra_xyze writes EXPOSURE=1/179): an XYZE pixel's luminance is

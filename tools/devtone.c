@@ -36,9 +36,13 @@
  *   - XYZE input (FORMAT=32-bit_rle_xyze) is luminance in cd/m² directly: its brightness
  *     has round(256 ln(1/EXPOSURE)) where RGB has round(256 ln(179/EXPOSURE)).
  * Where -compat still differs (measured: tests/test_devtone.py states the bounds):
- *   - a linear mapping's brightest pixel: normtiff's scale carries a rounding of ~1e-8
- *     that puts the top lumap entry at 4095 instead of 4096 in some pictures (~1 in 300
- *     low-dynamic-range pictures, one level on its brightest pixels).
+ *   - a linear mapping's brightest brightness: normtiff's display luminance there lands
+ *     1–3 ulps below Ld_max in 4–11 % of linear mappings (measured on 17000 probe
+ *     pictures; its rounding follows the EXPOSURE's at the ulp level, not the brightness
+ *     alone, and no formula of ours reproduces it), so its top lumap entry is 4095 where
+ *     the exact value, ours, is 4096: at most one level, on the brightest pixels only
+ *     (about 1 in 300 random low-dynamic-range pictures shows it). Every other lumap
+ *     entry agreed on all 17000.
  *
  * Two arithmetics:
  *   default   the operator in floating point: one mapping for the whole picture (so both
