@@ -25,7 +25,7 @@
  *     and channel c's chroma index is clfb_c·m_c / ls;
  *   - the mesopic blend weight is linear in luminance, 0 at 5.62e-3 and 256 at 5.62 cd/m²,
  *     capped at 255 up to the mesopic limit (inferred: see MESBLENDHI);
- *   - the cumulative histogram fractions are single precision (-compat rounds them).
+ *   - the cumulative histogram fractions are single precision (-compat rounds them);
  *   - the colour matrix (-p, PRIMARIES=) is applied in 16.16 fixed point: entries rounded
  *     to multiples of 2^-16, products summed exactly, the sum floored (measured: 4500–7100
  *     probe pixels a matrix row, each within 2e-3 of an integer, bound every entry to an
@@ -61,8 +61,8 @@
  * the picture is read once and held in its compact RGBE form (4 bytes a pixel, the
  * smallest exact representation; less than normtiff's 5), in 16 MiB blocks allocated as
  * the rows arrive (a header's claimed size costs nothing until its rows exist), and every
- * pixel is mapped from it.  This works for a pipe on stdin (no rewinding) and never writes a byte of output
- * before the input is known good.  The first pass runs on worker threads while the rows
+ * pixel is mapped from it.  This works for a pipe on stdin (no rewinding) and never
+ * writes a byte of output before the input is known good.  The first pass runs on worker threads while the rows
  * are read (with -threads 1 the reading thread counts each block of 16 rows while it is
  * still in the cache); the second maps 1 MiB chunks of rows on the workers while this
  * thread writes the previous chunk.  Histograms are integers (-w weights in fixed point),
@@ -498,7 +498,7 @@ static int compute_mapping(const histogram *hg, const options *o, int integral, 
         for (int i = 0; i < hg->len; i++) {
             /* normtiff keeps the cumulative fractions in single precision: -compat rounds
              * them so (it decides ~1 lumap entry in 1e5 that falls next to an integer) */
-            cumf[i] = o->compat ? (double)((float)s / (float)t) : s / t;
+            cumf[i] = o->compat ? (double)(float)(s / t) : s / t;
             s += h[i];
         }
         cumf[hg->len] = 1.0;
