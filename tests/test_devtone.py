@@ -656,3 +656,17 @@ def test_orientation_like_normtiff(tmp_path, rad_env, res):
     assert ours.get_int_attribute("Orientation") == theirs.get_int_attribute("Orientation")
     assert ours.get_int_attribute("Orientation") != 1
     np.testing.assert_array_equal(read_tif(tmp_path / "d.tif"), read_tif(tmp_path / "n.tif"))
+
+
+def test_compat_check_script(rad_env):
+    """scripts/compat_check.py (the -compat vs normtiff table of the closing notes): one
+    line per kind and flag set, its exit status saying whether any sample differed."""
+    import sys
+    from conftest import ROOT
+    p = run([sys.executable, str(ROOT / "scripts/compat_check.py"), "--pictures", "2",
+             "--size", "12"], env=rad_env, check=False, text=True)
+    lines = p.stdout.splitlines()
+    assert len(lines) == 3 * 8, p.stdout + p.stderr
+    counts = [int(line.split()[-9]) for line in lines]  # "<n> / <size> samples differ, ..."
+    assert all(line.endswith("levels") for line in lines)
+    assert p.returncode == (1 if any(counts) else 0)
