@@ -37,8 +37,7 @@ STAGE_ENTRIES = [
      "jitter": True, "radius": ""},
     *({"name": s, "kind": "stage", "picture": f"{RES}/{s}.hdr", "render": STAGE_RENDER[s],
        "factor": config["stages"][s]["factor"], "jitter": True,
-       "radius": config["stages"][s]["radius"], "filter_bench": f"{RES}/benchmarks/filter_{s}.tsv",
-       "filter_cpu": f"{RES}/cpu/filter_{s}.txt"}
+       "radius": config["stages"][s]["radius"], "filter_job": f"filter_{s}"}
       for s in "CDE"),
 ]
 

@@ -13,17 +13,14 @@ SWEEP_RENDER = {(f, "jit"): f"os{f}" for f in SWEEP["factors"]}
 SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["factors"]})
 
 
-# what scripts/rule_image_errors.py needs to price a picture: the CPU files (exact, from
-# bash's `time`) and benchmark files (peak memory) of the overture and of every render's
-# tiles (read by path: a tile's picture is temporary), sizes
+# what scripts/rule_image_errors.py needs to price a picture: the names of the jobs whose
+# cost it is (the overture and every tile of its render; their files RES/cpu/<job>.txt,
+# exact, and RES/benchmarks/<job>.tsv, peak memory, read by path: a tile's picture is
+# temporary), sizes
 ERROR_PARAMS = {
-    "overture_bench": f"{RES}/benchmarks/overture.tsv",
-    "overture_cpu": f"{RES}/cpu/overture.txt",
+    "results": RES,
     "overture_rays": OW * OH,
-    "render_benches": {n: [f"{RES}/benchmarks/render_{n}_{i}.tsv" for i in range(len(tiles_of(n)))]
-                       for n in RENDERS},
-    "render_cpus": {n: [f"{RES}/cpu/render_{n}_{i}.txt" for i in range(len(tiles_of(n)))]
-                    for n in RENDERS},
+    "render_jobs": {n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
     "size": [W, H],
     "edge_fraction": config["accuracy"]["edge_fraction"],
@@ -60,8 +57,7 @@ SWEEP_ENTRIES = [
     {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
      "render": SWEEP_RENDER[int(p.split("_")[0][1:]), p.split("_")[1]],
      "factor": int(p.split("_")[0][1:]), "jitter": p.split("_")[1] == "jit",
-     "radius": float(p.split("_")[2][1:]), "filter_bench": f"{RES}/benchmarks/sweep_{p}.tsv",
-     "filter_cpu": f"{RES}/cpu/sweep_{p}.txt"}
+     "radius": float(p.split("_")[2][1:]), "filter_job": f"sweep_{p}"}
     for p in SWEEP_POINTS]
 
 

@@ -54,11 +54,13 @@ def read_cpu(path: str) -> dict[str, float]:
     return {"s": wall, "cpu_time": user + system}
 
 
-def job_cost(cpu: str | None, bench: str | None) -> dict[str, float]:
-    """cpu_time and s from the exact CPU file, max_rss from the Snakemake benchmark."""
-    if cpu is None:
+def job_cost(results: str, job: str | None) -> dict[str, float]:
+    """A job's cpu_time and s from its exact CPU file (results/cpu/<job>.txt), max_rss from
+    its Snakemake benchmark (results/benchmarks/<job>.tsv); no job, no cost."""
+    if job is None:
         return {"cpu_time": 0.0, "s": 0.0, "max_rss": 0.0}
-    return {**read_cpu(cpu), "max_rss": read_benchmark(bench)["max_rss"] if bench else math.nan}
+    return {**read_cpu(f"{results}/cpu/{job}.txt"),
+            "max_rss": read_benchmark(f"{results}/benchmarks/{job}.tsv")["max_rss"]}
 
 
 def luminance(path: str, env: dict[str, str]):
@@ -67,10 +69,9 @@ def luminance(path: str, env: dict[str, str]):
 
 
 def cost(entry: dict, p) -> dict[str, float]:
-    over = job_cost(p["overture_cpu"], p["overture_bench"])
-    tiles = [job_cost(c, b) for c, b in zip(p["render_cpus"][entry["render"]],
-                                            p["render_benches"][entry["render"]])]
-    filt = job_cost(entry.get("filter_cpu"), entry.get("filter_bench"))
+    over = job_cost(p["results"], "overture")
+    tiles = [job_cost(p["results"], job) for job in p["render_jobs"][entry["render"]]]
+    filt = job_cost(p["results"], entry.get("filter_job"))
     render_cpu = over["cpu_time"] + sum(t["cpu_time"] for t in tiles)
     w, h = p["size"]
     rw, rh = p["render_sizes"][entry["render"]]
