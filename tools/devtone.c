@@ -680,7 +680,7 @@ typedef struct {
     int64_t mi[3][3];     /* the colour matrix in 16.16 fixed point, entries rounded */
     int logi[256];        /* round(256 ln((i + .5)/256)) */
     int brte[256];        /* round(256 ln2 (E − 128)) */
-    int photofact[2048];  /* mesopic blend weight (0…256) per brightness above meslow */
+    int photofact[2048];  /* mesopic blend weight (0…255) per brightness above meslow */
     int inpsfb;           /* brightness of the input scale factor */
     int mesup, meslow;    /* mesopic limits in brightness */
     uint64_t rls[256];    /* ceil(2^32 / ls): exact division of x < 2^24 by ls */
