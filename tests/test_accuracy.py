@@ -77,6 +77,15 @@ def test_an_offset_gives_offset_over_mean(ref):
     mask[3:5, 7:9] = True
     m = (ref * w * mask).sum() / (w * mask).sum()
     assert metrics.rel_rmse(ref - 2.0, ref, mask) == pytest.approx(2.0 / m, rel=1e-12)
+    # an error of 4 on one eye and none on the other (both eyes weigh the same): the root
+    # of the mean square, sqrt(16 / 2) = 2.83, where a mean absolute error would give 2
+    err = np.zeros(ref.shape)
+    err[: ref.shape[0] // 2] = 4.0
+    assert metrics.rel_rmse(ref + err, ref) == pytest.approx(math.sqrt(8) / mean, rel=1e-12)
+    # errors of −1 and +3 on alternate columns: sqrt((1 + 9) / 2) = 2.24 (mean absolute
+    # error 2, mean error 1)
+    err = np.where(np.arange(ref.shape[1]) % 2, 3.0, -1.0) * np.ones(ref.shape)
+    assert metrics.rel_rmse(ref + err, ref) == pytest.approx(math.sqrt(5) / mean, rel=1e-12)
 
 
 def test_solid_angle_weights_follow_latitude():
