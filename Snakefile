@@ -1,6 +1,6 @@
 # radpano — the workflow. This file only sets up, includes rules/*.smk and defines targets.
 #   snakemake --cores 2 all                          default config (small, minutes)
-#   snakemake --cores 2 --configfile config/paper.yaml all   the paper's size and quality
+#   snakemake --cores 2 all --configfile config/paper.yaml   the paper's size and quality
 import os
 import sys
 from pathlib import Path

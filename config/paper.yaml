@@ -1,5 +1,5 @@
 # The paper's parameters: 5760 x 5760 panorama (Quest 2), its rtrace options.
-# Use: snakemake --cores N --configfile config/paper.yaml all   (hours per stage)
+# Use: snakemake --cores N all --configfile config/paper.yaml   (hours per stage)
 device: quest2
 output:
   scale: 1                    # the Quest 2 profile: 5760 x 5760

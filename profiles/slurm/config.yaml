@@ -2,7 +2,7 @@
 # (snakemake-executor-plugin-slurm, pinned in requirements.txt):
 #
 #   snakemake --profile profiles/slurm all
-#   snakemake --profile profiles/slurm --configfile config/paper.yaml all
+#   snakemake --profile profiles/slurm all --configfile config/paper.yaml
 #
 # Run it on the login node, from the directory that holds results/ (a file system the
 # compute nodes share), with the project's .venv and build/bin reachable at the same path on
