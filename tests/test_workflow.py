@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -87,6 +88,53 @@ def test_threshold_fails_the_workflow(tmp_path):
     res = tmp_path / "results/office"
     assert not list(res.glob("validation_*.csv")), "a failed validation leaves no table"
     assert list(res.glob("[A-E].hdr"))                      # the renders themselves were fine
+
+
+def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
+    """The validation checks end to end, at thresholds placed between the values this run
+    measured (whatever the lighting makes of them): a max_rmse between two stages' RMSEs
+    fails exactly the stages above it; a stage_spread between the two largest spreads of a
+    point across A-E fails the summary naming only the worst point; just above every
+    measured value, everything passes. Only validation reruns (a copy of the tiny run)."""
+    wd = tmp_path / "wd"
+    shutil.copytree(tiny_run, wd, symlinks=True)
+    res = wd / "results/office"
+
+    def runs() -> dict[str, dict]:
+        return {s: json.loads((res / f"validation_{s}.json").read_text()) for s in "ABCDE"}
+
+    first = runs()
+    rmse = sorted(r["rmse"] for r in first.values())
+    gap = int(np.argmax(np.diff(rmse)))
+    assert rmse[gap + 1] > rmse[gap], rmse                  # the stages differ at all
+    cut = (rmse[gap] + rmse[gap + 1]) / 2
+    p = smk(wd, merged(validation={"max_rmse": cut}), "all", extra=("--keep-going",))
+    assert p.returncode != 0
+    for s, r in first.items():
+        failed = f"validation of stage {s}: RMSE {r['rmse']:.2f}" in p.out
+        assert failed == (r["rmse"] > cut), (s, r["rmse"], cut, p.out[-3000:])
+        assert (res / f"validation_{s}.json").exists() == (r["rmse"] <= cut), s
+
+    names = list(first["A"]["points"])
+    spread = {}
+    for n in names:
+        v = [r["points"][n]["simulated"] for r in first.values()]
+        spread[n] = (max(v) - min(v)) / (sum(v) / len(v))
+    top = sorted(spread.values())
+    assert top[-1] > top[-2] > 0, spread
+    validation = {"max_rmse": rmse[-1] * (1 + 1e-9), "stage_spread": top[-1] * (1 + 1e-6)}
+    p = smk(wd, merged(validation=validation), "all")
+    assert p.returncode == 0, p.out[-3000:]
+    assert all(r["passed"] and r["max_rmse"] == validation["max_rmse"] for r in runs().values())
+    table = {r["stage"]: r["rmse"] for r in csv.DictReader(open(res / "validation.csv"))}
+    assert table == {s: f"{r['rmse']:.2f}" for s, r in first.items()}
+
+    validation["stage_spread"] = (top[-1] + top[-2]) / 2
+    p = smk(wd, merged(validation=validation), "all")
+    assert p.returncode != 0
+    assert "do not share one lighting solution" in p.out, p.out[-3000:]
+    for n, v in spread.items():
+        assert (f"point {n}: stages give" in p.out) == (v == top[-1]), (n, v, top)
 
 
 @pytest.mark.parametrize("over,needle", [
