@@ -658,9 +658,11 @@ def test_orientation_like_normtiff(tmp_path, rad_env, res):
     np.testing.assert_array_equal(read_tif(tmp_path / "d.tif"), read_tif(tmp_path / "n.tif"))
 
 
-def test_compat_check_script(rad_env):
+def test_compat_check_script(tmp_path, rad_env):
     """scripts/compat_check.py (the -compat vs normtiff table of the closing notes): one
-    line per kind and flag set, its exit status saying whether any sample differed."""
+    line per kind and flag set, its exit status saying whether any sample differed. On
+    its random pictures nothing differs; on the known residual's picture (test above) its
+    count is that picture's and the status 1."""
     import sys
     from conftest import ROOT
     p = run([sys.executable, str(ROOT / "scripts/compat_check.py"), "--pictures", "2",
@@ -669,4 +671,15 @@ def test_compat_check_script(rad_env):
     assert len(lines) == 3 * 8, p.stdout + p.stderr
     counts = [int(line.split()[-9]) for line in lines]  # "<n> / <size> samples differ, ..."
     assert all(line.endswith("levels") for line in lines)
-    assert p.returncode == (1 if any(counts) else 0)
+    assert counts == [0] * len(counts) and p.returncode == 0, p.stdout
+    px = lognormal(6568, h=9, w=13, mu=-5.367920920535037, sigma=0.3154258256534387)
+    src = write_rgbe(tmp_path / "top.hdr", px)
+    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env)
+    differ = int((ours != normtiff(tmp_path, px, ["-h", "-s"], rad_env)).sum())
+    p = run([sys.executable, str(ROOT / "scripts/compat_check.py"), str(src)], env=rad_env,
+            check=False, text=True)
+    # "<picture> <flags> <n> / <size> samples differ, at most <k> levels"
+    line = {" ".join(t.split()[1:-9]): t for t in p.stdout.splitlines()}["-h -s"]
+    assert differ > 0 and line.split()[-9:] == f"{differ} / {px[..., :3].size} samples " \
+        "differ, at most 1 levels".split(), (differ, line)
+    assert p.returncode == 1
