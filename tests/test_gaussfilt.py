@@ -117,9 +117,14 @@ def reference(rgb: np.ndarray, n_out_x: int, n_out_y: int, rad: float | None,
 
 
 def rgbe_close(ours: np.ndarray, ref: np.ndarray) -> None:
-    """RGBE keeps 8 bits of mantissa relative to a pixel's largest channel: a stored value
-    is within half a step (max/256) of the true one; allow one full step."""
-    step = ref.max(axis=-1, keepdims=True) / 128.0 + 1e-30
+    """RGBE keeps 8 bits of mantissa relative to a pixel's largest channel: with 2^e the
+    power of two above that channel, a channel is stored as floor(v·256 / 2^e) and decoded
+    at the middle of its step, so a decoded value is within half a step, 2^(e−9), of the
+    value written (a decoded pixel's largest channel has the same e). The filter's own
+    float arithmetic adds ~1e-7: allow 1.001 half-steps. (Measured: the errors fill the
+    half-step, RMS ≈ 1/√3 of it, as rounding does; a radius 1 % off reaches 1.5–4.)"""
+    half = np.ldexp(1.0, np.frexp(ours.max(axis=-1, keepdims=True))[1] - 9)
+    step = 1.001 * half
     assert ours.shape == ref.shape
     bad = np.abs(ours - ref) > step
     assert not bad.any(), f"{bad.sum()} values off: ours {ours[bad][:5]}, ref {ref[bad][:5]}"
@@ -253,10 +258,13 @@ def test_constant_stays_constant(tmp_path, rad_env, opts):
     (["-x", "/3", "-y", "/2", "-r", ".5", "-stack", "2", "-wrap"], (16, 13)),
     (["-x", "/0.5", "-y", "/0.8", "-r", ".6"], (38, 80)),
     (["-x", "/1", "-y", "/1", "-r", ".3"], (30, 40)),
+    (["-x", "/2", "-y", "/2", "-r", ".6", "-stack", "2", "-wrap"], (16, 20)),    # stage C
+    (["-x", "/3", "-y", "/3", "-r", ".55", "-stack", "2", "-wrap"], (10, 13)),   # stage E
 ])
 def test_default_matches_reference(tmp_path, rad_env, opts, n):
     """The exact kernel at true offsets, edges renormalised: a numpy reference written from
-    the definition agrees within RGBE's resolution (one mantissa step)."""
+    the definition (double precision) agrees within RGBE's resolution (half a mantissa
+    step)."""
     rgb = picture(30, 40, seed=3)
     _, got = filt(tmp_path, rad_env, opts, rgb)
     src = read_hdr(tmp_path / "in.hdr", rad_env)
