@@ -163,7 +163,7 @@ def test_left_eye_on_top(tmp_path, rad_env):
     sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
     vp = np.array(sc["viewpoint"], dtype=float)
     w = h = 32
-    rows = [3, 8, 12]
+    rows = [0, 3, 8, 12, 15]          # 15 and 0: either side of the eye split (rows 15, 16)
     rays = []
     for eye, off in (("left", 0), ("right", h // 2)):
         for r in rows:
@@ -218,11 +218,17 @@ def test_paper_toolchain_end_to_end(staged, tmp_path, rad_env):
         # or wrapped through a pole by the cal — moves the mean by 10 %)
         assert abs(np.median(lo) / np.median(lp) - 1) < 0.05, s
     # stage A: the cal renders row H/2 from the left eye, eqrays from the right; the other
-    # rows see the same rays
+    # rows see the same rays, and differ only by rtrace's arithmetic on them (the ambient
+    # values their slightly different float origins pick up: measured ≤ 0.02 per sample,
+    # ≤ 0.0015 a row on average), while row 16's two eyes see different things (the
+    # luminaire from one: 30 per sample)
     a_ours = pixels(ours / "A.hdr", rad_env)
     a_paper = pixels(paper / "A.hdr", rad_env)
-    diff = np.abs(a_ours - a_paper).max(axis=(1, 2))
-    assert diff[16] > 0
+    diff = np.abs(a_ours - a_paper)
+    others = [r for r in range(32) if r != 16]
+    assert diff[others].mean(axis=(1, 2)).max() < 0.01 * a_ours.mean(), \
+        diff.mean(axis=(1, 2))
+    assert diff[16].max() > 10 * diff[others].max(), diff.max(axis=(1, 2))
     assert "pfilt" in hdrio.header_info(paper / "C.hdr", rad_env)["lines"][-1] or any(
         "pfilt" in line for line in hdrio.header_info(paper / "C.hdr", rad_env)["lines"])
     tif = oiio.ImageBuf(str(paper / "E_quest2.tif")).get_pixels(oiio.UINT8)
