@@ -203,7 +203,24 @@ def test_tables(reported):
     sweep = read_csv(reported / RES / "sweep/sweep.csv")
     assert len(sweep) == 8
     light = {r["setting"]: r for r in read_csv(reported / RES / "lighting.csv")}
-    assert float(light["converged"]["grid_rel_rmse"]) == 0
+    # each setting's errors, recomputed from its traced luminances (lighting/<setting>.json)
+    # by their definitions against the converged solution's, whatever options that has
+    conv = json.loads((reported / RES / "lighting/converged.json").read_text())
+    n_az, n_alt = conv["grid_shape"]
+    wgt = np.repeat(np.cos(np.radians(np.linspace(-60, 60, n_alt))), n_az)
+    gc = np.array(conv["grid"])
+    pc = np.array([conv["points"][n] for n in sorted(conv["points"])])
+    for name, row in light.items():
+        doc = json.loads((reported / RES / f"lighting/{name}.json").read_text())
+        assert row["rtrace"] == " ".join(doc["options"]), name
+        g = np.array(doc["grid"])
+        p = np.array([doc["points"][n] for n in sorted(conv["points"])])
+        want = {"grid_rel_rmse": math.sqrt((wgt * (g - gc) ** 2).sum() / wgt.sum())
+                / ((wgt * gc).sum() / wgt.sum()),
+                "grid_bias": (wgt * g).sum() / (wgt * gc).sum() - 1,
+                "points_rel_rmse": math.sqrt(((p - pc) ** 2).mean()) / pc.mean()}
+        for key, value in want.items():
+            assert float(row[key]) == pytest.approx(value, rel=1e-5, abs=1e-12), (name, key)
     # ab1 is "base" when rtrace's options are the config's (ab 1 here), its own job when
     # they come from the plan (known only once it ran)
     assert {"base", "ab2", "ad64", "aa0.3", "converged"} <= set(light) <= \
