@@ -252,6 +252,43 @@ def test_device_profiles_derive_the_panorama_size():
         wc.load_device("nosuch", ROOT)
 
 
+# The paper's options, as its text gives them (Methods and Results; the design notes list
+# the same): the rendering parameters of every rtrace run, the Quest 2 panorama (5760 x
+# 5760 over-under), the oversampled stages C and D (x2 and x3 shrunk by a Gaussian of radius
+# .6) and the chosen E (x3, radius .55), normtiff's -h -s with the headset's primaries and
+# white, 100 cd/m2 and gamma 2.2, and the validation RMSE it reached (15.65 cd/m2).
+PAPER_RTRACE = {"dt": 0.05, "dj": 0, "ds": 0.15, "dc": 0.75, "dr": 3, "dp": 512, "st": 0.15,
+                "ab": 3, "aa": 0.1, "ar": 512, "ad": 4096, "as": 2048, "lr": 8, "lw": 0.005}
+PAPER_STAGES = {"C": (2, 0.6), "D": (3, 0.6), "E": (3, 0.55)}
+PAPER_DEVICE = "-p 0.708 0.292 0.17 0.797 0.131 0.046 0.3127 0.329 -u 100 -g 2.2"
+
+
+def deep_merged(base: dict, over: dict) -> dict:
+    """Snakemake's --configfile: nested keys of the later file replace the earlier's."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = deep_merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+            else v
+    return out
+
+
+def test_paper_yaml_pins_every_option_of_the_paper():
+    """config/config.yaml + config/paper.yaml (as `--configfile config/paper.yaml` merges
+    them) give each of the paper's options its value. The rtrace ones are pinned under
+    `rtrace:`, which wins over the plan, so no scene analysis can change them."""
+    cfg = deep_merged(yaml.safe_load((ROOT / "config/config.yaml").read_text()),
+                      yaml.safe_load((ROOT / "config/paper.yaml").read_text()))
+    pinned = {k: v for k, v in cfg["rtrace"].items() if k in PAPER_RTRACE}
+    assert pinned == PAPER_RTRACE, set(PAPER_RTRACE.items()) ^ set(pinned.items())
+    dev = wc.load_device(cfg["device"], ROOT)
+    assert wc.output_size(cfg["output"], dev) == (5760, 5760)
+    assert {s: (cfg["stages"][s]["factor"], cfg["stages"][s]["radius"])
+            for s in PAPER_STAGES} == PAPER_STAGES
+    assert cfg["tonemap_flags"].split() == ["-h", "-s"]
+    assert wc.device_flags(dev).split() == PAPER_DEVICE.split()
+    assert cfg["validation"]["max_rmse"] == 15.65
+
+
 def test_bad_device_profile_is_named(tmp_path):
     bad = tmp_path / "config" / "devices"
     bad.mkdir(parents=True)
