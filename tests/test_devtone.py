@@ -348,8 +348,9 @@ def test_kernel_equals_exact(tmp_path, rad_env, pic):
     """The single-precision kernel (8-bit RGB) against -exact (double precision, libm per
     pixel, the mapping evaluated exactly): the kernel's error bound is 0.05 of an 8-bit
     level (devtone.c), so a code may differ by one only where the exact value lies within
-    0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture). 16-bit output (the double path:
-    exact mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
+    0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture),
+    and measured against -exact's 16-bit levels. 16-bit output (the double path: exact
+    mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
     px = KERNEL_PICTURES[pic]()
     for fl in KERNEL_FLAGS:
         fast = devtone(tmp_path, px, fl, rad_env, name="k").astype(int)
@@ -361,6 +362,17 @@ def test_kernel_equals_exact(tmp_path, rad_env, pic):
                       fmt="uint16").astype(int)
         diff = np.abs(f16 - x16)
         assert diff.max() <= 1 and (diff > 0).mean() <= 0.03, (fl, diff.max())
+        # the sub-level bound itself: -exact's 16-bit code gives the exact 8-bit level to
+        # 255/65535/2 < 0.002; a kernel code may differ only where that level lies within
+        # the kernel's error of a rounding step, 0.05 of a level on the first few codes
+        # above the darkest pixel and 0.03 elsewhere (devtone.c; seen: ≤ 0.002, the limit
+        # of this measurement)
+        level = 255 * x16 / 65535
+        dist = np.abs(level % 1 - 0.5)                        # to the nearest step
+        assert (np.rint(level) == exact)[dist > 0.002].all(), fl     # the same mapping
+        flip = fast != exact
+        assert (dist[flip] <= 0.052).all() and (dist[flip & (exact > 8)] <= 0.032).all(), \
+            (fl, dist[flip], exact[flip])
 
 
 @pytest.mark.parametrize("w", [1, 7, 8, 9, 61])
