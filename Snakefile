@@ -2,6 +2,7 @@
 #   snakemake --cores 2 all                          default config (small, minutes)
 #   snakemake --cores 2 all --configfile config/paper.yaml   the paper's size and quality
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +15,21 @@ sys.path.insert(0, str(BASE / "scripts"))
 import radenv  # noqa: E402
 import workflow_config as wc  # noqa: E402
 import plan as planner  # noqa: E402
+import snakemake_lock  # noqa: E402
+
+# After a crash the same command resumes: a lock left by a run that is gone is removed, a
+# live run's never (one line either way; scripts/snakemake_lock.py). While the Snakefile is
+# read, because Snakemake stops on a held lock before any `onstart`; the onstart below notes
+# the lock's owner (host, pid) for the next run to check. Not in jobs (they take no lock).
+if workflow.is_main_process:
+    _lock_kept, _lock_msg = snakemake_lock.clear_stale_lock(Path.cwd())
+    if _lock_msg:
+        print(_lock_msg, file=sys.stderr)
+
+
+onstart:
+    snakemake_lock.record_owner(Path.cwd())
+
 
 configfile: str(BASE / "config" / "config.yaml")
 try:
@@ -22,6 +38,14 @@ except WorkflowError:
     # one line naming the key and the problem, instead of the whole schema dump
     raise WorkflowError(wc.config_error(config, BASE / "config" / "schema.json"))
 
+# The pictures' dates (CAPDATE=, GMT=; hdrstack) are SOURCE_DATE_EPOCH's, by default the
+# project's last commit time: two clean runs give the same bytes wherever they run. The run's
+# own time and place are provenance.json's.
+if not os.environ.get("SOURCE_DATE_EPOCH"):
+    _git = subprocess.run(["git", "-C", str(BASE), "log", "-1", "--format=%ct"],
+                          capture_output=True, text=True)
+    os.environ["SOURCE_DATE_EPOCH"] = (_git.stdout.strip() if _git.stdout.strip().isdigit()
+                                       else str(int((BASE / "Snakefile").stat().st_mtime)))
 # This Python's bin/ (the venv: oiiotool, snakemake) on PATH, activated or not.
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
 # Radiance for every rule: bin/ on PATH, cal/ + lib/ on RAYPATH; fail now if it is not there.

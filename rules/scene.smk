@@ -37,11 +37,15 @@ rule octree:
         f"{RES}/logs/octree_{{variant}}.log",
     params:
         scene_dir=SC["dir"],
+        files=SC["files"],
     shell:
         # from the scene's folder, so inline commands and file names in it resolve there;
-        # -f freezes the scene into the octree (rtrace then never re-reads scene files)
+        # -f freezes the scene into the octree (rtrace then never re-reads scene files).
+        # oconv's command line goes into the octree's header and on into every picture: the
+        # scene's files by their names in its folder, the luminaires on standard input, so
+        # it names no absolute path (the same bytes in any working directory or checkout)
         "out=$PWD/{output}; lum=$PWD/{input.lum}; log=$PWD/{log}; "
-        "cd {params.scene_dir} && oconv -f $lum {input.scene} > $out 2> $log"
+        "cd {params.scene_dir} && oconv -f - {params.files} < $lum > $out 2> $log"
 
 
 rule calibrate:

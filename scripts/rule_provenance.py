@@ -34,6 +34,11 @@ def provenance(params) -> dict:
         "packages": {p: metadata.version(p) for p in
                      ("snakemake", "pyradiance", "OpenImageIO", "numpy")},
         "platform": platform.platform(),
+        # the absolute facts the results' headers leave out (they name relative paths)
+        "host": platform.node(),
+        "workdir": os.getcwd(),
+        "project_dir": str(Path(params.base).resolve()),
+        "source_date_epoch": os.environ.get("SOURCE_DATE_EPOCH"),
         "panorama": params.size,
         "device": params.device,
         "config": params.config,

@@ -27,6 +27,12 @@ show-failed-logs: true
 # outputs written on a compute node can take a while to appear on the login node's view of
 # a network file system
 latency-wait: 60
+# Resuming: a job SLURM cancelled, pre-empted or timed out (or a node lost) is submitted
+# again, at most this many times, within the run; outputs left by a job killed mid-write,
+# or by a whole run killed (the login node's snakemake), are made again by the next run
+# (a stale lock is removed by the Snakefile; scripts/snakemake_lock.py).
+retries: 2
+rerun-incomplete: true
 
 default-resources:
   slurm_partition: "radpano"   # scripts/slurm-local's partition: change to yours
@@ -42,6 +48,7 @@ groups:
   luminaires: scene
   octree: scene
   plan: scene          # between the nominal luminaire and the calibration: same group
+  photon_map: scene    # likewise (rules/pmap.smk: the calibration reads the photon map)
   calibrate: scene
   assemble: picture
   stage_unfiltered: picture
