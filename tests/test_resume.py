@@ -1,0 +1,205 @@
+"""After a crash the same command resumes (issue 18), and outputs do not depend on where the
+workflow runs.
+
+- scripts/snakemake_lock.py on its own: a stale lock is removed, a live run's never (a
+  process called snakemake working in the directory, a run on another host, SLURM jobs);
+- the workflow: two clean runs in two directories give the same bytes (stage pictures,
+  TIFF, PNG, EXR) and no result names the working directory but provenance.json; a run
+  killed (SIGKILL to its whole process group, as a power loss) while tiles render: a second
+  snakemake beside the live run removes nothing, and after the kill the same command,
+  without any flag, completes, renders only the unfinished tiles and gives the same bytes.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import snakemake_lock as sl
+from conftest import ROOT
+from wfutil import SNAKEMAKE, merged, smk
+
+# 32 x 32, three tiles per render (A, os1, os2, os3: twelve tile jobs)
+CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1})
+RES = "results/office"
+FINAL = ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "E.exr"]
+# the pictures' date (the workflow's default is the project's last commit time, which moves
+# when someone commits between two of these runs)
+ENV = dict(os.environ, SOURCE_DATE_EPOCH="1767225600")
+
+
+# ------------------------------------------------------------------ the lock, on its own
+
+def fake_lock(workdir: Path) -> list[Path]:
+    d = sl.lock_dir(workdir)
+    d.mkdir(parents=True)
+    (d / "0.input.lock").write_text("scene.rad\n")
+    (d / "0.output.lock").write_text("results/office/A.hdr\n")
+    return sl.lock_files(workdir)
+
+
+def fake_snakemake(cwd: Path) -> subprocess.Popen:
+    """A process whose argv[0] is `snakemake`, working in cwd (as a live run is)."""
+    return subprocess.Popen(["bash", "-c", "exec -a snakemake sleep 60"], cwd=cwd)
+
+
+def test_no_lock_says_nothing(tmp_path):
+    assert sl.clear_stale_lock(tmp_path) == (False, None)
+
+
+def test_live_run_keeps_its_lock_dead_one_loses_it(tmp_path):
+    locks = fake_lock(tmp_path)
+    proc = fake_snakemake(tmp_path)
+    try:
+        time.sleep(0.2)                       # bash has exec'd
+        kept, msg = sl.clear_stale_lock(tmp_path)
+        assert kept and f"pid {proc.pid}" in msg and "nothing removed" in msg, msg
+        assert all(p.exists() for p in locks)
+        # the same process in another directory is not this directory's run
+        other = tmp_path / "other"
+        other.mkdir()
+        fake_lock(other)
+        assert sl.clear_stale_lock(other)[0] is False
+    finally:
+        proc.kill()
+    os.waitpid(proc.pid, os.WNOHANG)          # maybe still a zombie: not a live run either
+    time.sleep(0.1)
+    kept, msg = sl.clear_stale_lock(tmp_path)
+    assert not kept and "removed a stale Snakemake lock" in msg, msg
+    assert not sl.lock_dir(tmp_path).exists()
+    proc.wait()
+
+
+def test_lock_taken_on_another_host_is_kept(tmp_path):
+    fake_lock(tmp_path)
+    owner = sl.record_owner(tmp_path, pid=4242)
+    owner.write_text(json.dumps({"host": "login9.elsewhere", "pid": 4242, "started": "then"}))
+    kept, msg = sl.clear_stale_lock(tmp_path)
+    assert kept and "login9.elsewhere" in msg and "--unlock" in msg, msg
+    assert sl.lock_files(tmp_path)
+
+
+def test_dead_runs_slurm_jobs_keep_the_lock(tmp_path, monkeypatch):
+    """The run is gone but SLURM still runs its jobs in the directory: not stale yet."""
+    fake_lock(tmp_path)
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    squeue = bin_dir / "squeue"
+    squeue.write_text(f"#!/bin/sh\necho '77 /elsewhere'\necho '78 {tmp_path}'\n")
+    squeue.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    kept, msg = sl.clear_stale_lock(tmp_path)
+    assert kept and "(78)" in msg and "scancel" in msg, msg
+    squeue.write_text("#!/bin/sh\necho '77 /elsewhere'\n")
+    assert sl.clear_stale_lock(tmp_path)[0] is False
+
+
+# ------------------------------------------------------------------ the workflow
+
+def finals(workdir: Path) -> list[str]:
+    """The stage pictures, the EXR and the device's TIFF and PNG."""
+    found = [*FINAL, *(p.name for p in (workdir / RES).glob("E_*.tif")),
+             *(p.name for p in (workdir / RES).glob("E_*.png"))]
+    assert len(found) == len(FINAL) + 2, found
+    return found
+
+
+def result_files(workdir: Path) -> list[str]:
+    return sorted(str(p.relative_to(workdir)) for p in (workdir / RES).rglob("*") if p.is_file())
+
+
+@pytest.fixture(scope="module")
+def clean_runs(tmp_path_factory) -> tuple[Path, Path]:
+    """Two clean runs of the whole workflow, in directories of different names and depths."""
+    base = tmp_path_factory.mktemp("resume")
+    dirs = (base / "one", base / "elsewhere" / "deeper" / "two")
+    for d in dirs:
+        p = smk(d, CFG, "all", env=ENV)
+        assert p.returncode == 0, p.out[-4000:]
+    return dirs
+
+
+def test_two_directories_give_the_same_bytes(clean_runs):
+    one, two = clean_runs
+    for name in finals(one):
+        assert (one / RES / name).read_bytes() == (two / RES / name).read_bytes(), name
+    # nothing in results names the working directory, but provenance.json (and the
+    # timings, which differ anyway, name nothing)
+    assert result_files(one) == result_files(two)
+    for wd in clean_runs:
+        for f in result_files(wd):
+            data = (wd / f).read_bytes()
+            if f.endswith("provenance.json"):
+                doc = json.loads(data)
+                assert doc["workdir"] == str(wd) and doc["project_dir"] == str(ROOT)
+            else:
+                assert str(wd).encode() not in data, f
+        head = (wd / RES / "A.hdr").read_bytes().split(b"\n\n", 1)[0].decode()
+        assert re.search(r"^oconv -f - \S+\.rad", head, re.M), head
+        assert "\nCAPDATE= 2026:01:01 00:00:00\nGMT= 2026:01:01 00:00:00\n" in head, head
+
+
+def tile_benchmarks(workdir: Path) -> dict[str, int]:
+    return {f.stem[len("render_"):]: f.stat().st_mtime_ns
+            for f in (workdir / RES / "benchmarks").glob("render_*_*.tsv")}
+
+
+def test_killed_run_resumes_with_the_same_command(clean_runs, tmp_path):
+    ref = clean_runs[0]
+    wd = tmp_path / "killed"
+    wd.mkdir()
+    (wd / "test-config.yaml").write_text((ref / "test-config.yaml").read_text())
+    cmd = [SNAKEMAKE, "all", "-s", str(ROOT / "Snakefile"), "-d", str(wd), "--cores", "2",
+           "--configfile", str(wd / "test-config.yaml")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, env=ENV)
+    total = 12
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and proc.poll() is None and not sl.lock_files(wd):
+            time.sleep(0.02)
+        locks = {p: p.read_bytes() for p in sl.lock_files(wd)}
+        assert locks and proc.poll() is None
+        # a second snakemake beside the live run: refused, names the run, removes nothing
+        beside = smk(wd, CFG, "all", env=ENV)
+        assert beside.returncode != 0 and f"pid {proc.pid}" in beside.out \
+            and "nothing removed" in beside.out, beside.out[-3000:]
+        assert proc.poll() is None and {p: p.read_bytes() for p in sl.lock_files(wd)} == locks
+        while time.time() < deadline and proc.poll() is None:
+            if 2 <= len(tile_benchmarks(wd)) <= total - 3:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)   # the power goes
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+    time.sleep(0.2)
+    assert sl.lock_files(wd), "the killed run left no lock: nothing tested"
+    assert not (wd / RES / "E.hdr").exists()
+    before = tile_benchmarks(wd)
+
+    again = smk(wd, CFG, "all", env=ENV)  # the same command, no flag
+    assert again.returncode == 0, again.out[-4000:]
+    assert "removed a stale Snakemake lock" in again.out, again.out[-3000:]
+    rendered = {f"{r}_{t}" for r, t in re.findall(r"wildcards: render=(\w+), tile=(\d+)",
+                                                   again.out)}
+    after = tile_benchmarks(wd)
+    assert len(after) == total
+    # every unfinished tile rendered; finished ones not, but for those whose job ended
+    # between their benchmark and Snakemake's record of them (at most one per core)
+    assert set(after) - set(before) <= rendered
+    assert 1 <= len(rendered) < total and len(rendered & set(before)) <= 2, (rendered, before)
+    for tile in set(before) - rendered:
+        assert after[tile] == before[tile], tile
+    for name in finals(ref):
+        assert (wd / RES / name).read_bytes() == (ref / RES / name).read_bytes(), name
