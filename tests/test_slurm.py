@@ -144,7 +144,8 @@ def runs(slurm, tmp_path_factory):
     cfg = json.loads(json.dumps(TINY))
     cfg["validation"]["max_rmse"] = 0.001
     t1 = time.monotonic()
-    fail_proc = start_smk(failing, cfg, *slurm_run_args(), env=slurm)
+    # no retries: the profile's (for jobs the scheduler ends) would submit validate again
+    fail_proc = start_smk(failing, cfg, *slurm_run_args(), "--retries", "0", env=slurm)
     local_proc = start_smk(base / "local", TINY, "--cores", "2")
     rc_f, out_f = finish(fail_proc, slurm)
     rc_l, out_l = finish(local_proc)
@@ -243,3 +244,38 @@ def test_failing_job_fails_the_workflow_without_output(runs, slurm):
     assert not (res / "validation_A.csv").exists()
     assert not (res / "validation_A.json").exists()
     assert (res / "A.hdr").exists()
+
+
+def test_cancelled_tile_job_is_retried(slurm, tmp_path):
+    """scancel of a running render tile (as a pre-emption or a time-out would end it): the
+    profile's retries submit it again, the run completes with the uninterrupted run's
+    picture."""
+    wd = tmp_path / "cancelled"
+    proc = start_smk(wd, TINY, *slurm_run_args(), env=slurm)
+    cancelled = None
+    deadline = time.monotonic() + TIMEOUT
+    while cancelled is None and proc.poll() is None and time.monotonic() < deadline:
+        q = subprocess.run(["squeue", "-h", "-t", "R", "-o", "%i %k %Z"], capture_output=True,
+                           text=True, env=slurm).stdout.split("\n")
+        for line in q:
+            parts = line.split()
+            if len(parts) == 3 and parts[1].startswith("rule_render_tile") \
+                    and parts[2] == str(wd):
+                cancelled = parts[0]
+                subprocess.run(["scancel", cancelled], env=slurm, check=True)
+                break
+        time.sleep(0.2)
+    rc, out = finish(proc, slurm)
+    assert cancelled is not None, "no render tile job seen running:\n" + out[-3000:]
+    assert rc == 0, out[-5000:]
+    assert scontrol_job(cancelled, slurm)["JobState"] == "CANCELLED"
+    assert f"SLURM-job '{cancelled}' failed" in out, out[-3000:]
+    tiles = [j for j in submitted(out)
+             if scontrol_job(j, slurm).get("Comment", "").startswith("rule_render_tile")]
+    assert len(tiles) == 3 and cancelled in tiles, out[-5000:]     # two tiles and the retry
+    local = tmp_path / "local"
+    rc_l, out_l = finish(start_smk(local, TINY, "--cores", "2"))
+    assert rc_l == 0, out_l[-3000:]
+    hl, pl = split_picture(local / "results/office/A.hdr", local)
+    hc, pc = split_picture(wd / "results/office/A.hdr", wd)
+    assert hc == hl and pc == pl
