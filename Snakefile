@@ -76,6 +76,7 @@ if H % 2:
 include: "rules/common.smk"
 include: "rules/scene.smk"
 include: "rules/plan.smk"
+include: "rules/pmap.smk"
 include: "rules/render.smk"
 include: "rules/filter.smk"
 include: "rules/tonemap.smk"

@@ -52,12 +52,31 @@ rtrace:
 
 # The simulation plan (scripts/plan.py, results/<scene>/plan.json): every other rtrace
 # option is set from what the scene contains (mirrors -> -dr, rough specular -> -ss/-st,
-# specular chains -> -lr, large sources -> -ds, enclosure reflectance -> -ab), switched
-# off where the scene lacks the effect, or taken from `base`. `mode: off` uses base as is.
+# specular chains -> -lr, large sources -> -ds, enclosure reflectance -> the
+# interreflection method, -ab, -lw), switched off where the scene lacks the effect, or
+# taken from `base`. `mode: off` uses base as is.
 plan:
   mode: auto
-  target_accuracy: 0.05       # -ab: least n with rho^(n+1) <= this (light left out)
-  max_bounces: 3              # the default run stays fast; paper.yaml pins its own -ab
+  target_accuracy: 0.01       # interreflected light left out: at most this fraction
+                              # (deep -ab: least n with rho^(n+1) <= this)
+  max_bounces: 64             # the deepest -ab the plan traces (deeper needs are capped
+                              # and the reason says how much light is then left out)
+  # A global photon map (mkpmap, rules/pmap.smk) holds every bounce and rtrace gathers it
+  # once (-ab 1 -ap): chosen when the target needs more than min_bounces, every source is
+  # local (light, spotlight, IES) and specular reflection is at most max_specular of the
+  # enclosure's. photons = photons_per_m2 x the enclosure's area (within min/max), so a
+  # density estimate of `bandwidth` photons spans the same radius in every scene
+  # (sqrt(bandwidth / (pi photons_per_m2)): 2.0 cm; the office's 4.1 M photons are within
+  # 0.6 % of path tracing at its reference points, 1 M photons ~1 % short).
+  photon_map:
+    use: auto                 # auto | off (always deep -ab)
+    min_bounces: 4
+    max_specular: 0.2
+    photons_per_m2: 40000
+    bandwidth: 50
+    min_photons: 100000
+    max_photons: 20000000
+    predistribution: 0.02     # mkpmap -apD (its default 0.25 overflows in the office)
   base:                       # fast default quality; paper.yaml has the paper's
     dt: 0.05
     dj: 0
@@ -107,12 +126,23 @@ accuracy:
     a3: [0.38, 0.01, 0.46, 0.09]   # luminaire outline: a curve in equirect
     a4: [0.10, 0.39, 0.18, 0.47]   # cabinet and floor line: curve
   zoom: 16                    # 1600 % nearest neighbour
-  # Lighting: one ambient option varied at a time around rtrace's values, each a fresh
+  # Lighting (rules/accuracy.smk): settings around the plan's own options, each a fresh
   # ambient cache tracing the reference points and a coarse grid of directions, compared
-  # with `converged` (rtrace's values with these replaced).
-  ab: [1, 2, 3, 4, 6]
+  # with `converged`: deep -ab rows (no photon map; -lr and -lw follow -ab), the plan's
+  # method with -ad or -aa changed, photon maps of photons x bandwidths, the paper's
+  # options. `converged` is the plan's method at high quality (a photon map of `photons`,
+  # or deep -ab `ab` where the plan has none), checked by an independent method, `check`:
+  # path tracing (deep -ab without the ambient cache, -aa 0, -ad samples per point, no
+  # photon map); the study fails when they differ by more than `agreement` (the points'
+  # relative RMS, the grid's bias).
+  ab: [1, 2, 3, 4, 6, 8, 16]
   ad: [256, 512, 2048]
   aa: [0.3, 0.2, 0.1]
-  converged: {ab: 8, aa: 0.1, ad: 2048, as: 1024, ar: 512}
+  photons: [250000, 1000000, 4000000]
+  bandwidths: [25, 50, 200]
+  paper: {ab: 3, aa: 0.1, ad: 4096, as: 2048, ar: 512, lr: 8, lw: 0.005}
+  converged: {photons: 16000000, bandwidth: 50, ab: 40, aa: 0.1, ad: 2048, as: 1024,
+              ar: 512}
+  check: {ab: 40, ad: 4096, agreement: 0.01}
   point_samples: 4            # rays per reference point (a 0.5° spot)
   grid: [12, 5]               # azimuths x altitudes (-60 .. 60°) seen from the viewpoint

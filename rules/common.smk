@@ -9,14 +9,20 @@ TIMED = ("TIMEFORMAT='%R %U %S'; {{{{ time {{{{ {0}; }}}} 2>&3; }}}} 3>&2 "
          "2> {{output.cpu}}")
 
 
+def pmap_of(variant):
+    """The photon map of an octree variant (rules/pmap.smk): an input of every rule that
+    traces that octree with the plan's options (empty when the plan uses none)."""
+    return f"{RES}/pmap/{variant}.gpm"
+
+
 def plan_opts(wildcards, input):
-    """The plan's rtrace options as one string (for shell rules)."""
-    return " ".join(planner.plan_options(input.plan))
+    """The plan's rtrace options as one string (for shell rules), -ap naming input.pmap."""
+    return " ".join(planner.plan_options(input.plan, getattr(input, "pmap", None)))
 
 
 def plan_list(wildcards, input):
-    """The plan's rtrace options as a list (for script rules)."""
-    return planner.plan_options(input.plan)
+    """The plan's rtrace options as a list (for script rules), -ap naming input.pmap."""
+    return planner.plan_options(input.plan, getattr(input, "pmap", None))
 
 
 def calibration_input(wildcards):

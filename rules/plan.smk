@@ -19,6 +19,7 @@ rule plan:
         mode=config["plan"]["mode"],
         target_accuracy=config["plan"]["target_accuracy"],
         max_bounces=config["plan"]["max_bounces"],
+        photon_map=config["plan"]["photon_map"],
         base=config["plan"]["base"],
         user=config["rtrace"],
     log:

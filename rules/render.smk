@@ -25,6 +25,7 @@ rule overture:
     input:
         oct=f"{RES}/scene/calibrated.oct",
         plan=PLAN,
+        pmap=pmap_of("calibrated"),
     output:
         amb=f"{RES}/overture.amb",
         cpu=f"{RES}/cpu/overture.txt",
@@ -48,6 +49,7 @@ rule render_tile:
     input:
         oct=f"{RES}/scene/calibrated.oct",
         plan=PLAN,
+        pmap=pmap_of("calibrated"),
         amb=f"{RES}/overture.amb",
     output:
         hdr=temp(f"{RES}/tiles/{{render}}_{{tile}}.hdr"),

@@ -53,6 +53,7 @@ rule calibrate:
         oct=f"{RES}/scene/nominal.oct",
         points=f"{SC['dir']}/{SC['points']}",
         plan=PLAN,
+        pmap=pmap_of("nominal"),
     output:
         json=f"{RES}/calibration.json",
         csv=f"{RES}/calibration.csv",

@@ -9,6 +9,7 @@ rule trace_points:
         oct=f"{RES}/scene/calibrated.oct",
         points=f"{SC['dir']}/{SC['points']}",
         plan=PLAN,
+        pmap=pmap_of("calibrated"),
     output:
         f"{RES}/points_traced.json",
     params:

@@ -37,12 +37,26 @@ Rules (rtrace semantics as in its manual):
   (the reason then gives the fraction left out). A sky (glow with no direct-source radius)
   is seen by surfaces only through ambient rays: -ab >= 1. -av stays at its base value (0):
   the tail is reported, not guessed.
+- The interreflection method (plan["lighting"], the -ap row): when n exceeds
+  photon_map.min_bounces, every source is a local one (light, spotlight, IES) and
+  specular reflection carries at most photon_map.max_specular of the enclosure's
+  reflectance, a global photon map (mkpmap -apg) holds every bounce and rtrace gathers it
+  once (-ab 1 -ap file bandwidth): nothing is left out but the density estimate's blur.
+  Its photon count is photons_per_m2 x the enclosure's area (bounded by min/max_photons),
+  so the radius of a density estimate, sqrt(bandwidth / (pi photons_per_m2)), is the same
+  in every scene. Otherwise deep -ab n. A user's -ab (config rtrace.ab) is a method of its
+  own: no photon map, the fraction it leaves out reported.
+- -lr: every reflected ray, ambient ones included, counts one level, so -lr = -ab + the
+  specular chain (below). -lw: with the ambient cache on (-aa > 0) an ambient ray's weight
+  is its parent's times 0.5 (Radiance's average reflectance), so the n-th bounce has weight
+  0.5^n and -lw must stay below it or that bounce is never traced: -lw = min(base,
+  0.5^n / 10).
 - Other options (-dt, -dc, -aa, -ar, -ad, -as, -lw, -av, ...) keep the base value.
 
 Use: `python scripts/plan.py OUT.json --scene-dir D --files a.rad b.rad --extra lum.rad
 --viewpoint X Y Z [--user ab=3 ...] [--base dt=.05 ...]`, or as the `plan` rule's script;
-render rules read the options with `plan_options(path)` (or, in a shell,
-`python scripts/plan.py options results/<scene>/plan.json`).
+render rules read the options with `plan_options(path, photon_map_file)` (or, in a shell,
+`python scripts/plan.py options results/<scene>/plan.json [results/<scene>/pmap/X.gpm]`).
 """
 
 import argparse
@@ -76,8 +90,8 @@ TEXTURES = {"texfunc", "texdata"}
 
 # the order of the table and of the command line
 ORDER = ["dt", "dc", "dj", "ds", "dr", "dp", "ss", "st", "ab", "aa", "ar", "ad", "as", "av",
-         "lr", "lw"]
-SCENE_DECIDED = {"dj", "ds", "dr", "dp", "ss", "st", "ab", "lr"}
+         "lr", "lw", "ap"]
+SCENE_DECIDED = {"dj", "ds", "dr", "dp", "ss", "st", "ab", "lr", "lw", "ap"}
 
 
 class PlanError(RuntimeError):
@@ -604,6 +618,63 @@ def bounces(rho: float, eps: float, max_bounces: int) -> tuple[int, float, bool]
     return n, rho ** (n + 1), capped
 
 
+# The interreflection method's settings (config plan.photon_map); see the module's docstring.
+PHOTON_MAP_DEFAULTS: dict[str, Any] = {
+    "use": "auto",              # auto: the plan decides | off: never a photon map
+    "min_bounces": 4,           # a photon map only when the target needs more -ab than this
+    "max_specular": 0.2,        # ... and specular reflection is at most this share of rho
+    "photons_per_m2": 40000,    # stored photons per m2 of enclosure surface
+    "bandwidth": 50,            # photons per density estimate (rtrace -ap file bandwidth)
+    "min_photons": 100000,
+    "max_photons": 20000000,
+    "predistribution": 0.02,    # mkpmap -apD (0.25, its default, overflows in the office)
+}
+LOCAL_SOURCES = {"light", "spotlight", "IES (ies2rad)"}
+PMAP_TOKEN = "<pmap>"           # in the -ap value: the photon map of the octree traced
+AVGREFL = 0.5                   # Radiance's ambient ray weight factor per level (-aa > 0)
+
+
+def lw_for(ab: int) -> float:
+    """The largest -lw, to three significant digits, that still traces ambient level ab:
+    a tenth of that level's ray weight 0.5^ab, rounded down."""
+    x = AVGREFL ** ab / 10
+    e = math.floor(math.log10(x)) - 2
+    return math.floor(x / 10 ** e) * 10 ** e if x > 0 else 0.0
+
+
+def photon_count(area: float, pm: dict[str, Any]) -> int:
+    """Photons for an enclosure: photons_per_m2 x area, within [min_photons, max_photons]."""
+    n = round(float(pm["photons_per_m2"]) * area)
+    return int(min(max(n, int(pm["min_photons"])), int(pm["max_photons"])))
+
+
+def choose_lighting(a: "Analysis", needed: int, user: dict[str, Any],
+                    pm: dict[str, Any]) -> tuple[str, str]:
+    """("photon_map" | "ambient", why) for an enclosure that needs `needed` bounces."""
+    local = [s for s in a.sources if s["kind"] in LOCAL_SOURCES and not s["distant"]]
+    other = [s for s in a.sources if s not in local]
+    spec = (a.rho_total - a.rho) / a.rho_total if a.rho_total > 0 else 0.0
+    if "ab" in user:
+        return "ambient", f"config rtrace.ab pins -ab {user['ab']}: no photon map"
+    if pm["use"] == "off":
+        return "ambient", "plan.photon_map.use: off"
+    if needed <= int(pm["min_bounces"]):
+        return "ambient", (f"{needed} bounce(s) reach the target: -ab {needed} is cheap "
+                           f"(<= plan.photon_map.min_bounces {pm['min_bounces']})")
+    if not local:
+        return "ambient", "no local light source to emit photons from"
+    if other:
+        kinds = sorted({s["kind"] + (" (distant)" if s["distant"] else "") for s in other})
+        return "ambient", (f"source(s) of kind {', '.join(kinds)}: mkpmap would need photon "
+                           "ports; deep -ab instead")
+    if spec > float(pm["max_specular"]):
+        return "ambient", (f"specular reflection is {spec:.0%} of the enclosure's "
+                           f"(> plan.photon_map.max_specular {pm['max_specular']:g}): "
+                           "deep -ab traces it")
+    return "photon_map", (f"{needed} bounces needed, {len(local)} local source(s), "
+                          f"specular {spec:.0%} of the reflectance")
+
+
 def _fmt(v: Any) -> str:
     if isinstance(v, bool):
         return "+" if v else "-"
@@ -611,9 +682,16 @@ def _fmt(v: Any) -> str:
 
 
 def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
-              target_accuracy: float, max_bounces: int) -> dict[str, dict[str, Any]]:
-    """option -> {value, reason, source}; user settings win over everything."""
+              target_accuracy: float, max_bounces: int,
+              photon_map: dict[str, Any] | None = None,
+              lighting: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """option -> {value, reason, source}; user settings win over everything.
+
+    `lighting`, when given, is filled with the interreflection method (method, reason,
+    bounces needed, light left out, and the photon map's settings when there is one)."""
     opts: dict[str, dict[str, Any]] = {}
+    pm = {**PHOTON_MAP_DEFAULTS, **(photon_map or {})}
+    lighting = {} if lighting is None else lighting
 
     def put(k: str, value: Any, reason: str, source: str) -> None:
         if k in user:
@@ -633,8 +711,28 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
     if a.sky and n < 1:
         n, why = 1, why + ("; a sky or glow with radius 0 lights surfaces only through "
                            "ambient rays: >= 1")
-    put("ab", n, why, "scene")
+    needed = bounces(a.rho, target_accuracy, 10 ** 6)[0]
+    method, method_why = choose_lighting(a, needed, user, pm)
+    lighting.update({"method": method, "reason": method_why, "bounces_needed": needed})
+    if method == "photon_map":
+        photons = photon_count(a.area, pm)
+        bw = int(pm["bandwidth"])
+        radius = math.sqrt(bw * a.area / (math.pi * photons)) if a.area > 0 else 0.0
+        lighting.update({"photons": photons, "bandwidth": bw, "gather_radius_m": _r(radius),
+                         "predistribution": float(pm["predistribution"]), "left_out": 0.0})
+        pwhy = (f"enclosure rho = {a.rho:.3f} needs {needed} bounces for "
+                f"rho^(n+1) <= {target_accuracy:g}: a global photon map holds every bounce "
+                f"({photons} photons over {a.area:.1f} m2, a density estimate of {bw} "
+                f"photons spans {100 * radius:.1f} cm), gathered once")
+        put("ab", 1, pwhy, "scene")
+        put("ap", f"{PMAP_TOKEN} {bw}", f"{method_why}: global photon map "
+            f"(mkpmap -apg, {photons} photons), bandwidth {bw}", "scene")
+    else:
+        put("ab", n, why + ("; " + method_why if method_why else ""), "scene")
     ab = int(opts["ab"]["value"])
+    if method == "ambient":
+        lighting["left_out"] = _r(a.rho ** (ab + 1)) if 0 < a.rho < 1 else \
+            (1.0 if a.rho >= 1 else 0.0)
 
     big = []
     for s in a.sources:
@@ -704,6 +802,19 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
     if "lr" in user and 0 < int(user["lr"]) < ab:
         opts["lr"]["reason"] += f"; WARNING: -lr {user['lr']} < -ab {ab} cuts bounces"
 
+    lw_base = float(base.get("lw", 0.005))
+    lw_need = lw_for(ab)
+    if lw_base > lw_need:
+        put("lw", float(f"{lw_need:.3g}"), f"-ab {ab}: the last ambient level's ray weight is "
+            f"{AVGREFL:g}^{ab} = {AVGREFL ** ab:.3g}; base -lw {lw_base:g} would prune it: a "
+            "tenth of that", "scene")
+    else:
+        put("lw", base.get("lw", lw_base), f"base -lw {lw_base:g} <= {AVGREFL:g}^{ab} / 10: "
+            "every ambient level the plan asked for is traced", "default")
+    if "lw" in user and float(user["lw"]) > AVGREFL ** ab:
+        opts["lw"]["reason"] += (f"; WARNING: -lw {user['lw']} > {AVGREFL:g}^{ab}: "
+                                 "the deepest ambient levels are never traced")
+
     for k in ORDER:
         if k in opts:
             continue
@@ -728,13 +839,28 @@ def table(options: dict[str, dict[str, Any]]) -> str:
     return "\n".join(f"{r[0]:<{w[0]}}  {r[1]:<{w[1]}}  {r[2]:<{w[2]}}  {r[3]}" for r in rows)
 
 
-def plan_options(path: Path | str) -> list[str]:
-    """rtrace arguments from a plan.json, in the plan's order; null values are not passed."""
+def uses_photon_map(path: Path | str) -> bool:
+    """Whether a plan.json's lighting method is the photon map."""
+    doc = json.loads(Path(path).read_text())
+    return doc.get("lighting", {}).get("method") == "photon_map"
+
+
+def plan_options(path: Path | str, pmap: Path | str | None = None) -> list[str]:
+    """rtrace arguments from a plan.json, in the plan's order; null values are not passed.
+
+    A plan with a photon map needs its file (the one built from the octree traced): it
+    takes the place of <pmap> in -ap."""
     opts = json.loads(Path(path).read_text())["options"]
     out: list[str] = []
     for k, o in opts.items():
         v = o["value"]
         if v is None:
+            continue
+        if k == "ap" and PMAP_TOKEN in str(v):
+            if pmap is None:
+                raise ValueError(f"{path}: the plan uses a photon map (-ap {v}); "
+                                 "no photon map file was given")
+            out.extend(["-ap", *(str(pmap) if t == PMAP_TOKEN else t for t in str(v).split())])
             continue
         if isinstance(v, bool):              # Radiance's switches: u: false -> -u-
             out.append(f"-{k}{'+' if v else '-'}")
@@ -748,13 +874,14 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
                env: dict[str, str], base: dict[str, Any] | None = None,
                user: dict[str, Any] | None = None, target_accuracy: float = 0.05,
                max_bounces: int = 8, extra: list[Path | str] = (),
-               mode: str = "auto") -> dict[str, Any]:
+               mode: str = "auto", photon_map: dict[str, Any] | None = None) -> dict[str, Any]:
     """Expand, analyse and plan; the dict written to plan.json.
 
     files: scene files (relative to scene_dir or absolute); extra: generated files (the
     luminaires) added after them. base: values for options the scene does not decide or
     calls for (default: rtrace's own defaults); user: the config's rtrace block.
-    mode "off": the plan is base + user, every option reported as such."""
+    mode "off": the plan is base + user, every option reported as such.
+    photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks)."""
     base = {**rtrace_defaults(env), **(base or {})}
     user = dict(user or {})
     text = expand([*(str(Path(e).resolve()) for e in extra), *files], scene_dir, env)
@@ -766,13 +893,16 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
                        {"value": base[k], "source": "default", "reason": "plan: off"})
                    for k in [*ORDER, *(k for k in user if k not in ORDER)]
                    if k in user or k in base}
+        lighting = {"method": "ambient", "reason": "plan: off (the base -ab)"}
     else:
-        options = make_plan(a, base, user, target_accuracy, max_bounces)
+        lighting = {}
+        options = make_plan(a, base, user, target_accuracy, max_bounces, photon_map, lighting)
     return {
         "mode": mode,
         "target_accuracy": target_accuracy,
         "max_bounces": max_bounces,
         "viewpoint": list(viewpoint),
+        "lighting": lighting,
         "options": options,
         "analysis": {
             "primitives": len(prims),
@@ -804,6 +934,13 @@ def write_plan(plan: dict[str, Any], out: Path | str, log=None) -> None:
     head = (f"radpano plan ({plan['mode']}): rho {e['rho_diffuse']:.3f} over "
             f"{e['area_m2']:.1f} m2, {len(plan['analysis']['sources'])} source surface(s), "
             f"target accuracy {plan['target_accuracy']:g}")
+    lt = plan.get("lighting", {})
+    head += f"\ninterreflection: {lt.get('method', 'ambient').replace('_', ' ')} ({lt.get('reason', '')})"
+    if lt.get("method") == "photon_map":
+        head += (f"; {lt['photons']} photons, bandwidth {lt['bandwidth']}; "
+                 f"<pmap> is pmap/<octree>.gpm")
+    elif "left_out" in lt:
+        head += f"; light left out: {lt['left_out']:.3g}"
     text = head + "\n" + table(plan["options"]) + "\n"
     for n in plan["analysis"]["notes"]:
         text += f"note: {n}\n"
@@ -828,12 +965,12 @@ def _kv(items: list[str]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["options"]:              # plan.py options PLAN.json: for shell rules
-        if len(argv) != 2:
-            print("usage: plan.py options PLAN.json", file=sys.stderr)
+    if argv[:1] == ["options"]:              # plan.py options PLAN.json [PMAP]: shell rules
+        if len(argv) not in (2, 3):
+            print("usage: plan.py options PLAN.json [PHOTON_MAP]", file=sys.stderr)
             return 2
         try:
-            print(" ".join(plan_options(argv[1])))
+            print(" ".join(plan_options(argv[1], argv[2] if len(argv) == 3 else None)))
         except (OSError, ValueError, KeyError) as exc:
             print(f"plan: {argv[1]}: {exc}", file=sys.stderr)
             return 1
@@ -849,13 +986,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--target-accuracy", type=float, default=0.05)
     ap.add_argument("--max-bounces", type=int, default=8)
     ap.add_argument("--mode", choices=["auto", "off"], default="auto")
+    ap.add_argument("--photon-map", nargs="*", default=[],
+                    help="photon map settings (config plan.photon_map): photons_per_m2=1e4")
     ns = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import radenv  # noqa: PLC0415
     env = radenv.radiance_env()
     try:
         plan = build_plan(ns.files, ns.scene_dir, tuple(ns.viewpoint), env, _kv(ns.base),
-                          _kv(ns.user), ns.target_accuracy, ns.max_bounces, ns.extra, ns.mode)
+                          _kv(ns.user), ns.target_accuracy, ns.max_bounces, ns.extra, ns.mode,
+                          _kv(ns.photon_map))
     except PlanError as exc:
         print(f"plan: {exc}", file=sys.stderr)
         return 1
@@ -869,7 +1009,8 @@ def _rule(sm) -> None:
         try:
             plan = build_plan(p.files, p.scene_dir, tuple(p.viewpoint), dict(os.environ),
                               dict(p.base), dict(p.user), float(p.target_accuracy),
-                              int(p.max_bounces), [sm.input.lum], p.mode)
+                              int(p.max_bounces), [sm.input.lum], p.mode,
+                              dict(p.photon_map))
         except PlanError as exc:
             print(f"plan: {exc}", file=log)
             raise

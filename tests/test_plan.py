@@ -49,11 +49,15 @@ void plastic walls
 
 
 def make(tmp_path: Path, body: str, *, rho: float = 0.7, lamp: str = SMALL_LAMP,
-         env=None, user=None, base=None, eps: float = 0.05, max_bounces: int = 8) -> dict:
+         env=None, user=None, base=None, eps: float = 0.05, max_bounces: int = 8,
+         photon_map: dict | None = None) -> dict:
+    """A plan of a room with one lamp. These tests check the -ab rule and the other
+    options, so the photon map is off unless asked for (tests/test_lighting.py has its)."""
     f = tmp_path / "scene.rad"
     f.write_text(room(rho) + lamp + body)
     return pl.build_plan(["scene.rad"], tmp_path, VP, env, base=base or PAPER, user=user,
-                         target_accuracy=eps, max_bounces=max_bounces)
+                         target_accuracy=eps, max_bounces=max_bounces,
+                         photon_map=photon_map or {"use": "off"})
 
 
 def opt(plan: dict, k: str) -> dict:
@@ -116,9 +120,12 @@ def test_plain_room_switches_everything_off(tmp_path, rad_env):
     assert opt(p, "lr") == {"value": ab, "source": "scene", "reason": opt(p, "lr")["reason"]}
     assert "no specular" in opt(p, "lr")["reason"]
     # not decided by the scene: the base value
-    for k in ("dt", "dc", "aa", "ar", "ad", "as", "lw"):
+    for k in ("dt", "dc", "aa", "ar", "ad", "as"):
         assert opt(p, k) == {"value": PAPER[k], "source": "default",
                              "reason": "base value: the scene does not decide it"}
+    # -lw follows -ab (8 here): the paper's .005 would prune the 8th ambient level
+    assert ab == 8 and opt(p, "lw")["value"] == pytest.approx(0.5 ** 8 / 10, rel=1e-2)
+    assert opt(p, "lw")["value"] <= 0.5 ** 8 / 10 and opt(p, "lw")["source"] == "scene"
 
 
 def test_mirror_keeps_dr(tmp_path, rad_env):
@@ -336,7 +343,8 @@ def test_json_table_and_options(tmp_path, rad_env, capsys):
     out = tmp_path / "res" / "plan.json"
     pl.write_plan(p, out)
     err = capsys.readouterr().err
-    assert err.splitlines()[1].split()[:4] == ["option", "value", "source", "reason"]
+    assert err.splitlines()[1].startswith("interreflection: ambient (plan.photon_map.use: off)")
+    assert err.splitlines()[2].split()[:4] == ["option", "value", "source", "reason"]
     assert any(line.startswith("-dr ") and "off" in line for line in err.splitlines())
     args = pl.plan_options(out)
     assert "-dp" not in args and args[args.index("-dr") + 1] == "0"
@@ -368,7 +376,7 @@ def office(tmp_path_factory, rad_env):
 def test_office_plan(office, rad_env):
     d, sc = office
     p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
-                      base=PAPER, extra=[d / "luminaires.rad"])
+                      base=PAPER, extra=[d / "luminaires.rad"], target_accuracy=0.01)
     a = p["analysis"]
     assert [s["kind"] for s in a["sources"]] == ["IES (ies2rad)"] * 2
     assert 0.80 < a["enclosure"]["rho_diffuse"] < 0.90
@@ -377,7 +385,11 @@ def test_office_plan(office, rad_env):
     o = p["options"]
     assert (o["dr"]["value"], o["st"]["value"], o["ss"]["value"]) == (0, 1, 0)
     assert o["ds"] == {**o["ds"], "value": 0.15, "source": "scene"}
-    assert o["ab"]["value"] == 8 and o["lr"]["value"] == 8
+    # the white office needs 27 bounces for 1 %: a photon map, gathered once
+    lt = p["lighting"]
+    assert lt["method"] == "photon_map" and lt["bounces_needed"] == 27
+    assert abs(lt["photons"] - 10000 * a["enclosure"]["area_m2"]) <= 1
+    assert o["ab"]["value"] == 1 and o["lr"]["value"] == 1 and o["ap"]["value"] == "<pmap> 50"
 
 
 def test_office_switched_off_options_change_nothing(office, rad_env):

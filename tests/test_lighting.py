@@ -1,0 +1,409 @@
+"""Converged interreflection (issue 14): the plan's method, the photon map artifact, and
+the checks against a closed form (the integrating sphere) and between two independent
+methods (photon map and deep -ab) in the office."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import ROOT
+from wfutil import SNAKEMAKE
+
+import hdrio
+import plan as pl
+import pmap
+import points as pts
+import sphere
+from rule_lighting import setting_options
+
+SPHERE_DIR = ROOT / "scenes/hard/integrating_sphere"
+FAST = {"dt": 0.05, "dc": 0.75, "dj": 0, "ds": 0.15, "dr": 3, "dp": 512, "st": 0.15,
+        "aa": 0.2, "ar": 64, "ad": 256, "as": 128, "lr": 8, "lw": 0.005}
+
+
+@pytest.fixture(scope="module")
+def sph() -> sphere.Sphere:
+    return sphere.from_scene(SPHERE_DIR)
+
+
+@pytest.fixture(scope="module")
+def sphere_oct(tmp_path_factory, rad_env) -> Path:
+    d = tmp_path_factory.mktemp("sphere")
+    sc = yaml.safe_load((SPHERE_DIR / "scene.yaml").read_text())
+    with open(d / "sphere.oct", "wb") as f:
+        subprocess.run(["oconv", "-f", *sc["files"]], cwd=SPHERE_DIR, env=rad_env, check=True,
+                       stdout=f)
+    return d / "sphere.oct"
+
+
+def sphere_plan(rad_env, **kw) -> dict:
+    sc = yaml.safe_load((SPHERE_DIR / "scene.yaml").read_text())
+    return pl.build_plan(sc["files"], SPHERE_DIR, sc["viewpoint"], rad_env, base=FAST,
+                         user={"u": False}, target_accuracy=0.01, max_bounces=64, **kw)
+
+
+# ---------------------------------------------------------------- the closed form
+
+def test_points_csv_is_the_closed_form():
+    r = subprocess.run([sys.executable, str(ROOT / "scripts/sphere.py"), "check",
+                        str(SPHERE_DIR)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_closed_form_balances_the_flux(sph):
+    """Energy: the wall absorbs all the flux the source emits, (1 - rho) of what reaches it,
+    less what the source intercepts: integrate E over the wall numerically."""
+    n = 40000
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = k * math.pi * (3 - math.sqrt(5))
+    s = np.sqrt(1 - z * z)
+    p = sph.radius * np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+    lum = sph.wall_luminance(p)                     # = 179 rho E / pi
+    e = lum * math.pi / (sphere.LM_PER_W * sph.rho)
+    absorbed = (1 - sph.rho) * e.mean() * 4 * math.pi * sph.radius ** 2
+    f = sph.intercepted()
+    reflected = sph.rho * e.mean() * 4 * math.pi * sph.radius ** 2
+    # what the wall absorbs plus what the lamp swallows of the reflected light = the flux
+    assert absorbed + f * reflected == pytest.approx(sph.flux, rel=2e-3)
+    assert 0 < f < 1e-3
+
+
+def test_a_bad_scene_is_refused(tmp_path):
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump({"files": ["a.rad"]}))
+    (tmp_path / "a.rad").write_text("void plastic c\n0\n0\n5 .5 .5 .5 .1 0\n"
+                                    "c bubble s\n0\n0\n4 0 0 0 2\n")
+    with pytest.raises(sphere.SphereError, match="one bubble and one light sphere"):
+        sphere.from_scene(tmp_path)
+
+
+# ---------------------------------------------------------------- the plan's method
+
+def test_white_enclosure_gets_a_photon_map(rad_env):
+    p = sphere_plan(rad_env)
+    lt, o = p["lighting"], p["options"]
+    assert lt["method"] == "photon_map" and lt["bounces_needed"] == 20   # 0.8^21 < 0.01
+    assert o["ab"]["value"] == 1 and o["ap"]["value"] == "<pmap> 50"
+    assert "needs 20 bounces" in o["ab"]["reason"]
+    area = 4 * math.pi * 2.0 ** 2
+    assert lt["photons"] == round(40000 * area)
+    assert lt["gather_radius_m"] == pytest.approx(math.sqrt(50 / (math.pi * 40000)), rel=1e-4)
+
+
+def test_photon_map_settings_scale_with_the_area(rad_env):
+    small = sphere_plan(rad_env, photon_map={"photons_per_m2": 1000, "min_photons": 1000})
+    assert small["lighting"]["photons"] == round(1000 * 4 * math.pi * 4)
+    capped = sphere_plan(rad_env, photon_map={"max_photons": 200000})
+    assert capped["lighting"]["photons"] == 200000
+    # fewer photons than the density asks for: each estimate spans a larger radius
+    assert capped["lighting"]["gather_radius_m"] > small["lighting"]["gather_radius_m"] / 3
+
+
+def test_photon_map_needs_its_file(rad_env, tmp_path):
+    p = sphere_plan(rad_env)
+    out = tmp_path / "plan.json"
+    pl.write_plan(p, out)
+    with pytest.raises(ValueError, match="photon map"):
+        pl.plan_options(out)
+    args = pl.plan_options(out, "pmap/calibrated.gpm")
+    i = args.index("-ap")
+    assert args[i:i + 3] == ["-ap", "pmap/calibrated.gpm", "50"]
+    assert args[args.index("-ab") + 1] == "1"
+
+
+@pytest.mark.parametrize("why, kw, expect", [
+    ("off", {"photon_map": {"use": "off"}}, "plan.photon_map.use: off"),
+    ("cheap", {"photon_map": {"min_bounces": 30}}, "is cheap"),
+])
+def test_deep_ab_when_the_photon_map_is_not_wanted(rad_env, why, kw, expect):
+    p = sphere_plan(rad_env, **kw)
+    o, lt = p["options"], p["lighting"]
+    assert lt["method"] == "ambient" and expect in lt["reason"] and "ap" not in o
+    ab = o["ab"]["value"]
+    assert ab == 20 and o["lr"]["value"] >= ab
+    # the ab-th ambient level has weight 0.5^ab: -lw below it, or it is never traced
+    assert o["lw"]["value"] <= 0.5 ** ab / 10 and o["lw"]["source"] == "scene"
+    assert lt["left_out"] == pytest.approx(0.8 ** 21, rel=1e-3)
+
+
+def test_a_users_ab_is_its_own_method(rad_env):
+    sc = yaml.safe_load((SPHERE_DIR / "scene.yaml").read_text())
+    p = pl.build_plan(sc["files"], SPHERE_DIR, sc["viewpoint"], rad_env, base=FAST,
+                      user={"ab": 3, "lw": 0.2}, target_accuracy=0.01, max_bounces=64)
+    assert p["lighting"]["method"] == "ambient" and "pins -ab 3" in p["lighting"]["reason"]
+    assert p["lighting"]["left_out"] == pytest.approx(0.8 ** 4, rel=1e-3)
+    assert "WARNING: -lw 0.2 > 0.5^3" in p["options"]["lw"]["reason"]
+
+
+def test_distant_sources_get_deep_ab(rad_env, tmp_path):
+    (tmp_path / "scene.rad").write_text(
+        "void plastic white\n0\n0\n5 .85 .85 .85 0 0\n"
+        "white bubble shell\n0\n0\n4 0 0 0 3\n"
+        "void light sunlight\n0\n0\n3 1e5 1e5 1e5\nsunlight source sun\n0\n0\n4 0 0 1 0.5\n"
+        "void light lamp\n0\n0\n3 100 100 100\nlamp sphere bulb\n0\n0\n4 1 0 0 .05\n")
+    p = pl.build_plan(["scene.rad"], tmp_path, (0, 0, 0), rad_env, base=FAST,
+                      target_accuracy=0.01, max_bounces=64)
+    assert p["lighting"]["method"] == "ambient"
+    assert "distant" in p["lighting"]["reason"] and "ap" not in p["options"]
+
+
+# ---------------------------------------------------------------- the photon map itself
+
+def test_photon_map_is_reproducible(sphere_oct, rad_env, tmp_path, monkeypatch):
+    a, b = tmp_path / "a" / "m.gpm", tmp_path / "b" / "m.gpm"
+    runs = []
+    for f in (a, b):                 # relative names, as the workflow gives them
+        f.parent.mkdir()
+        monkeypatch.chdir(f.parent)
+        runs.append(pmap.build("m.gpm", sphere_oct, 20000, rad_env))
+    ra = runs[0]
+    if not ra["reproducible"]:
+        pytest.skip("no unprivileged PID namespace on this machine: mkpmap's photons "
+                    "differ from run to run (the rule's log says so)")
+    # the header names the file: the same name in two directories gives the same bytes
+    assert a.read_bytes() == b.read_bytes()
+    assert b"mkpmap -n 1 -apD 0.02 -apg" in a.read_bytes()[:300]
+
+
+def test_photon_map_errors_name_the_problem(sphere_oct, rad_env, tmp_path):
+    with pytest.raises(pmap.PmapError, match="photons 10"):
+        pmap.build(tmp_path / "m.gpm", sphere_oct, 10, rad_env)
+    with pytest.raises(pmap.PmapError, match="mkpmap exited"):
+        pmap.build(tmp_path / "m.gpm", tmp_path / "missing.oct", 20000, rad_env)
+    assert not (tmp_path / "m.gpm").exists()
+
+
+# ---------------------------------------------------------------- against the closed form
+
+def sphere_rays(sph: sphere.Sphere, n: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """n directions from the centre spread over the sphere, none within 15° of the lamp."""
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = k * math.pi * (3 - math.sqrt(5))
+    s = np.sqrt(1 - z * z)
+    d = np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+    lamp = np.asarray(sph.lamp) / np.linalg.norm(sph.lamp)
+    d = d[d @ lamp < math.cos(math.radians(15))]
+    return np.zeros_like(d), d
+
+
+def trace(octree: Path, o: np.ndarray, d: np.ndarray, opts: list[str], env) -> np.ndarray:
+    text = "".join(f"{a[0]} {a[1]} {a[2]} {b[0]} {b[1]} {b[2]}\n" for a, b in zip(o, d))
+    r = subprocess.run(["rtrace", "-h", "-ov", "-faa", *opts, str(octree)], input=text,
+                       env=env, capture_output=True, text=True, check=True)
+    return hdrio.luminance(np.array(r.stdout.split(), dtype=float).reshape(-1, 3))
+
+
+@pytest.mark.parametrize("method", ["photon_map", "deep"])
+def test_both_methods_meet_the_closed_form(sph, sphere_oct, rad_env, tmp_path, method):
+    """The plan's photon map and its deep -ab, traced from the centre: on average within
+    0.5 % of the closed form, each direction within 2 % (the final gather's sampling noise
+    at this test's -ad 256; the plan's -ab 3 of old was ~38 % short)."""
+    kw = {} if method == "photon_map" else {"photon_map": {"use": "off"}}
+    p = sphere_plan(rad_env, **kw)
+    plan_json = tmp_path / "plan.json"
+    pl.write_plan(p, plan_json)
+    gpm = tmp_path / "s.gpm"
+    if method == "photon_map":
+        pmap.build(gpm, sphere_oct, p["lighting"]["photons"], rad_env)
+    opts = pl.plan_options(plan_json, gpm if method == "photon_map" else None)
+    o, d = sphere_rays(sph)
+    got = trace(sphere_oct, o, d, opts, rad_env)
+    want = sph.ray_luminance(o, d)
+    rel = got / want - 1
+    assert np.abs(rel).max() < 0.02, (method, rel.min(), rel.max())
+    assert abs(rel.mean()) < 0.005, (method, rel.mean())
+
+
+def sphere_config(tmp: Path) -> Path:
+    cfg = {"scene": "hard/integrating_sphere", "output": {"width": 32, "height": 32},
+           "tiles": 2, "rtrace": {"u": False},
+           "plan": {"base": FAST, "photon_map": {"photons_per_m2": 10000}},
+           # stage V reads a point's pixel, whose centre looks up to 5.6° away from the
+           # point at 32 x 32: ~2 % off where the lamp's direct light varies (the pixels
+           # themselves are checked against the closed form along their own rays)
+           "validation": {"max_rmse": 3.0, "stage_spread": 0.05}}
+    path = tmp / "config.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+@pytest.fixture(scope="module")
+def sphere_run(tmp_path_factory) -> Path:
+    wd = tmp_path_factory.mktemp("sphere_run")
+    cfg = sphere_config(wd)
+    r = subprocess.run([SNAKEMAKE, "all", "-s", str(ROOT / "Snakefile"), "-d", str(wd),
+                        "--cores", "2", "--configfile", str(cfg)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+    return wd / "results/hard/integrating_sphere"
+
+
+def pixel_rays(w: int, h: int, ipd: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each pixel centre's ray of an over-under picture (view360stereo's geometry)."""
+    half = h // 2
+    o = np.zeros((h, w, 3))
+    d = np.zeros((h, w, 3))
+    for r in range(h):
+        r_in, ey = (r, ipd / 2) if r < half else (r - half, -ipd / 2)
+        alt = ((half - 0.5 - r_in) / half - 0.5) * math.pi
+        for c in range(w):
+            az = 2 * math.pi * ((w - 1) / 2 - c) / w
+            d[r, c] = [math.cos(az) * math.cos(alt), math.sin(az) * math.cos(alt),
+                       math.sin(alt)]
+            o[r, c] = [-ey * math.sin(az), ey * math.cos(az), 0]
+    return o, d
+
+
+def traced_rays(w: int, h: int, bin_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The jittered rays stage B traced: eqrays with the run's size, jitter and seed."""
+    r = subprocess.run([str(bin_dir / "eqrays"), "-x", str(w), "-y", str(h), "-vp", "0", "0",
+                        "0", "-ipd", "0.06", "-ex", "0", "-ez", "0", "-j", "1.2", "-seed",
+                        "1"], capture_output=True, check=True)
+    v = np.frombuffer(r.stdout, dtype=np.float32).astype(float).reshape(h, w, 6)
+    return v[..., :3], v[..., 3:]
+
+
+def test_every_stage_meets_the_closed_form(sphere_run, sph, rad_env, bin_dir):
+    """Stages A-E of the workflow on the integrating sphere against the closed form along
+    each pixel's ray (A: its centre; B: the jittered ray eqrays traced; C-E, filtered: the
+    centre): the mean over the picture (pixels more than 20° from the lamp, weighted by
+    solid angle) within 1 % (the filters keep energy); for A and B, whose rays are exact,
+    the pixels' relative RMS within 2 % and none off by more than 5 % (the final gather's
+    noise at this test's -ad 256 -aa .2); C-E's Gaussians of 11° pixels blur the lamp's
+    gradient, so their RMS against the centre's value only within 5 %."""
+    plan = json.loads((sphere_run / "plan.json").read_text())
+    assert plan["lighting"]["method"] == "photon_map"
+    assert (sphere_run / "pmap/calibrated.gpm").stat().st_size > 1000
+    o, d = pixel_rays(32, 32, 0.06)
+    rays = {s: (o, d) for s in "ACDE"}
+    rays["B"] = traced_rays(32, 32, bin_dir)
+    lamp = np.asarray(sph.lamp) / np.linalg.norm(sph.lamp)
+    keep = (d @ lamp) < math.cos(math.radians(20))
+    w = np.cos(np.arcsin(np.clip(d[..., 2], -1, 1)))[keep]
+    for stage in "ABCDE":
+        want = sph.ray_luminance(*rays[stage])
+        pic = sphere_run / f"{stage}.hdr"
+        got = hdrio.luminance(hdrio.read_with_pvalue(pic, rad_env),
+                              hdrio.header_info(pic, rad_env)["exposure"])
+        rel = (got / want - 1)[keep]
+        mean = float((w * rel).sum() / w.sum())
+        assert abs(mean) < 0.01, (stage, mean)
+        rms = math.sqrt(float((w * rel ** 2).sum() / w.sum()))
+        if stage in "AB":
+            assert rms < 0.02 and np.abs(rel).max() < 0.05, (stage, rms, np.abs(rel).max())
+        else:
+            assert rms < 0.05, (stage, rms)
+
+
+def test_points_traced_and_validated_against_the_closed_form(sphere_run):
+    """points.csv is the closed form: the traced points within 1 %; stage V's RMSE (each
+    stage's pixel at the point, 11° pixels) under 3 cd/m², checked by the run itself."""
+    closed = {p.name: p.measured for p in pts.load_points(SPHERE_DIR / "points.csv")}
+    traced = json.loads((sphere_run / "points_traced.json").read_text())
+    for name, want in closed.items():
+        assert traced[name] == pytest.approx(want, rel=0.01), name
+    for stage in "ABCDE":
+        v = json.loads((sphere_run / f"validation_{stage}.json").read_text())
+        assert v["passed"] and v["rmse"] < 3.0 and v["rmse_traced"] < 1.0, (stage, v)
+
+
+# ---------------------------------------------------------------- the office, two methods
+
+@pytest.fixture(scope="module")
+def office_oct(tmp_path_factory, rad_env) -> tuple[Path, dict]:
+    d = tmp_path_factory.mktemp("office_l")
+    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
+    subprocess.run(["ies2rad", "-dm", "-t", "default", "-o", str(d / "luminaire"),
+                    str(ROOT / "scenes/office/luminaire.ies")], env=rad_env, check=True,
+                   capture_output=True)
+    lum = "".join(subprocess.run(["xform", "-t", *map(str, xyz), str(d / "luminaire.rad")],
+                                 env=rad_env, check=True, capture_output=True,
+                                 text=True).stdout for xyz in sc["luminaire"]["positions"])
+    (d / "luminaires.rad").write_text(lum)
+    with open(d / "office.oct", "wb") as f:
+        subprocess.run(["oconv", "-f", str(d / "luminaires.rad"), *sc["files"]],
+                       cwd=ROOT / "scenes/office", env=rad_env, check=True, stdout=f)
+    return d, sc
+
+
+def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
+    """Two independent methods at the five reference points: the plan's photon map
+    (the default config's: photons, bandwidth, final gather) and path tracing (-ab 40 without the
+    ambient cache or a photon map, 16384 paths a point: ~0.5 % noise) agree within 1 %
+    (relative RMS over the points; each point within 1.5 %); the plan of old (-ab 3 -lr 3)
+    is > 30 % short of both."""
+    d, sc = office_oct
+    cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())["plan"]
+    p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
+                      base=cfg["base"], user={"u": False},
+                      target_accuracy=cfg["target_accuracy"], max_bounces=cfg["max_bounces"],
+                      extra=[d / "luminaires.rad"], photon_map=cfg["photon_map"])
+    assert p["lighting"]["method"] == "photon_map"
+    plan_json = d / "plan.json"
+    pl.write_plan(p, plan_json)
+    gpm = d / "office.gpm"
+    pmap.build(gpm, d / "office.oct", p["lighting"]["photons"], rad_env,
+               p["lighting"]["predistribution"])
+    plist = pts.load_points(ROOT / "scenes/office/points.csv")
+    base = pl.plan_options(plan_json, pl.PMAP_TOKEN)
+    doc = json.loads(plan_json.read_text())
+
+    def lum(spec: dict) -> np.ndarray:
+        opts, _ = setting_options(base, doc, spec, str(gpm))
+        got = pts.trace_luminance(d / "office.oct", sc["viewpoint"], plist, opts, rad_env,
+                                  samples=1, cwd=d)
+        return np.array([got[q.name] for q in plist])
+
+    photon = lum({"method": "plan"})
+    paths = lum({"method": "ambient", "ab": 40, "set": {"aa": 0, "ad": 16384, "as": 0}})
+    old = lum({"method": "ambient", "ab": 3, "set": {"lr": 3, "lw": 0.005}})
+    rel = paths / photon - 1
+    assert math.sqrt((rel ** 2).mean()) < 0.01 and np.abs(rel).max() < 0.015, (photon, paths)
+    assert (old / photon).max() < 0.7, (old, photon)
+
+
+def test_lighting_settings_resolve_to_options():
+    base = ["-ab", "1", "-aa", "0.15", "-lr", "3", "-lw", "0.005", "-ap", "<pmap>", "50",
+            "-u-"]
+    doc = {"lighting": {"method": "photon_map", "photons": 1000000, "bandwidth": 50}}
+    opts, build = setting_options(base, doc, {"method": "plan"}, "x.gpm")
+    assert opts == [*base[:8], "-ap", "x.gpm", "50", "-u-"]
+    assert build == {"photons": 1000000, "bandwidth": 50}
+    # deep -ab: no photon map, -lr keeps the plan's specular chain (3 - 1), -lw follows
+    opts, build = setting_options(base, doc, {"method": "ambient", "ab": 20}, "x.gpm")
+    assert build is None and "-ap" not in opts
+    assert opts[opts.index("-ab") + 1] == "20" and opts[opts.index("-lr") + 1] == "22"
+    assert float(opts[opts.index("-lw") + 1]) <= 0.5 ** 20 / 10
+    opts, build = setting_options(base, doc, {"method": "photon_map", "photons": 5000,
+                                              "bandwidth": 7}, "y.gpm")
+    assert build == {"photons": 5000, "bandwidth": 7} and opts[opts.index("-ap") + 2] == "7"
+    # the reference follows the plan's method: deep -ab where the plan has no photon map
+    amb = {"lighting": {"method": "ambient"}}
+    plain = ["-ab", "5", "-lr", "5", "-lw", "0.001"]
+    opts, build = setting_options(plain, amb, {"method": "photon_map", "photons": 5000,
+                                               "bandwidth": 7, "or_ambient": 30}, "y.gpm")
+    assert build is None and opts[:2] == ["-ab", "30"] and "-ap" not in opts
+
+
+def test_the_convergence_check_fails_when_the_methods_disagree():
+    from rule_lighting_table import NotConverged, check_converged
+    rows = [{"setting": "converged", "method": "photon_map", "rtrace": "a",
+             "points_rel_rmse": 0.0, "points_max_rel": 0.0, "grid_bias": 0.0,
+             "grid_rel_rmse": 0.0},
+            {"setting": "deep", "method": "ambient", "rtrace": "b", "points_rel_rmse": 0.004,
+             "points_max_rel": 0.007, "grid_bias": -0.003, "grid_rel_rmse": 0.01}]
+    assert "path tracing" in check_converged(rows, 0.01)
+    rows[1]["grid_bias"] = -0.012
+    with pytest.raises(NotConverged, match="not converged"):
+        check_converged(rows, 0.01)
+    rows[1]["grid_bias"], rows[1]["points_rel_rmse"] = 0.0, 0.02
+    with pytest.raises(NotConverged):
+        check_converged(rows, 0.01)
