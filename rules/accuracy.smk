@@ -88,19 +88,46 @@ rule contact_sheet:
 
 
 # ---------------------------------------------------------------- lighting accuracy
-# One ambient option at a time (ab, ad, aa over the config lists) around rtrace's own
-# options; "converged": rtrace's own with accuracy.converged's replacing them. rtrace's own
-# are the plan's (plan.json, when rules/common.smk defines PLAN: known once the plan rule
-# ran) or else the config's rtrace block (known now: a value equal to it is "base").
+# Each setting traces the reference points and a grid of directions with a fresh ambient
+# cache (scripts/rule_lighting.py), around the plan's own options ("base"):
+#   ab<N>        deep -ab N without a photon map (-lr and -lw follow -ab, as the plan sets)
+#   ad<N>, aa<V> the plan's own method with one ambient option changed
+#   pm<N>_bw<B>  a global photon map of N photons gathered with bandwidth B (-ab 1)
+#   paper        the paper's rtrace options (accuracy.paper)
+#   converged    the reference: the plan's method at accuracy.converged's quality (a photon
+#                map of converged.photons, or deep -ab converged.ab) ...
+#   deep         ... checked by an independent method, path tracing: deep -ab check.ab
+#                without the ambient cache (-aa 0, -ad check.ad) or a photon map;
+#                lighting_table fails when the two differ by more than check.agreement
+# rtrace's own are the plan's (plan.json, when rules/common.smk defines PLAN) or else the
+# config's rtrace block.
 LIGHTING_PLAN = {"plan": PLAN} if "PLAN" in globals() else {}
-BASE_RTRACE = {} if LIGHTING_PLAN else dict(config["rtrace"])
-LIGHTING = {"base": {}, "converged": dict(ACC["converged"])}     # overrides of rtrace's own
+CONV = dict(ACC["converged"])
+CHECK = {"ab": 40, "ad": 4096, "agreement": 0.01, **ACC.get("check", {})}
+CONV_SET = {k: CONV[k] for k in ("aa", "ad", "as", "ar") if k in CONV}
+LIGHTING = {
+    "base": {"method": "plan"},
+    "converged": {"method": "photon_map", "photons": CONV.get("photons", 4000000),
+                  "bandwidth": CONV.get("bandwidth", 50), "set": CONV_SET,
+                  "or_ambient": CONV.get("ab", 40)},
+    "deep": {"method": "ambient", "ab": CHECK["ab"],
+             "set": {"aa": 0, "ad": CHECK["ad"], "as": 0}},
+}
 LIGHTING_ROWS = []                  # (option, value, setting)
-for _opt in ("ab", "ad", "aa"):
+for _v in ACC["ab"]:
+    LIGHTING[f"ab{_v}"] = {"method": "ambient", "ab": _v}
+    LIGHTING_ROWS.append(("ab", _v, f"ab{_v}"))
+for _opt in ("ad", "aa"):
     for _v in ACC[_opt]:
-        _name = "base" if BASE_RTRACE.get(_opt) == _v else f"{_opt}{_v}"
-        LIGHTING.setdefault(_name, {_opt: _v})
-        LIGHTING_ROWS.append((_opt, _v, _name))
+        LIGHTING[f"{_opt}{_v}"] = {"method": "plan", "set": {_opt: _v}}
+        LIGHTING_ROWS.append((_opt, _v, f"{_opt}{_v}"))
+for _n in ACC.get("photons", []):
+    for _b in ACC.get("bandwidths", []):
+        LIGHTING[f"pm{_n}_bw{_b}"] = {"method": "photon_map", "photons": _n, "bandwidth": _b}
+        LIGHTING_ROWS.append(("photons", f"{_n}/{_b}", f"pm{_n}_bw{_b}"))
+if ACC.get("paper"):
+    LIGHTING["paper"] = {"method": "plan", "set": {**ACC["paper"], "ap": None}}
+    LIGHTING_ROWS.append(("paper", "", "paper"))
 
 
 rule lighting_point:
@@ -114,7 +141,7 @@ rule lighting_point:
         setting="|".join(sorted(LIGHTING, key=len, reverse=True)).replace(".", r"\."),
     params:
         base=wc.rtrace_options(config["rtrace"]).split(),
-        overrides=lambda w_: LIGHTING[w_.setting],
+        spec=lambda w_: LIGHTING[w_.setting],
         viewpoint=SC["viewpoint"],
         samples=ACC["point_samples"],
         grid=ACC["grid"],
@@ -139,6 +166,7 @@ rule lighting_table:
     params:
         rows=LIGHTING_ROWS,
         settings=sorted(LIGHTING),
+        agreement=CHECK["agreement"],
         benches={s: f"{RES}/benchmarks/lighting_{s}.tsv" for s in LIGHTING},
     log:
         f"{RES}/logs/lighting_table.log",
@@ -181,11 +209,38 @@ rule report_tables:
         "../scripts/rule_report_tables.py"
 
 
+rule lighting_noise:
+    # the photon map's own noise in a picture (two photon maps, two seeds) beside E's
+    # anti-aliasing error (scripts/rule_lighting_noise.py)
+    input:
+        oct=f"{RES}/scene/calibrated.oct",
+        plan=PLAN,
+        pmap=pmap_of("calibrated"),
+        reference=f"{RES}/reference.hdr",
+        accuracy=f"{RES}/accuracy.csv",
+    output:
+        f"{RES}/lighting_noise.json",
+    params:
+        size=[W, H],
+        rays=ray_command(W, H, 0, H, 0.0)[0],
+        fmt=ray_command(W, H, 0, H, 0.0)[1],
+        seed=7,
+        flat_fraction=0.5,
+    log:
+        f"{RES}/logs/lighting_noise.log",
+    benchmark:
+        f"{RES}/benchmarks/lighting_noise.tsv"
+    threads: 1
+    script:
+        "../scripts/rule_lighting_noise.py"
+
+
 rule accuracy:
     input:
         f"{RES}/accuracy.csv",
         f"{RES}/accuracy.png",
         f"{RES}/figure8.png",
+        f"{RES}/lighting_noise.json",
 
 
 rule lighting:

@@ -20,6 +20,7 @@ SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["fact
 ERROR_PARAMS = {
     "results": RES,
     "overture_rays": OW * OH,
+    "lighting_jobs": ["pmap_calibrated"],
     "render_jobs": {n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
     "size": [W, H],

@@ -93,6 +93,36 @@ def edge_mask(ref: np.ndarray, fraction: float = 0.1, panels: int = 2) -> np.nda
     return mask.reshape(g.shape)
 
 
+def flat_mask(ref: np.ndarray, fraction: float = 0.5, panels: int = 2) -> np.ndarray:
+    """The `fraction` of pixels with the smallest log-luminance gradient of the reference
+    (flat wall, ceiling, floor: where photon-map blotches show)."""
+    if not 0 < fraction <= 1:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+    g = log_gradient(ref, panels)
+    n = max(1, round(fraction * g.size))
+    order = np.argsort(g, axis=None, kind="stable")[:n]
+    mask = np.zeros(g.size, dtype=bool)
+    mask[order] = True
+    return mask.reshape(g.shape)
+
+
+def independent_noise(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None,
+                      panels: int = 2) -> float:
+    """The relative RMS noise of either of two pictures that differ only by independent
+    noise of equal variance: sqrt(mean_w (a − b)² / 2) / mean_w (a + b)/2."""
+    if a.shape != b.shape:
+        raise ValueError(f"shapes differ: {a.shape} vs {b.shape}")
+    w = solid_angle_weights(*a.shape, panels=panels)
+    if mask is not None:
+        w = w * mask
+    if w.sum() <= 0:
+        raise ValueError("empty mask")
+    mean = _wmean((a + b) / 2, w)
+    if mean <= 0:
+        raise ValueError("mean is not positive")
+    return math.sqrt(_wmean((a - b) ** 2, w) / 2) / mean
+
+
 def pu21(lum: np.ndarray) -> np.ndarray:
     """PU21 perceptually uniform values of absolute luminance (cd/m²)."""
     p1, p2, p3, p4, p5, p6, p7 = PU21

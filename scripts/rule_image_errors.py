@@ -1,6 +1,7 @@
 """Rule script: image error and cost of stage / sweep pictures against the reference.
 
-Cost of a picture = the overture + every tile of its render + its filter: CPU and wall
+Cost of a picture = its lighting (the calibrated octree's photon map, when the plan has
+one; `lighting_jobs`) + the overture + every tile of its render + its filter: CPU and wall
 seconds from each job's CPU file (bash's `time` of its pipeline, exact), summed; max_rss
 the largest of their `benchmark:` files. Rays are primary
 rays (the overture's and the render's; ambient rays are not counted).
@@ -70,6 +71,10 @@ def luminance(path: str, env: dict[str, str]):
 
 def cost(entry: dict, p) -> dict[str, float]:
     over = job_cost(p["results"], "overture")
+    for job in p.get("lighting_jobs", []):           # the photon map: shared, like the overture
+        extra = job_cost(p["results"], job)
+        over = {"cpu_time": over["cpu_time"] + extra["cpu_time"], "s": over["s"] + extra["s"],
+                "max_rss": max(over["max_rss"], extra["max_rss"])}
     tiles = [job_cost(p["results"], job) for job in p["render_jobs"][entry["render"]]]
     filt = job_cost(p["results"], entry.get("filter_job"))
     render_cpu = over["cpu_time"] + sum(t["cpu_time"] for t in tiles)

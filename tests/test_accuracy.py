@@ -146,6 +146,10 @@ def test_pareto_front():
 SMALL = {"sweep": {"radii": [0.5, 0.6], "factors": [1, 2], "jitter": [True, False]},
          "accuracy": {"reference_factor": 3, "ab": [1, 2], "ad": [64], "aa": [0.3],
                       "converged": {"ab": 3, "aa": 0.2, "ad": 256, "as": 128, "ar": 64},
+                      # the tiny run's "converged" (-ab 3) is far from path tracing: the
+                      # check is run but its limit lifted (test_lighting tests it bites)
+                      "check": {"ab": 20, "ad": 256, "agreement": 1.0},
+                      "photons": [20000], "bandwidths": [50], "paper": None,
                       "point_samples": 2, "grid": [6, 3]}}
 
 
@@ -221,12 +225,18 @@ def test_tables(reported):
                 "points_rel_rmse": math.sqrt(((p - pc) ** 2).mean()) / pc.mean()}
         for key, value in want.items():
             assert float(row[key]) == pytest.approx(value, rel=1e-5, abs=1e-12), (name, key)
-    # ab1 is "base" when rtrace's options are the config's (ab 1 here), its own job when
-    # they come from the plan (known only once it ran)
-    assert {"base", "ab2", "ad64", "aa0.3", "converged"} <= set(light) <= \
-        {"base", "ab1", "ab2", "ad64", "aa0.3", "converged"}
+    # one job per setting: the ab rows are deep -ab without a photon map, "deep" the path
+    # tracing that checks "converged"
+    assert set(light) == {"base", "ab1", "ab2", "ad64", "aa0.3", "pm20000_bw50", "deep",
+                          "converged"}
+    pm = light["pm20000_bw50"]
+    assert (pm["method"], pm["photons"], pm["bandwidth"]) == ("photon_map", "20000", "50")
+    assert float(pm["mkpmap_cpu_s"]) > 0 and "-ap " in pm["rtrace"] and "-ab 1 " in pm["rtrace"]
+    assert float(pm["cpu_total_s"]) == pytest.approx(
+        float(pm["rtrace_cpu_s"]) + float(pm["mkpmap_cpu_s"]), rel=1e-5)
+    assert light["deep"]["method"] == "ambient" and "-aa 0 " in light["deep"]["rtrace"]
     assert light["base"]["rtrace"].split().count("-ab") == 1
-    ab1 = light.get("ab1", light["base"])
+    ab1 = light["ab1"]
     # fewer bounces than converged: darker (a bounce missing), and so a larger error
     assert float(ab1["grid_bias"]) < float(light["ab2"]["grid_bias"]) < 0
     assert float(ab1["grid_rel_rmse"]) > float(light["ab2"]["grid_rel_rmse"]) > 0
@@ -234,7 +244,8 @@ def test_tables(reported):
 
 def test_costs_are_the_jobs_exact_cpu_times(reported):
     """cpu_s of a stage = user + system time (bash's `time` of each job's pipeline) of the
-    overture, every tile of its render and its filter, summed from the CPU files."""
+    photon map, the overture, every tile of its render and its filter, summed from the CPU
+    files."""
     cpu = reported / RES / "cpu"
 
     def job(name: str) -> float:
@@ -245,7 +256,10 @@ def test_costs_are_the_jobs_exact_cpu_times(reported):
     rows = {r["name"]: r for r in read_csv(reported / RES / "accuracy.csv")}
     tiles = sorted(p.stem for p in cpu.glob("render_os3_*.txt"))
     assert len(tiles) == 4, tiles
-    render = job("overture") + sum(job(t) for t in tiles)
+    # the photon map's CPU file: "0 0 0" when the plan has none (this tiny run pins -ab)
+    pm_wall, pm_user, pm_sys = map(float, (cpu / "pmap_calibrated.txt").read_text().split())
+    assert (pm_wall, pm_user, pm_sys) == (0, 0, 0)
+    render = pm_user + pm_sys + job("overture") + sum(job(t) for t in tiles)
     assert render > 0
     assert float(rows["D"]["render_cpu_s"]) == pytest.approx(render, rel=1e-9, abs=1e-9)
     assert float(rows["D"]["cpu_s"]) == pytest.approx(render + job("filter_D"), abs=1e-9)
