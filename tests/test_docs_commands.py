@@ -243,6 +243,11 @@ def uses_argparse(script: Path) -> bool:
 
 
 def check_python(interpreter: Path, args: list[str]) -> None:
+    if args[:1] == ["-m"]:                    # python -m MODULE ...: the module must answer --help
+        assert len(args) > 1, f"{interpreter.name} -m without a module"
+        p = run([str(interpreter), "-m", args[1], "--help"], ROOT, "--help")
+        assert "usage" in p.stdout.lower(), f"-m {args[1]} --help printed no usage:\n{p.stdout}"
+        return
     script = [a for a in args if not a.startswith("-")]
     assert script, f"{interpreter.name} without a script: {args}"
     path = ROOT / script[0]

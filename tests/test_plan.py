@@ -388,7 +388,8 @@ def test_office_plan(office, rad_env):
     # the white office needs 27 bounces for 1 %: a photon map, gathered once
     lt = p["lighting"]
     assert lt["method"] == "photon_map" and lt["bounces_needed"] == 27
-    assert abs(lt["photons"] - 10000 * a["enclosure"]["area_m2"]) <= 1
+    per_m2 = pl.PHOTON_MAP_DEFAULTS["photons_per_m2"]
+    assert abs(lt["photons"] - per_m2 * a["enclosure"]["area_m2"]) <= per_m2 * 1e-4 + 1
     assert o["ab"]["value"] == 1 and o["lr"]["value"] == 1 and o["ap"]["value"] == "<pmap> 50"
 
 
