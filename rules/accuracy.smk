@@ -217,7 +217,7 @@ rule lighting_noise:
         plan=PLAN,
         pmap=pmap_of("calibrated"),
         reference=f"{RES}/reference.hdr",
-        accuracy=f"{RES}/accuracy.csv",
+        e=f"{RES}/E.hdr",
     output:
         f"{RES}/lighting_noise.json",
     params:

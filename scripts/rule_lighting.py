@@ -121,7 +121,8 @@ def setting_options(plan_opts: list[str], plan_doc: dict, spec: dict,
     lw_plan = float(value.get("lw", 0.005))
     build = None
     if method == "plan":
-        if lighting.get("method") == "photon_map":
+        # the plan's photon map, unless the setting drops -ap (the paper's options)
+        if lighting.get("method") == "photon_map" and not ("ap" in sets and sets["ap"] is None):
             build = {"photons": int(lighting["photons"]),
                      "bandwidth": int(lighting["bandwidth"])}
     elif method == "ambient":

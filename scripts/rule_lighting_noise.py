@@ -6,12 +6,11 @@ plan's options, that differ only in the photon map: the workflow's (mkpmap's see
 one built with another seed. Their difference is the photon noise of each, twice over:
 noise = sqrt(mean_w (a − b)² / 2) / mean (metrics.independent_noise), over the whole
 picture and over its flat half (the reference's smallest log gradients, where blotches
-show). It is compared with E's relative RMSE against the reference (accuracy.csv): the
-defaults are right when the photon noise is the smaller. A plan without a photon map has
+show). It is compared with E's relative RMSE against the reference (the accuracy study's
+metric, metrics.rel_rmse): the defaults are right when the photon noise is the smaller. A plan without a photon map has
 no photon noise to measure; the JSON says so.
 """
 
-import csv
 import json
 import os
 import subprocess
@@ -48,8 +47,8 @@ def run(sm) -> None:
     env = dict(os.environ)
     doc = json.loads(Path(sm.input.plan).read_text())
     lt = doc.get("lighting", {})
-    with open(sm.input.accuracy, newline="") as f:
-        e_err = next(float(r["rel_rmse"]) for r in csv.DictReader(f) if r["name"] == "E")
+    e_err = metrics.rel_rmse(luminance(Path(sm.input.e), env),
+                             luminance(Path(sm.input.reference), env))
     result = {"method": lt.get("method"), "e_rel_rmse": e_err}
     if lt.get("method") != "photon_map":
         result["note"] = "the plan has no photon map: no photon noise to measure"
@@ -64,7 +63,8 @@ def run(sm) -> None:
             pics = []
             for name, gpm in (("a", sm.input.pmap), ("b", t / "seed.gpm")):
                 opts = planner.plan_options(sm.input.plan, gpm)
-                render(sm.params.rays, sm.params.fmt, w, h, opts, sm.input.oct, t / f"{name}.hdr", env)
+                render(sm.params.rays, sm.params.fmt, w, h, opts, sm.input.oct,
+                       t / f"{name}.hdr", env)
                 pics.append(luminance(t / f"{name}.hdr", env))
         a, b = pics
         result.update({"photons": lt["photons"], "bandwidth": lt["bandwidth"],

@@ -385,6 +385,10 @@ def test_lighting_settings_resolve_to_options():
     opts, build = setting_options(base, doc, {"method": "photon_map", "photons": 5000,
                                               "bandwidth": 7}, "y.gpm")
     assert build == {"photons": 5000, "bandwidth": 7} and opts[opts.index("-ap") + 2] == "7"
+    # the paper's options drop the plan's photon map: no -ap, nothing built
+    opts, build = setting_options(base, doc, {"method": "plan", "set": {"ab": 3, "ap": None}},
+                                  "x.gpm")
+    assert build is None and "-ap" not in opts and opts[:2] == ["-ab", "3"]
     # the reference follows the plan's method: deep -ab where the plan has no photon map
     amb = {"lighting": {"method": "ambient"}}
     plain = ["-ab", "5", "-lr", "5", "-lw", "0.001"]
@@ -407,3 +411,25 @@ def test_the_convergence_check_fails_when_the_methods_disagree():
     rows[1]["grid_bias"], rows[1]["points_rel_rmse"] = 0.0, 0.02
     with pytest.raises(NotConverged):
         check_converged(rows, 0.01)
+
+
+def test_two_clean_runs_give_the_same_photons_and_pixels(tmp_path):
+    """The photon map is reproducible end to end: two clean runs of the sphere (in two
+    directories) give byte-identical photon maps and stage A."""
+    import os
+    if not pmap.isolation(dict(os.environ)):
+        pytest.skip("no unprivileged PID namespace here: mkpmap's photons differ run to run")
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "1700000000"}
+    out = []
+    for name in ("one", "two"):
+        wd = tmp_path / name
+        wd.mkdir()
+        cfg = sphere_config(wd)
+        r = subprocess.run([SNAKEMAKE, "results/hard/integrating_sphere/A.hdr", "-s",
+                            str(ROOT / "Snakefile"), "-d", str(wd), "--cores", "2",
+                            "--configfile", str(cfg)], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+        res = wd / "results/hard/integrating_sphere"
+        out.append(((res / "pmap/calibrated.gpm").read_bytes(), (res / "A.hdr").read_bytes()))
+    assert len(out[0][0]) > 1000
+    assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
