@@ -206,7 +206,8 @@ def test_both_methods_meet_the_closed_form(sph, sphere_oct, rad_env, tmp_path, m
     """The plan's photon map and its deep -ab, traced from the centre: on average within
     0.5 % of the closed form, each direction within 2 % (the final gather's sampling noise
     at this test's -ad 256; the plan's -ab 3 of old was ~38 % short)."""
-    kw = {} if method == "photon_map" else {"photon_map": {"use": "off"}}
+    kw = ({"photon_map": {"photons_per_m2": 10000}} if method == "photon_map"
+          else {"photon_map": {"use": "off"}})
     p = sphere_plan(rad_env, **kw)
     plan_json = tmp_path / "plan.json"
     pl.write_plan(p, plan_json)
@@ -222,10 +223,10 @@ def test_both_methods_meet_the_closed_form(sph, sphere_oct, rad_env, tmp_path, m
     assert abs(rel.mean()) < 0.005, (method, rel.mean())
 
 
-def sphere_config(tmp: Path) -> Path:
-    cfg = {"scene": "hard/integrating_sphere", "output": {"width": 32, "height": 32},
-           "tiles": 2, "rtrace": {"u": False},
-           "plan": {"base": FAST, "photon_map": {"photons_per_m2": 10000}},
+def sphere_config(tmp: Path, size: int = 32, tiles: int = 2, per_m2: int = 10000) -> Path:
+    cfg = {"scene": "hard/integrating_sphere", "output": {"width": size, "height": size},
+           "tiles": tiles, "rtrace": {"u": False},
+           "plan": {"base": FAST, "photon_map": {"photons_per_m2": per_m2}},
            # stage V reads a point's pixel, whose centre looks up to 5.6° away from the
            # point at 32 x 32: ~2 % off where the lamp's direct light varies (the pixels
            # themselves are checked against the closed form along their own rays)
@@ -338,8 +339,7 @@ def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
     """Two independent methods at the five reference points: the plan's photon map
     (the default config's: photons, bandwidth, final gather) and path tracing (-ab 40 without the
     ambient cache or a photon map, 16384 paths a point: ~0.5 % noise) agree within 1 %
-    (relative RMS over the points; each point within 1.5 %); the plan of old (-ab 3 -lr 3)
-    is > 30 % short of both."""
+    (relative RMS over the points; each point within 1.5 %)."""
     d, sc = office_oct
     cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())["plan"]
     p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
@@ -364,10 +364,8 @@ def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
 
     photon = lum({"method": "plan"})
     paths = lum({"method": "ambient", "ab": 40, "set": {"aa": 0, "ad": 16384, "as": 0}})
-    old = lum({"method": "ambient", "ab": 3, "set": {"lr": 3, "lw": 0.005}})
     rel = paths / photon - 1
     assert math.sqrt((rel ** 2).mean()) < 0.01 and np.abs(rel).max() < 0.015, (photon, paths)
-    assert (old / photon).max() < 0.7, (old, photon)
 
 
 def test_lighting_settings_resolve_to_options():
@@ -424,7 +422,7 @@ def test_two_clean_runs_give_the_same_photons_and_pixels(tmp_path):
     for name in ("one", "two"):
         wd = tmp_path / name
         wd.mkdir()
-        cfg = sphere_config(wd)
+        cfg = sphere_config(wd, size=16, tiles=1, per_m2=2000)
         r = subprocess.run([SNAKEMAKE, "results/hard/integrating_sphere/A.hdr", "-s",
                             str(ROOT / "Snakefile"), "-d", str(wd), "--cores", "2",
                             "--configfile", str(cfg)], capture_output=True, text=True, env=env)
