@@ -246,10 +246,10 @@ def test_failing_job_fails_the_workflow_without_output(runs, slurm):
     assert (res / "A.hdr").exists()
 
 
-def test_cancelled_tile_job_is_retried(slurm, tmp_path):
+def test_cancelled_tile_job_is_retried(runs, slurm, tmp_path):
     """scancel of a running render tile (as a pre-emption or a time-out would end it): the
-    profile's retries submit it again, the run completes with the uninterrupted run's
-    picture."""
+    profile's retries submit it again, the run completes with the uninterrupted local
+    run's picture (the module's local run, same config)."""
     wd = tmp_path / "cancelled"
     proc = start_smk(wd, TINY, *slurm_run_args(), env=slurm)
     cancelled = None
@@ -273,9 +273,7 @@ def test_cancelled_tile_job_is_retried(slurm, tmp_path):
     tiles = [j for j in submitted(out)
              if scontrol_job(j, slurm).get("Comment", "").startswith("rule_render_tile")]
     assert len(tiles) == 3 and cancelled in tiles, out[-5000:]     # two tiles and the retry
-    local = tmp_path / "local"
-    rc_l, out_l = finish(start_smk(local, TINY, "--cores", "2"))
-    assert rc_l == 0, out_l[-3000:]
+    local = runs["local"]
     hl, pl = split_picture(local / "results/office/A.hdr", local)
     hc, pc = split_picture(wd / "results/office/A.hdr", wd)
     assert hc == hl and pc == pl
