@@ -54,8 +54,8 @@ def build(out: Path | str, octree: Path | str, photons: int, env: dict[str, str]
     the file, so it is written under its own name).
 
     Returns {"reproducible", "wall_s", "user_s", "sys_s", "command"}."""
-    out = tmp = Path(out)
-    tmp.unlink(missing_ok=True)
+    out = Path(out)
+    out.unlink(missing_ok=True)
     pre = isolation(env)
     cmd = command(out, octree, photons, predistribution, seed)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -66,8 +66,8 @@ def build(out: Path | str, octree: Path | str, photons: int, env: dict[str, str]
     if log is not None:
         print(" ".join([*pre, *cmd]), file=log)
         print(p.stderr.strip(), file=log)
-    if p.returncode != 0 or not tmp.exists():
-        tmp.unlink(missing_ok=True)
+    if p.returncode != 0 or not out.exists():
+        out.unlink(missing_ok=True)
         raise PmapError(f"mkpmap exited {p.returncode} on {octree} ({photons} photons): "
                         f"{p.stderr.strip()[-500:]}")
     return {"reproducible": bool(pre), "wall_s": wall,
