@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -147,12 +148,42 @@ def runs(slurm, tmp_path_factory):
     # no retries: the profile's (for jobs the scheduler ends) would submit validate again
     fail_proc = start_smk(failing, cfg, *slurm_run_args(), "--retries", "0", env=slurm)
     local_proc = start_smk(base / "local", TINY, "--cores", "2")
-    rc_f, out_f = finish(fail_proc, slurm)
-    rc_l, out_l = finish(local_proc)
+    # and beside them a third, whose first running render tile is cancelled (as a
+    # pre-emption): its outputs are read by test_cancelled_tile_job_is_retried
+    cancel_wd = base / "cancelled"
+    cancel_proc = start_smk(cancel_wd, TINY, *slurm_run_args(), env=slurm)
+    with ThreadPoolExecutor(3) as pool:        # read all three outputs while they run
+        f_fail = pool.submit(finish, fail_proc, slurm)
+        f_local = pool.submit(finish, local_proc)
+        f_cancel = pool.submit(finish, cancel_proc, slurm)
+        cancelled = cancel_a_render_tile(cancel_wd, f_cancel, slurm)
+        rc_f, out_f = f_fail.result()
+        rc_l, out_l = f_local.result()
+        rc_c, out_c = f_cancel.result()
     assert rc_l == 0, out_l[-5000:]
-    print(f"failing run on SLURM beside the local run: {time.monotonic() - t1:.1f} s")
+    print(f"failing and cancelled runs on SLURM beside the local run: "
+          f"{time.monotonic() - t1:.1f} s")
     return {"slurm": base / "slurm", "out": out, "local": base / "local",
-            "failing": failing, "rc_failing": rc_f, "out_failing": out_f}
+            "failing": failing, "rc_failing": rc_f, "out_failing": out_f,
+            "cancelled": cancel_wd, "cancelled_job": cancelled, "rc_cancelled": rc_c,
+            "out_cancelled": out_c}
+
+
+def cancel_a_render_tile(wd: Path, running, slurm: dict) -> str | None:
+    """scancel the first render tile job of the run in wd seen running; its id (None if
+    the run ended, or TIMEOUT passed, before one ran). `running`: the run's future."""
+    deadline = time.monotonic() + TIMEOUT
+    while not running.done() and time.monotonic() < deadline:
+        q = subprocess.run(["squeue", "-h", "-t", "R", "-o", "%i %k %Z"], capture_output=True,
+                           text=True, env=slurm).stdout.split("\n")
+        for line in q:
+            parts = line.split()
+            if len(parts) == 3 and parts[1].startswith("rule_render_tile") \
+                    and parts[2] == str(wd):
+                subprocess.run(["scancel", parts[0]], env=slurm, check=True)
+                return parts[0]
+        time.sleep(0.2)
+    return None
 
 
 def test_jobs_ran_as_slurm_jobs(runs, slurm):
@@ -246,26 +277,12 @@ def test_failing_job_fails_the_workflow_without_output(runs, slurm):
     assert (res / "A.hdr").exists()
 
 
-def test_cancelled_tile_job_is_retried(runs, slurm, tmp_path):
+def test_cancelled_tile_job_is_retried(runs, slurm):
     """scancel of a running render tile (as a pre-emption or a time-out would end it): the
     profile's retries submit it again, the run completes with the uninterrupted local
     run's picture (the module's local run, same config)."""
-    wd = tmp_path / "cancelled"
-    proc = start_smk(wd, TINY, *slurm_run_args(), env=slurm)
-    cancelled = None
-    deadline = time.monotonic() + TIMEOUT
-    while cancelled is None and proc.poll() is None and time.monotonic() < deadline:
-        q = subprocess.run(["squeue", "-h", "-t", "R", "-o", "%i %k %Z"], capture_output=True,
-                           text=True, env=slurm).stdout.split("\n")
-        for line in q:
-            parts = line.split()
-            if len(parts) == 3 and parts[1].startswith("rule_render_tile") \
-                    and parts[2] == str(wd):
-                cancelled = parts[0]
-                subprocess.run(["scancel", cancelled], env=slurm, check=True)
-                break
-        time.sleep(0.2)
-    rc, out = finish(proc, slurm)
+    wd, cancelled, rc, out = (runs["cancelled"], runs["cancelled_job"], runs["rc_cancelled"],
+                              runs["out_cancelled"])
     assert cancelled is not None, "no render tile job seen running:\n" + out[-3000:]
     assert rc == 0, out[-5000:]
     assert scontrol_job(cancelled, slurm)["JobState"] == "CANCELLED"
