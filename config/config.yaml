@@ -144,5 +144,9 @@ accuracy:
   converged: {photons: 16000000, bandwidth: 50, ab: 40, aa: 0.1, ad: 2048, as: 1024,
               ar: 512}
   check: {ab: 40, ad: 4096, agreement: 0.01}
+  # the photon map's own noise (target accuracy, rules/accuracy.smk lighting_noise): a
+  # second photon map of this mkpmap seed; the flat part: this fraction of the pixels with
+  # the reference's smallest log gradient
+  noise: {seed: 7, flat_fraction: 0.5}
   point_samples: 4            # rays per reference point (a 0.5° spot)
   grid: [12, 5]               # azimuths x altitudes (-60 .. 60°) seen from the viewpoint

@@ -103,13 +103,12 @@ rule contact_sheet:
 # config's rtrace block.
 LIGHTING_PLAN = {"plan": PLAN} if "PLAN" in globals() else {}
 CONV = dict(ACC["converged"])
-CHECK = {"ab": 40, "ad": 4096, "agreement": 0.01, **ACC.get("check", {})}
+CHECK = dict(ACC["check"])
 CONV_SET = {k: CONV[k] for k in ("aa", "ad", "as", "ar") if k in CONV}
 LIGHTING = {
     "base": {"method": "plan"},
-    "converged": {"method": "photon_map", "photons": CONV.get("photons", 4000000),
-                  "bandwidth": CONV.get("bandwidth", 50), "set": CONV_SET,
-                  "or_ambient": CONV.get("ab", 40)},
+    "converged": {"method": "photon_map", "photons": CONV["photons"],
+                  "bandwidth": CONV["bandwidth"], "set": CONV_SET, "or_ambient": CONV["ab"]},
     "deep": {"method": "ambient", "ab": CHECK["ab"],
              "set": {"aa": 0, "ad": CHECK["ad"], "as": 0}},
 }
@@ -121,11 +120,11 @@ for _opt in ("ad", "aa"):
     for _v in ACC[_opt]:
         LIGHTING[f"{_opt}{_v}"] = {"method": "plan", "set": {_opt: _v}}
         LIGHTING_ROWS.append((_opt, _v, f"{_opt}{_v}"))
-for _n in ACC.get("photons", []):
-    for _b in ACC.get("bandwidths", []):
+for _n in ACC["photons"]:
+    for _b in ACC["bandwidths"]:
         LIGHTING[f"pm{_n}_bw{_b}"] = {"method": "photon_map", "photons": _n, "bandwidth": _b}
         LIGHTING_ROWS.append(("photons", f"{_n}/{_b}", f"pm{_n}_bw{_b}"))
-if ACC.get("paper"):
+if ACC["paper"]:
     LIGHTING["paper"] = {"method": "plan", "set": {**ACC["paper"], "ap": None}}
     LIGHTING_ROWS.append(("paper", "", "paper"))
 
@@ -224,8 +223,8 @@ rule lighting_noise:
         size=[W, H],
         rays=ray_command(W, H, 0, H, 0.0)[0],
         fmt=ray_command(W, H, 0, H, 0.0)[1],
-        seed=7,
-        flat_fraction=0.5,
+        seed=ACC["noise"]["seed"],
+        flat_fraction=ACC["noise"]["flat_fraction"],
     log:
         f"{RES}/logs/lighting_noise.log",
     benchmark:
