@@ -35,11 +35,7 @@ SCENE = ROOT / "scenes/hard/integrating_sphere"
 
 
 def rays(sph: sphere.Sphere, n: int = 300) -> np.ndarray:
-    k = np.arange(n) + 0.5
-    z = 1 - 2 * k / n
-    phi = k * math.pi * (3 - math.sqrt(5))
-    s = np.sqrt(1 - z * z)
-    d = np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+    d = sphere.fibonacci_directions(n)
     lamp = np.asarray(sph.lamp) / np.linalg.norm(sph.lamp)
     return d[d @ lamp < math.cos(math.radians(5))]
 

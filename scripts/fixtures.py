@@ -2,7 +2,12 @@
 scanlines, and the peak memory of a running process."""
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
 
 # A 4 x 3 x 3 m coloured box around the origin, a rug and one spherical lamp: enough for
 # rtrace to give every ray a different, finite value (direct light only needs no -ab).
@@ -44,3 +49,20 @@ def peak_rss_mib(pid: int) -> float | None:
     except OSError:
         pass
     return None
+
+
+def build_office(d: Path, env: dict[str, str]) -> dict:
+    """The office's two ies2rad luminaires (d/luminaires.rad) and its frozen octree
+    (d/office.oct) in d; returns its scene.yaml."""
+    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
+    subprocess.run(["ies2rad", "-dm", "-t", "default", "-o", str(d / "luminaire"),
+                    str(ROOT / "scenes/office/luminaire.ies")], env=env, check=True,
+                   capture_output=True)
+    lum = "".join(subprocess.run(["xform", "-t", *map(str, xyz), str(d / "luminaire.rad")],
+                                 env=env, check=True, capture_output=True,
+                                 text=True).stdout for xyz in sc["luminaire"]["positions"])
+    (d / "luminaires.rad").write_text(lum)
+    with open(d / "office.oct", "wb") as f:
+        subprocess.run(["oconv", "-f", str(d / "luminaires.rad"), *sc["files"]],
+                       cwd=ROOT / "scenes/office", env=env, check=True, stdout=f)
+    return sc

@@ -54,16 +54,23 @@ def _wmean(x: np.ndarray, w: np.ndarray) -> float:
     return float((x * w).sum() / w.sum())
 
 
-def rel_rmse(test: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None,
-             panels: int = 2) -> float:
-    """sqrt(mean_w (test − ref)²) / mean_w ref over the mask (all pixels without one)."""
-    if test.shape != ref.shape:
-        raise ValueError(f"shapes differ: {test.shape} vs {ref.shape}")
-    w = solid_angle_weights(*ref.shape, panels=panels)
+def _masked_weights(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None,
+                    panels: int) -> np.ndarray:
+    """Solid-angle weights of two same-shape pictures, times the mask (if any)."""
+    if a.shape != b.shape:
+        raise ValueError(f"shapes differ: {a.shape} vs {b.shape}")
+    w = solid_angle_weights(*b.shape, panels=panels)
     if mask is not None:
         w = w * mask
     if w.sum() <= 0:
         raise ValueError("empty mask")
+    return w
+
+
+def rel_rmse(test: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None,
+             panels: int = 2) -> float:
+    """sqrt(mean_w (test − ref)²) / mean_w ref over the mask (all pixels without one)."""
+    w = _masked_weights(test, ref, mask, panels)
     mean = _wmean(ref, w)
     if mean <= 0:
         raise ValueError("reference mean is not positive")
@@ -110,13 +117,7 @@ def independent_noise(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = No
                       panels: int = 2) -> float:
     """The relative RMS noise of either of two pictures that differ only by independent
     noise of equal variance: sqrt(mean_w (a − b)² / 2) / mean_w (a + b)/2."""
-    if a.shape != b.shape:
-        raise ValueError(f"shapes differ: {a.shape} vs {b.shape}")
-    w = solid_angle_weights(*a.shape, panels=panels)
-    if mask is not None:
-        w = w * mask
-    if w.sum() <= 0:
-        raise ValueError("empty mask")
+    w = _masked_weights(a, b, mask, panels)
     mean = _wmean((a + b) / 2, w)
     if mean <= 0:
         raise ValueError("mean is not positive")

@@ -46,6 +46,15 @@ POINT_DIRECTIONS = {"A": (0.0, 0.0), "B": (180.0, 0.0), "C": (90.0, 30.0),
                     "D": (-90.0, -45.0), "E": (30.0, 70.0), "F": (210.0, -70.0)}
 
 
+def fibonacci_directions(n: int) -> np.ndarray:
+    """n unit vectors spread evenly over the sphere (a Fibonacci lattice), (n, 3)."""
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = k * math.pi * (3 - math.sqrt(5))
+    s = np.sqrt(1 - z * z)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+
+
 class SphereError(ValueError):
     """The scene is not an integrating sphere this closed form describes."""
 
@@ -65,11 +74,7 @@ class Sphere:
 
     def intercepted(self, n: int = 200_000) -> float:
         """f: the mean over the wall of the lamp's projected solid angle / pi."""
-        k = np.arange(n) + 0.5                      # a Fibonacci lattice on the sphere
-        z = 1 - 2 * k / n
-        phi = k * math.pi * (3 - math.sqrt(5))
-        s = np.sqrt(1 - z * z)
-        u = np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+        u = fibonacci_directions(n)
         p = np.asarray(self.centre) + self.radius * u
         v = np.asarray(self.lamp) - p
         d2 = (v * v).sum(-1)

@@ -16,6 +16,7 @@ import yaml
 from conftest import ROOT
 from wfutil import SNAKEMAKE
 
+from fixtures import build_office
 import hdrio
 import plan as pl
 import pmap
@@ -60,12 +61,7 @@ def test_points_csv_is_the_closed_form():
 def test_closed_form_balances_the_flux(sph):
     """Energy: the wall absorbs all the flux the source emits, (1 - rho) of what reaches it,
     less what the source intercepts: integrate E over the wall numerically."""
-    n = 40000
-    k = np.arange(n) + 0.5
-    z = 1 - 2 * k / n
-    phi = k * math.pi * (3 - math.sqrt(5))
-    s = np.sqrt(1 - z * z)
-    p = sph.radius * np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+    p = sph.radius * sphere.fibonacci_directions(40000)
     lum = sph.wall_luminance(p)                     # = 179 rho E / pi
     e = lum * math.pi / (sphere.LM_PER_W * sph.rho)
     absorbed = (1 - sph.rho) * e.mean() * 4 * math.pi * sph.radius ** 2
@@ -184,11 +180,7 @@ def test_photon_map_errors_name_the_problem(sphere_oct, rad_env, tmp_path):
 
 def sphere_rays(sph: sphere.Sphere, n: int = 60) -> tuple[np.ndarray, np.ndarray]:
     """n directions from the centre spread over the sphere, none within 15° of the lamp."""
-    k = np.arange(n) + 0.5
-    z = 1 - 2 * k / n
-    phi = k * math.pi * (3 - math.sqrt(5))
-    s = np.sqrt(1 - z * z)
-    d = np.stack([s * np.cos(phi), s * np.sin(phi), z], -1)
+    d = sphere.fibonacci_directions(n)
     lamp = np.asarray(sph.lamp) / np.linalg.norm(sph.lamp)
     d = d[d @ lamp < math.cos(math.radians(15))]
     return np.zeros_like(d), d
@@ -321,18 +313,7 @@ def test_points_traced_and_validated_against_the_closed_form(sphere_run):
 @pytest.fixture(scope="module")
 def office_oct(tmp_path_factory, rad_env) -> tuple[Path, dict]:
     d = tmp_path_factory.mktemp("office_l")
-    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
-    subprocess.run(["ies2rad", "-dm", "-t", "default", "-o", str(d / "luminaire"),
-                    str(ROOT / "scenes/office/luminaire.ies")], env=rad_env, check=True,
-                   capture_output=True)
-    lum = "".join(subprocess.run(["xform", "-t", *map(str, xyz), str(d / "luminaire.rad")],
-                                 env=rad_env, check=True, capture_output=True,
-                                 text=True).stdout for xyz in sc["luminaire"]["positions"])
-    (d / "luminaires.rad").write_text(lum)
-    with open(d / "office.oct", "wb") as f:
-        subprocess.run(["oconv", "-f", str(d / "luminaires.rad"), *sc["files"]],
-                       cwd=ROOT / "scenes/office", env=rad_env, check=True, stdout=f)
-    return d, sc
+    return d, build_office(d, rad_env)
 
 
 def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):

@@ -17,6 +17,7 @@ import yaml
 from conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "scripts"))
+from fixtures import build_office  # noqa: E402
 import plan as pl  # noqa: E402
 import points as pts  # noqa: E402
 
@@ -359,18 +360,7 @@ def test_json_table_and_options(tmp_path, rad_env, capsys):
 def office(tmp_path_factory, rad_env):
     """The office's scene files plus its two ies2rad luminaires, and its octree."""
     d = tmp_path_factory.mktemp("office")
-    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
-    subprocess.run(["ies2rad", "-dm", "-t", "default", "-o", str(d / "luminaire"),
-                    str(ROOT / "scenes/office/luminaire.ies")], env=rad_env, check=True,
-                   capture_output=True)
-    lum = "".join(subprocess.run(["xform", "-t", *map(str, xyz), str(d / "luminaire.rad")],
-                                 env=rad_env, check=True, capture_output=True,
-                                 text=True).stdout for xyz in sc["luminaire"]["positions"])
-    (d / "luminaires.rad").write_text(lum)
-    with open(d / "office.oct", "wb") as f:
-        subprocess.run(["oconv", "-f", str(d / "luminaires.rad"), *sc["files"]],
-                       cwd=ROOT / "scenes/office", env=rad_env, check=True, stdout=f)
-    return d, sc
+    return d, build_office(d, rad_env)
 
 
 def test_office_plan(office, rad_env):
