@@ -23,7 +23,7 @@ $(OUT)/fuzz_rgbe: fuzz_rgbe.c ../tools/rgbe.c ../tools/rgbe.h
 	$(CLANG) $(FFLAGS) -o $@ fuzz_rgbe.c ../tools/rgbe.c -lm
 
 # the tool harnesses #include the tool's .c (its static parser and all), main renamed
-$(OUT)/fuzz_%: fuzz_%.c toolmain.h ../tools/%.c ../tools/rgbe.c ../tools/rgbe.h
+$(OUT)/fuzz_%: fuzz_%.c toolmain.h ../tools/%.c ../tools/rgbe.c ../tools/rgbe.h ../tools/cli.c ../tools/cli.h
 	@mkdir -p $(OUT)
 	$(CLANG) $(FFLAGS) -o $@ $< -lm $(LIBS_$*)
 LIBS_devtone := -ltiff -lpthread

@@ -11,6 +11,7 @@
  */
 #include "toolmain.h"
 #include "../tools/rgbe.c"
+#include "../tools/cli.c"
 #include "../tools/devtone.c"
 
 #include <dirent.h>

@@ -10,6 +10,7 @@
  */
 #include "toolmain.h"
 #include "../tools/rgbe.c"
+#include "../tools/cli.c"
 #include "../tools/eqrays.c"
 
 #include <math.h>

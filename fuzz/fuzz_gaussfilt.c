@@ -16,6 +16,7 @@
 #include <math.h>
 #include "toolmain.h"
 #include "../tools/rgbe.c"
+#include "../tools/cli.c"
 #include "../tools/gaussfilt.c"
 
 static void wcheck(int ok, const char *what, int n_in, int n_out, double rad, int i)

@@ -7,6 +7,7 @@
  */
 #include "toolmain.h"
 #include "../tools/rgbe.c"
+#include "../tools/cli.c"
 #include "../tools/hdrstack.c"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)

@@ -1,6 +1,8 @@
-# radpano C tools. Flat: one target per tool, each linking the small RGBE library.
-#   make          optimised tools in ../build/bin/
-#   make asan     the same tools built with -fsanitize=address,undefined in ../build/asan/bin/
+# radpano C tools: a small library (every .c file that is not a command) under thin
+# commands (TOOLS: one .c file each, the only files with a main and the only ones that
+# exit). The library is archived once per build kind; each command links what it uses.
+#   make          optimised commands in ../build/bin/
+#   make asan     the same commands built with -fsanitize=address,undefined in ../build/asan/bin/
 CC      ?= cc
 CFLAGS  ?= -O2 -g
 WARN    := -std=c11 -Wall -Wextra -Werror -pedantic -ffp-contract=off
@@ -12,23 +14,44 @@ SANFLAGS := -O1 -g -fsanitize=address,undefined,float-cast-overflow -fno-omit-fr
 TOP     := ..
 BIN     := $(TOP)/build/bin
 ASANBIN := $(TOP)/build/asan/bin
-# every .c file but the library is a tool; a tool's extra libraries go in EXTRA_LIBS_<tool>
-TOOLS   := $(filter-out rgbe,$(basename $(wildcard *.c)))
-EXTRA_LIBS_devtone := -ltiff
-LIBSRC  := rgbe.c
-LIBHDR  := rgbe.h
+OBJ     := $(TOP)/build/obj
+ASANOBJ := $(TOP)/build/asan/obj
+TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat
+# a command's extra system libraries go in EXTRA_LIBS_<tool>
+EXTRA_LIBS_devtone := -ltiff -lpthread
+LIBSRC  := $(filter-out $(addsuffix .c,$(TOOLS)),$(wildcard *.c))
+HDRS    := $(wildcard *.h)
+LIB     := $(OBJ)/libradpano.a
+ASANLIB := $(ASANOBJ)/libradpano.a
 
 .PHONY: all asan clean
+.SECONDARY:
 all: $(addprefix $(BIN)/,$(TOOLS))
 asan: $(addprefix $(ASANBIN)/,$(TOOLS))
 
-$(BIN)/%: %.c $(LIBSRC) $(LIBHDR) Makefile
-	@mkdir -p $(BIN)
-	$(CC) $(CPPFLAGS) $(WARN) $(CFLAGS) -o $@ $< $(LIBSRC) $(LDLIBS) $(EXTRA_LIBS_$*)
+$(OBJ)/%.o: %.c $(HDRS) Makefile
+	@mkdir -p $(OBJ)
+	$(CC) $(CPPFLAGS) $(WARN) $(CFLAGS) -c -o $@ $<
 
-$(ASANBIN)/%: %.c $(LIBSRC) $(LIBHDR) Makefile
+$(ASANOBJ)/%.o: %.c $(HDRS) Makefile
+	@mkdir -p $(ASANOBJ)
+	$(CC) $(CPPFLAGS) $(WARN) $(SANFLAGS) -c -o $@ $<
+
+$(LIB): $(addprefix $(OBJ)/,$(LIBSRC:.c=.o))
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(ASANLIB): $(addprefix $(ASANOBJ)/,$(LIBSRC:.c=.o))
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(BIN)/%: $(OBJ)/%.o $(LIB)
+	@mkdir -p $(BIN)
+	$(CC) $(CFLAGS) -o $@ $< $(LIB) $(LDLIBS) $(EXTRA_LIBS_$*)
+
+$(ASANBIN)/%: $(ASANOBJ)/%.o $(ASANLIB)
 	@mkdir -p $(ASANBIN)
-	$(CC) $(CPPFLAGS) $(WARN) $(SANFLAGS) -o $@ $< $(LIBSRC) $(LDLIBS) $(EXTRA_LIBS_$*)
+	$(CC) $(SANFLAGS) -o $@ $< $(ASANLIB) $(LDLIBS) $(EXTRA_LIBS_$*)
 
 clean:
 	rm -rf $(TOP)/build

@@ -75,6 +75,7 @@
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE  /* O_TMPFILE: an output file without a name until it is complete */
 #endif
+#include "cli.h"
 #include "rgbe.h"
 
 #include <errno.h>
@@ -178,7 +179,7 @@ static int number_arg(int argc, char **argv, int *i, const char *opt, double *ou
         return -1;
     }
     ++*i;
-    return rgbe_parse_double(opt, argv[*i], out, e->msg);
+    return cli_parse_double(opt, argv[*i], out, e->msg);
 }
 
 static int parse_options(int argc, char **argv, options *o, errbuf *e)
@@ -243,7 +244,7 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
                 snprintf(e->msg, sizeof e->msg, "-stack: missing value");
                 return -1;
             }
-            if (rgbe_parse_int("-stack", argv[++i], 1, 64, &k, e->msg) < 0) return -1;
+            if (cli_parse_int("-stack", argv[++i], 1, 64, &k, e->msg) < 0) return -1;
             o->stack = (int)k;
         } else if (!strcmp(a, "-threads")) {
             long k;
@@ -251,7 +252,7 @@ static int parse_options(int argc, char **argv, options *o, errbuf *e)
                 snprintf(e->msg, sizeof e->msg, "-threads: missing value");
                 return -1;
             }
-            if (rgbe_parse_int("-threads", argv[++i], 1, MAX_THREADS, &k, e->msg) < 0) return -1;
+            if (cli_parse_int("-threads", argv[++i], 1, MAX_THREADS, &k, e->msg) < 0) return -1;
             o->threads = (int)k;
         } else if (!strcmp(a, "-16")) {
             o->bits16 = 1;

@@ -38,6 +38,7 @@
  *
  * Errors: `eqrays: message` on stderr; bad arguments exit 2 before anything is written.
  */
+#include "cli.h"
 #include "rgbe.h"
 
 #include <errno.h>
@@ -227,7 +228,7 @@ static void make_row(const options *o, const trig_cache *tc, long row, ray *rays
 
 static int parse_num(const char *opt, const char *s, double *v, char *err)
 {
-    return rgbe_parse_double(opt, s, v, err);
+    return cli_parse_double(opt, s, v, err);
 }
 
 /* 0 on success; −1 with a message in err */
@@ -244,7 +245,7 @@ static int parse_options(int argc, char **argv, options *o, char *err)
         const char *v3 = i + 3 < argc ? argv[i + 3] : NULL;
         long n;
         if (!strcmp(a, "-x") || !strcmp(a, "-y")) {
-            if (rgbe_parse_int(a, v1, 2, RGBE_MAX_DIM, &n, err) < 0) return -1;
+            if (cli_parse_int(a, v1, 2, RGBE_MAX_DIM, &n, err) < 0) return -1;
             if (a[1] == 'x') o->width = n;
             else o->height = n;
             i += 1;
@@ -269,13 +270,13 @@ static int parse_options(int argc, char **argv, options *o, char *err)
             }
             i += 1;
         } else if (!strcmp(a, "-seed")) {
-            if (rgbe_parse_int(a, v1, 0, 0x7fffffffL, &n, err) < 0) return -1;
+            if (cli_parse_int(a, v1, 0, 0x7fffffffL, &n, err) < 0) return -1;
             o->seed = (uint64_t)n;
             o->seed_set = 1;
             i += 1;
         } else if (!strcmp(a, "-rows")) {
-            if (rgbe_parse_int("-rows (Y0)", v1, 0, RGBE_MAX_DIM, &o->row0, err) < 0 ||
-                rgbe_parse_int("-rows (Y1)", v2, 0, RGBE_MAX_DIM, &o->row1, err) < 0)
+            if (cli_parse_int("-rows (Y0)", v1, 0, RGBE_MAX_DIM, &o->row0, err) < 0 ||
+                cli_parse_int("-rows (Y1)", v2, 0, RGBE_MAX_DIM, &o->row1, err) < 0)
                 return -1;
             o->rows_set = 1;
             i += 2;

@@ -49,6 +49,7 @@
  * truncated or corrupt input found later ends the run with exit 1 before the last output
  * row is written (every input row is read before it), so the output never looks complete.
  */
+#include "cli.h"
 #include "rgbe.h"
 
 #include <errno.h>
@@ -109,7 +110,7 @@ static int parse_size(const char *opt, const char *s, double *div, long *abs_, c
     }
     if (s[0] == '/') {
         double v;
-        if (rgbe_parse_double(opt, s + 1, &v, err) < 0) return -1;
+        if (cli_parse_double(opt, s + 1, &v, err) < 0) return -1;
         if (!(v > 0)) {
             snprintf(err, RGBE_ERRLEN, "%s: the divisor in '%s' must be > 0", opt, s);
             return -1;
@@ -118,7 +119,7 @@ static int parse_size(const char *opt, const char *s, double *div, long *abs_, c
         *abs_ = 0;
         return 0;
     }
-    if (rgbe_parse_int(opt, s, 1, RGBE_MAX_DIM, abs_, err) < 0) return -1;
+    if (cli_parse_int(opt, s, 1, RGBE_MAX_DIM, abs_, err) < 0) return -1;
     *div = 0;
     return 0;
 }
@@ -143,7 +144,7 @@ static int parse_options(int argc, char **argv, options *o, char *err)
             if (parse_size("-y", v, &o->ydiv, &o->yabs, err) < 0) return -1;
             i++;
         } else if (!strcmp(a, "-r")) {
-            if (rgbe_parse_double("-r", v, &o->rad, err) < 0) return -1;
+            if (cli_parse_double("-r", v, &o->rad, err) < 0) return -1;
             if (!(o->rad > 0)) {
                 snprintf(err, RGBE_ERRLEN, "-r: the radius must be > 0, got '%s'", v);
                 return -1;
@@ -155,7 +156,7 @@ static int parse_options(int argc, char **argv, options *o, char *err)
             i++;
         } else if (!strcmp(a, "-e")) {
             double e;
-            if (rgbe_parse_double("-e", v, &e, err) < 0) return -1;
+            if (cli_parse_double("-e", v, &e, err) < 0) return -1;
             if (v[0] == '+' || v[0] == '-') e = pow(2.0, e);  /* f-stops, as pfilt */
             if (!(e > 0) || !isfinite(e) || e < 1e-30 || e > 1e30) {
                 snprintf(err, RGBE_ERRLEN, "-e: exposure '%s' must give a factor in "
@@ -174,7 +175,7 @@ static int parse_options(int argc, char **argv, options *o, char *err)
         } else if (!strcmp(a, "-wrap")) {
             o->wrap = 1;
         } else if (!strcmp(a, "-stack")) {
-            if (rgbe_parse_int("-stack", v, 1, RGBE_MAX_DIM, &o->stack, err) < 0) return -1;
+            if (cli_parse_int("-stack", v, 1, RGBE_MAX_DIM, &o->stack, err) < 0) return -1;
             i++;
         } else {
             snprintf(err, RGBE_ERRLEN, "unknown option '%s' (gaussfilt -h lists them)", a);

@@ -12,6 +12,7 @@
  * replaces the dates rtrace wrote (CAPDATE=, GMT=, the clock's) with that time in UTC, so
  * that two renders of the same scene give the same bytes (the workflow sets it).
  */
+#include "cli.h"
 #include "rgbe.h"
 
 #include <errno.h>

@@ -104,9 +104,4 @@ void rgbe_to_float(const unsigned char in[4], float out[3]);
 /* Luminance in cd/m² of a decoded pixel in a picture with this EXPOSURE product. */
 double rgbe_luminance(const float rgb[3], double exposure);
 
-/* Number parsing for command lines: 0 on success, else −1 with a message in err. */
-int  rgbe_parse_double(const char *opt, const char *s, double *out, char err[RGBE_ERRLEN]);
-int  rgbe_parse_int(const char *opt, const char *s, long lo, long hi, long *out,
-                    char err[RGBE_ERRLEN]);
-
 #endif

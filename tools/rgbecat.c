@@ -10,6 +10,7 @@
  *   -r W H   the reverse: read W·H binary float RGB triples (rows top to bottom) from
  *            stdin and write them as a picture
  */
+#include "cli.h"
 #include "rgbe.h"
 
 #include <stdlib.h>
@@ -53,8 +54,8 @@ int main(int argc, char **argv)
         if (!strcmp(argv[i], "-flat")) flat = 1;
         else if (!strcmp(argv[i], "-r")) {
             if (i + 2 >= argc) die("-r: expected W H");
-            if (rgbe_parse_int("-r W", argv[i + 1], 1, RGBE_MAX_DIM, &rw, err) < 0 ||
-                rgbe_parse_int("-r H", argv[i + 2], 1, RGBE_MAX_DIM, &rh, err) < 0)
+            if (cli_parse_int("-r W", argv[i + 1], 1, RGBE_MAX_DIM, &rw, err) < 0 ||
+                cli_parse_int("-r H", argv[i + 2], 1, RGBE_MAX_DIM, &rh, err) < 0)
                 die(err);
             i += 2;
         }

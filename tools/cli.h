@@ -1,0 +1,53 @@
+/*
+ * cli.h — the command-line convention every radpano tool follows (docs/DESIGN.md,
+ * "Command-line convention").
+ *
+ *   -help / --help      the usage on stdout, exit 0 (CLI_OK)
+ *   a usage error       "tool: message", then the usage, on stderr, exit 2 (CLI_USAGE)
+ *   a runtime error     "tool: message" on stderr, exit 1 (CLI_FAIL)
+ *   no input file, "-"  the picture is read from stdin (tools that read one picture)
+ *
+ * A tool's main is the only place that exits: it returns cli_help(), cli_usage() or
+ * cli_fail() from main. The parsers below only fill a message (naming the option and the
+ * bad value) and return −1; they never print or exit. Nothing here keeps state.
+ */
+#ifndef RADPANO_CLI_H
+#define RADPANO_CLI_H
+
+#include <stdio.h>
+
+#define CLI_OK    0
+#define CLI_FAIL  1
+#define CLI_USAGE 2
+#define CLI_ERRLEN 512
+
+typedef struct {
+    const char *prog;    /* the command's name, first word of every message */
+    const char *usage;   /* the whole usage text, '\n'-terminated */
+} cli_tool;
+
+/* 1 when arg is "-help" or "--help". */
+int cli_is_help(const char *arg);
+/* 1 when any of argv[1..argc-1] is -help/--help (a tool that has no option taking a
+ * value spelt like that may look for it before parsing anything else). */
+int cli_wants_help(int argc, char *const argv[]);
+
+/* Print and return the exit status for main to return. */
+int cli_help(const cli_tool *t);                    /* usage → stdout; CLI_OK */
+int cli_usage(const cli_tool *t, const char *msg);  /* msg + usage → stderr; CLI_USAGE */
+int cli_fail(const cli_tool *t, const char *msg);   /* msg → stderr; CLI_FAIL */
+
+/* Number parsing: 0 on success, else −1 with "opt: …'value'…" in err. A NULL s is a
+ * missing value. Doubles must be finite; integers must lie in [lo, hi]. */
+int cli_parse_double(const char *opt, const char *s, double *out, char err[CLI_ERRLEN]);
+int cli_parse_int(const char *opt, const char *s, long lo, long hi, long *out,
+                  char err[CLI_ERRLEN]);
+
+/* The input picture's stream: stdin for NULL or "-", else fopen(path, "rb"); NULL on
+ * failure with "cannot open 'path': reason" in err. cli_close_input leaves stdin open. */
+FILE *cli_open_input(const char *path, char err[CLI_ERRLEN]);
+void  cli_close_input(FILE *fp);
+/* The name messages use for that input: "stdin" for NULL or "-", else path. */
+const char *cli_input_name(const char *path);
+
+#endif
