@@ -73,23 +73,30 @@ W, H = wc.output_size(config["output"], DEV)   # the panorama: over-under, left 
 if H % 2:
     raise WorkflowError(f"output: height {H} must be even (two eyes stacked)")
 
-include: "rules/common.smk"
-include: "rules/scene.smk"
-include: "rules/plan.smk"
-include: "rules/pmap.smk"
-include: "rules/render.smk"
-include: "rules/filter.smk"
-include: "rules/tonemap.smk"
-include: "rules/validate.smk"
-include: "rules/report.smk"
-include: "rules/sweep.smk"
-include: "rules/accuracy.smk"
+# The rule files, one concern each, in the order the data flows. rules/common.smk comes
+# first: it defines every name more than one file uses (the stage and render tables, the
+# factor lists, the command-line helpers); the others only define rules.
+include: "rules/common.smk"      # (no rules) PLAN, STAGES, RENDERS, SWEEP_*, ERROR_PARAMS, helpers
+include: "rules/scene.smk"       # luminaires (nominal, calibrated), octrees, the flux calibration
+include: "rules/plan.smk"        # plan.json: the rtrace options the scene calls for
+include: "rules/pmap.smk"        # the photon maps (pmap/nominal.gpm, pmap/calibrated.gpm)
+include: "rules/render.smk"      # overture.amb, every render_<name>.hdr in tiles; stages A, B
+include: "rules/filter.smk"      # stages C, D, E (gaussfilt or pfilt)
+include: "rules/tonemap.smk"     # stage T (E_<device>.tif) and its PNG, E.exr
+include: "rules/validate.smk"    # stage V: validation_<stage>.csv, validation.csv
+include: "rules/provenance.smk"  # provenance.json
+include: "rules/sweep.smk"       # sweep/x<N>_<jit|pc>_r<R>.hdr, sweep/sweep.csv
+include: "rules/accuracy.smk"    # reference.hdr, accuracy.csv/.png, figure8.png
+include: "rules/lighting.smk"    # lighting/<setting>.json, lighting.csv/.png, lighting_noise.json
+include: "rules/report.smk"      # the report's previews and tables (preview/, report/)
 
 # cheap bookkeeping runs where snakemake runs, never as a cluster job
 localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr
 
 
+# ---------------------------------------------------------------- targets
 rule all:
+    # every stage, its validation, stage T and its exports, provenance
     input:
         expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
         expand(f"{RES}/validation_{{stage}}.csv", stage=STAGES),
@@ -99,3 +106,34 @@ rule all:
         f"{RES}/E.exr",
         f"{RES}/provenance.json",
     default_target: True
+
+
+# The studies (none is part of `all`):
+#   snakemake --cores 2 sweep accuracy lighting      then   snakemake --report results/report.html
+rule sweep:
+    input:
+        f"{RES}/sweep/sweep.csv",
+
+
+rule accuracy:
+    input:
+        f"{RES}/accuracy.csv",
+        f"{RES}/accuracy.png",
+        f"{RES}/figure8.png",
+        f"{RES}/lighting_noise.json",
+
+
+rule lighting:
+    input:
+        f"{RES}/lighting.csv",
+        f"{RES}/lighting.png",
+
+
+rule report_inputs:
+    input:
+        rules.sweep.input,
+        rules.accuracy.input,
+        rules.lighting.input,
+        expand(f"{RES}/preview/{{stage}}.png", stage=[*STAGES, "reference"]),
+        f"{RES}/report/validation.csv",
+        f"{RES}/report/timings.csv",

@@ -126,7 +126,7 @@ accuracy:
     a3: [0.38, 0.01, 0.46, 0.09]   # luminaire outline: a curve in equirect
     a4: [0.10, 0.39, 0.18, 0.47]   # cabinet and floor line: curve
   zoom: 16                    # 1600 % nearest neighbour
-  # Lighting (rules/accuracy.smk): settings around the plan's own options, each a fresh
+  # Lighting (rules/lighting.smk): settings around the plan's own options, each a fresh
   # ambient cache tracing the reference points and a coarse grid of directions, compared
   # with `converged`: deep -ab rows (no photon map; -lr and -lw follow -ab), the plan's
   # method with -ad or -aa changed, photon maps of photons x bandwidths, the paper's
@@ -144,7 +144,7 @@ accuracy:
   converged: {photons: 16000000, bandwidth: 50, ab: 40, aa: 0.1, ad: 2048, as: 1024,
               ar: 512}
   check: {ab: 40, ad: 4096, agreement: 0.01}
-  # the photon map's own noise (target accuracy, rules/accuracy.smk lighting_noise): a
+  # the photon map's own noise (target accuracy, rules/lighting.smk lighting_noise): a
   # second photon map of this mkpmap seed; the flat part: this fraction of the pixels with
   # the reference's smallest log gradient
   noise: {seed: 7, flat_fraction: 0.5}

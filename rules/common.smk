@@ -1,5 +1,9 @@
-# Functions the rules share: command lines from the config (no rule lives here).
+# What the rule files share, defined once and before use (the Snakefile includes this file
+# first): the plan's options, the stage table, the render table, the sweep's and the
+# accuracy study's factor lists, and the helpers that turn them into command lines. No
+# rule lives here, and no rule file uses a name another rule file defines.
 
+# ---------------------------------------------------------------- the plan
 PLAN = f"{RES}/plan.json"          # rtrace options: the plan's (user pins included)
 
 # A costly job's shell command, timed exactly: bash's `time` of the whole pipeline (user
@@ -7,6 +11,16 @@ PLAN = f"{RES}/plan.json"          # rtrace options: the plan's (user pins inclu
 # in part) into {output.cpu} as "wall_s user_s sys_s"; the pipeline's own stderr is kept.
 TIMED = ("TIMEFORMAT='%R %U %S'; {{{{ time {{{{ {0}; }}}} 2>&3; }}}} 3>&2 "
          "2> {{output.cpu}}")
+
+
+def timed(command, setup=""):
+    """A shell directive: `setup` (not timed), then `command` timed as TIMED says."""
+    return setup + TIMED.format(command)
+
+
+def scene_folder(wildcards):
+    """The scene's own folder: oconv and the planner read its files from there."""
+    return SC["dir"]
 
 
 def pmap_of(variant):
@@ -25,28 +39,35 @@ def plan_list(wildcards, input):
     return planner.plan_options(input.plan, getattr(input, "pmap", None))
 
 
-def calibration_input(wildcards):
-    """The calibrated luminaire needs the fitted flux factor; the nominal one nothing."""
-    return {"calibration": f"{RES}/calibration.json"} if wildcards.variant == "calibrated" else {}
+# ---------------------------------------------------------------- the stage table
+# A pixel centres; B jittered; C, D, E jittered at config `stages` factor x the output
+# size, reduced by a Gaussian of that stage's radius. The render each stage is made from:
+STAGES = ["A", "B", "C", "D", "E"]
+STAGE_RENDER = {"A": "A", "B": "os1"}
+STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 
+# ---------------------------------------------------------------- the factor lists
+SWEEP = config["sweep"]            # radii x factors x jitter (rules/sweep.smk)
+ACC = config["accuracy"]           # the accuracy and lighting studies
+REF_FACTOR = ACC["reference_factor"]
 
-def filter_command(factor, radius):
-    """Stages C-E: gaussfilt (photometric, wrapped seam, eyes apart) or the paper's pfilt."""
-    if config["filter"] == "gaussfilt":
-        return f"{TOOLS}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
-    return f"pfilt -x /{factor} -y /{factor} -r {radius}"
+# ---------------------------------------------------------------- the render table
+# Which renders exist and at what factor: RENDERS[name] = (factor, jitter). "A" = pixel
+# centres at the output size; "os<N>" = jittered at N x the output size (os1 for B, one per
+# oversampling factor of C/D/E: E reuses D's render, and the sweep's factors and the
+# reference's); "pc<N>" = pixel centres at N x (the sweep's; pc1 is A). A factor a stage
+# uses shares its render. Each render is made in row tiles (rules/render.smk).
+VIEW = config["view"]
+VP = SC["viewpoint"]
+JITTER = float(config["jitter"])
+RENDERS = {"A": (1, 0.0)}
+RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
+RENDERS.update({f"os{n}": (n, JITTER) for n in [*SWEEP["factors"], REF_FACTOR]})
+RENDERS.update({f"pc{n}": (n, 0.0) for n in SWEEP["factors"] if n > 1})
+OVERTURE_FACTOR = float(config["overture"]["factor"])
+OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel centres
+OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
 
-
-def tonemap_command():
-    """Stage T: devtone (solid-angle weighted) or normtiff, with the device's flags."""
-    flags = f"{config['tonemap_flags']} {wc.device_flags(DEV)}".strip()
-    if config["tonemap"] == "devtone":
-        weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
-        return f"{TOOLS}/devtone {flags}{weight}"
-    return f"normtiff {flags}"
-
-
-# The renders' helpers (VIEW, VP, RENDERS are set at the top of rules/render.smk).
 
 def render_size(name):
     factor = RENDERS[name][0]
@@ -75,3 +96,56 @@ def ray_command(w, h, y0, y1, jitter):
 
 def tiles_of(name):
     return wc.tile_ranges(render_size(name)[1], config["tiles"])
+
+
+# ---------------------------------------------------------------- the sweep's points
+# Each point is the render of its (factor, jitter) reduced by a Gaussian of its radius, so
+# a radius never re-renders; its error against the reference is the accuracy study's.
+SAMPLING = {True: "jit", False: "pc"}
+SWEEP_RENDER = {(f, "jit"): f"os{f}" for f in SWEEP["factors"]}
+SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["factors"]})
+SWEEP_POINTS = expand("x{factor}_{sampling}_r{radius}", factor=SWEEP["factors"],
+                      sampling=[SAMPLING[j] for j in SWEEP["jitter"]], radius=SWEEP["radii"])
+
+# ---------------------------------------------------------------- pricing a picture
+# What scripts/rule_image_errors.py needs (rules/sweep.smk, rules/accuracy.smk): the names
+# of the jobs whose cost a picture is (the overture and every tile of its render; their
+# files RES/cpu/<job>.txt, exact, and RES/benchmarks/<job>.tsv, peak memory, read by path:
+# a tile's picture is temporary), sizes; and one row per sweep point.
+ERROR_PARAMS = {
+    "results": RES,
+    "overture_rays": OW * OH,
+    "lighting_jobs": ["pmap_calibrated"],
+    "render_jobs": {n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
+    "render_sizes": {n: list(render_size(n)) for n in RENDERS},
+    "size": [W, H],
+    "edge_fraction": ACC["edge_fraction"],
+}
+SWEEP_ENTRIES = [
+    {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
+     "render": SWEEP_RENDER[int(p.split("_")[0][1:]), p.split("_")[1]],
+     "factor": int(p.split("_")[0][1:]), "jitter": p.split("_")[1] == "jit",
+     "radius": float(p.split("_")[2][1:]), "filter_job": f"sweep_{p}"}
+    for p in SWEEP_POINTS]
+
+
+# ---------------------------------------------------------------- command lines
+def calibration_input(wildcards):
+    """The calibrated luminaire needs the fitted flux factor; the nominal one nothing."""
+    return {"calibration": f"{RES}/calibration.json"} if wildcards.variant == "calibrated" else {}
+
+
+def filter_command(factor, radius):
+    """Stages C-E: gaussfilt (photometric, wrapped seam, eyes apart) or the paper's pfilt."""
+    if config["filter"] == "gaussfilt":
+        return f"{TOOLS}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
+    return f"pfilt -x /{factor} -y /{factor} -r {radius}"
+
+
+def tonemap_command():
+    """Stage T: devtone (solid-angle weighted) or normtiff, with the device's flags."""
+    flags = f"{config['tonemap_flags']} {wc.device_flags(DEV)}".strip()
+    if config["tonemap"] == "devtone":
+        weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
+        return f"{TOOLS}/devtone {flags}{weight}"
+    return f"normtiff {flags}"

@@ -21,4 +21,4 @@ rule filter:
     resources:
         mem_mb=500,
     shell:
-        TIMED.format("{params.cmd} {input} > {output.hdr} 2> {log}")
+        timed("{params.cmd} {input} > {output.hdr} 2> {log}")

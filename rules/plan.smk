@@ -14,7 +14,7 @@ rule plan:
         f"{RES}/plan.json",
     params:
         files=SC["files"],
-        scene_dir=SC["dir"],
+        scene_dir=scene_folder,
         viewpoint=SC["viewpoint"],
         mode=config["plan"]["mode"],
         target_accuracy=config["plan"]["target_accuracy"],

@@ -1,24 +1,7 @@
-# Rendering: one frozen overture ambient file, then each render in row tiles (jobs), each
-# tile from its own copy of the overture, assembled into render_<name>.hdr.
-#
-# Renders: "A" = pixel centres at the output size; "os<N>" = jittered at N x the output
-# size (os1 for B, and one per oversampling factor of C/D/E: E reuses D's render).
-
-VIEW = config["view"]
-VP = SC["viewpoint"]
-JITTER = float(config["jitter"])
-STAGE_RENDER = {"A": "A", "B": "os1"}
-STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
-RENDERS = {"A": (1, 0.0)}
-RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
-# the sweep's and the reference's (rules/sweep.smk, rules/accuracy.smk): "os<N>" jittered and
-# "pc<N>" pixel centres at N x (pc1 is A); a factor a stage uses shares its render
-RENDERS.update({f"os{n}": (n, JITTER) for n in
-                [*config["sweep"]["factors"], config["accuracy"]["reference_factor"]]})
-RENDERS.update({f"pc{n}": (n, 0.0) for n in config["sweep"]["factors"] if n > 1})
-OVERTURE_FACTOR = float(config["overture"]["factor"])
-OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel centres
-OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
+# Stages A and B, and every render the other stages, the sweep and the reference filter:
+# one frozen overture ambient file, then each render (the render table, rules/common.smk)
+# in row tiles (jobs), each tile from its own copy of the overture, assembled into
+# render_<name>.hdr. A and B are renders A and os1 as they are.
 
 
 rule overture:
@@ -40,9 +23,9 @@ rule overture:
     threads: 1
     shell:
         # the values traced are thrown away: what is kept is the ambient cache they fill
-        "rm -f {output.amb}; " + TIMED.format(
-            "{params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
-            "-af {output.amb} {input.oct} > /dev/null 2> {log}")
+        timed("{params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
+              "-af {output.amb} {input.oct} > /dev/null 2> {log}",
+              setup="rm -f {output.amb}; ")
 
 
 rule render_tile:
@@ -74,9 +57,9 @@ rule render_tile:
     shell:
         # a private copy of the frozen overture: the tile may add values, nobody else sees them
         # (named after the tile, so the command line in the header is the same every run)
-        "amb={output.hdr}.amb; trap 'rm -f $amb' EXIT; cp {input.amb} $amb; " + TIMED.format(
-            "{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} "
-            "{params.opts} -af $amb {input.oct} > {output.hdr} 2> {log}")
+        timed("{params.rays} | rtrace -f{params.fmt}c -x {params.w} -y {params.rows} "
+              "{params.opts} -af $amb {input.oct} > {output.hdr} 2> {log}",
+              setup="amb={output.hdr}.amb; trap 'rm -f $amb' EXIT; cp {input.amb} $amb; ")
 
 
 rule assemble:
@@ -88,8 +71,10 @@ rule assemble:
         render="A|os[0-9]+|pc[0-9]+",
     log:
         f"{RES}/logs/assemble_{{render}}.log",
+    params:
+        cmd=f"{TOOLS}/hdrstack",
     shell:
-        "{TOOLS}/hdrstack {input} > {output} 2> {log}"
+        "{params.cmd} {input} > {output} 2> {log}"
 
 
 rule stage_unfiltered:

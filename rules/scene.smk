@@ -36,7 +36,7 @@ rule octree:
     log:
         f"{RES}/logs/octree_{{variant}}.log",
     params:
-        scene_dir=SC["dir"],
+        scene_dir=scene_folder,
         files=SC["files"],
     shell:
         # from the scene's folder, so inline commands and file names in it resolve there;

@@ -1,8 +1,6 @@
 # Stage V: luminance at the reference points per stage, RMSE against measured, checked;
 # then one summary across the stages, which also checks they share one lighting solution.
 
-STAGES = ["A", "B", "C", "D", "E"]
-
 
 rule trace_points:
     input:
