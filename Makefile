@@ -25,7 +25,7 @@ $(STAMP): requirements.txt
 	@touch $@
 
 libtiff:
-	@sh scripts/ensure-libtiff
+	@sh bin/ensure-libtiff
 
 setup: $(STAMP) libtiff
 
@@ -42,7 +42,7 @@ test: setup tools asan
 	$(VPY) -m pytest -q tests
 
 hard: setup tools
-	$(VPY) scripts/run_hard.py
+	$(VPY) bin/run_hard.py
 
 bench: setup tools build/bin/maxrss
 	$(VPY) bench/run.py
@@ -62,7 +62,7 @@ FUZZ_SECONDS ?= 60
 FUZZ_NEW ?=
 .PHONY: fuzz fuzz-build clang
 clang:
-	@scripts/ensure-clang
+	@bin/ensure-clang
 fuzz-build: libtiff clang
 	$(MAKE) -C fuzz all
 fuzz: fuzz-build

@@ -11,14 +11,14 @@ from snakemake.utils import min_version, validate
 min_version("9.0")
 
 BASE = Path(workflow.basedir)      # sources live here; results go to the working directory
-sys.path.insert(0, str(BASE / "scripts"))
-import radenv  # noqa: E402
-import workflow_config as wc  # noqa: E402
-import plan as planner  # noqa: E402
-import snakemake_lock  # noqa: E402
+sys.path.insert(0, str(BASE))       # the radpano package (radpano/)
+from radpano import radenv  # noqa: E402
+from radpano import workflow_config as wc  # noqa: E402
+from radpano import plan as planner  # noqa: E402
+from radpano import snakemake_lock  # noqa: E402
 
 # After a crash the same command resumes: a lock left by a run that is gone is removed, a
-# live run's never (one line either way; scripts/snakemake_lock.py). While the Snakefile is
+# live run's never (one line either way; radpano/snakemake_lock.py). While the Snakefile is
 # read, because Snakemake stops on a held lock before any `onstart`; the onstart below notes
 # the lock's owner (host, pid) for the next run to check. Not in jobs (they take no lock).
 if workflow.is_main_process:

@@ -22,11 +22,11 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "scripts"))
+sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
 
 import common  # noqa: E402
-import radenv  # noqa: E402
-from hdrio import to_rgbe  # noqa: E402
+from radpano import radenv  # noqa: E402
+from radpano.hdrio import to_rgbe  # noqa: E402
 
 QUEST2 = ".708 .292 .170 .797 .131 .046 .3127 .3290"
 SIZES = [int(s) for s in os.environ.get("DEVTONE_BENCH_SIZES", "3840 5760").split()]

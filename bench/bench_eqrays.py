@@ -17,11 +17,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "scripts"))
+sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
 
 import common  # noqa: E402
-import fixtures  # noqa: E402
-import radenv  # noqa: E402
+from tests import fixtures  # noqa: E402
+from radpano import radenv  # noqa: E402
 
 EQRAYS = common.ROOT / "build" / "bin" / "eqrays"
 

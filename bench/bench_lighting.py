@@ -3,7 +3,7 @@
 The sphere (scenes/hard/integrating_sphere) traced from its centre in 300 directions
 spread evenly (those within 5° of the lamp dropped), each method with rtrace's CPU
 (getrusage of the children) and mkpmap's where it builds a photon map; the error of each
-direction against scripts/sphere.py's closed form. The rest of the options are the
+direction against radpano/sphere.py's closed form. The rest of the options are the
 default config's plan.base (-aa .15 -ar 256 -ad 1024 -as 512). The rows: the old plan
 (-ab 3 -lr 3), deep -ab with the paper's -lw .005 (which prunes the deep levels) and with
 the plan's -lw, the plan's photon map (the default photons per m², bandwidth 50), and
@@ -24,12 +24,12 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
-import hdrio  # noqa: E402
-import plan as pl  # noqa: E402
-import pmap  # noqa: E402
-import radenv  # noqa: E402
-import sphere  # noqa: E402
+sys.path.insert(0, str(ROOT))                 # radpano, tests.fixtures
+from radpano import hdrio  # noqa: E402
+from radpano import policy  # noqa: E402
+from radpano import pmap  # noqa: E402
+from radpano import radenv  # noqa: E402
+from radpano import sphere  # noqa: E402
 
 SCENE = ROOT / "scenes/hard/integrating_sphere"
 
@@ -61,7 +61,7 @@ def main() -> None:
     sph = sphere.from_scene(SCENE)
     d = rays(sph)
     want = sph.ray_luminance(np.zeros_like(d), d)
-    photons = pl.photon_count(4 * math.pi * sph.radius ** 2, cfg["photon_map"])
+    photons = policy.photon_count(4 * math.pi * sph.radius ** 2, cfg["photon_map"])
     bw = int(cfg["photon_map"]["bandwidth"])
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
@@ -75,8 +75,8 @@ def main() -> None:
         methods = [
             ("old plan: -ab 3 -lr 3 -lw .005", ["-ab", "3", "-lr", "3", "-lw", ".005"], 0.0),
             ("-ab 20 -lr 20 -lw .005", ["-ab", "20", "-lr", "20", "-lw", ".005"], 0.0),
-            (f"-ab 20 -lr 20 -lw {pl.lw_for(20):.3g} (the plan's)",
-             ["-ab", "20", "-lr", "20", "-lw", f"{pl.lw_for(20):.3g}"], 0.0),
+            (f"-ab 20 -lr 20 -lw {policy.lw_for(20):.3g} (the plan's)",
+             ["-ab", "20", "-lr", "20", "-lw", f"{policy.lw_for(20):.3g}"], 0.0),
             (f"photon map {photons} photons, -ab 1 -ap {bw}",
              ["-ab", "1", "-lr", "1", "-lw", ".005", "-ap", str(t / "s.gpm"), str(bw)], mk),
             ("path tracing -ab 40 -aa 0 -ad 4096",

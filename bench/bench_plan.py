@@ -34,13 +34,13 @@ import yaml
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "scripts"))
+sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
 
 import common  # noqa: E402
-import hdrio  # noqa: E402
-import plan as pl  # noqa: E402
-import points as pts  # noqa: E402
-import radenv  # noqa: E402
+from radpano import hdrio  # noqa: E402
+from radpano import plan as pl  # noqa: E402
+from radpano import points as pts  # noqa: E402
+from radpano import radenv  # noqa: E402
 
 SCENE = common.ROOT / "scenes" / "office"
 OUT = common.OUT / "plan"

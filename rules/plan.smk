@@ -1,5 +1,5 @@
 # The simulation plan: the rtrace options the scene calls for, each with a reason
-# (scripts/plan.py). Render rules read them with plan.plan_options(f"{RES}/plan.json").
+# (radpano/plan.py). Render rules read them with plan.plan_options(f"{RES}/plan.json").
 #
 # Input is the nominal luminaire file: the calibrated one differs only in its flux
 # multiplier, which changes no decision, and depending on it would keep the calibration
@@ -26,4 +26,4 @@ rule plan:
         f"{RES}/logs/plan.log",
     priority: 100
     script:
-        "../scripts/plan.py"
+        "../scripts/rule_plan.py"

@@ -1,4 +1,4 @@
-# The interreflection's photon map (scripts/pmap.py): one global photon map per octree —
+# The interreflection's photon map (radpano/pmap.py): one global photon map per octree —
 # nominal for the calibration, calibrated for the overture, the render tiles and the point
 # traces — built once, when the plan's lighting method is the photon map (an empty file
 # otherwise, so the DAG does not depend on the plan's decision). mkpmap runs in its own PID
@@ -22,4 +22,4 @@ rule photon_map:
     resources:
         mem_mb=2000,
     script:
-        "../scripts/pmap.py"
+        "../scripts/rule_pmap.py"

@@ -5,8 +5,8 @@ import csv
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import metrics  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import metrics  # noqa: E402
 
 PANELS = (("rel_rmse", "relative RMSE, whole picture"),
           ("rel_rmse_edges", "relative RMSE, edge pixels"),

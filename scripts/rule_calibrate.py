@@ -15,9 +15,9 @@ import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import points as pts  # noqa: E402
-import validation  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import points as pts  # noqa: E402
+from radpano import validation  # noqa: E402
 
 
 def calibrate(octree: str, points_csv: str, viewpoint, rtrace_opts: list[str], samples: int,

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hdrio  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import hdrio  # noqa: E402
 
 GAMMA = 2.2
 

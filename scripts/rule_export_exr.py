@@ -6,8 +6,8 @@ from pathlib import Path
 
 import OpenImageIO as oiio
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hdrio  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import hdrio  # noqa: E402
 
 
 def capdate(path: Path) -> str | None:

@@ -8,60 +8,17 @@ rays (the overture's and the render's; ambient rays are not counted).
 """
 
 import csv
-import math
 import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hdrio  # noqa: E402
-import metrics  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import hdrio, metrics  # noqa: E402
+from radpano.costs import job_cost  # noqa: E402
 
 FIELDS = ["name", "kind", "render", "factor", "jitter", "radius", "rel_rmse",
           "rel_rmse_edges", "pu_ssim_err", "cpu_s", "render_cpu_s", "filter_cpu_s", "wall_s",
           "max_rss_mb", "rays", "rays_per_px"]
-
-
-def read_benchmark(path: str) -> dict[str, float]:
-    """The last row of a Snakemake benchmark TSV: cpu_time, s, max_rss."""
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"benchmark {path} is missing (was its job run in this "
-                                "work directory?)")
-    with open(p, newline="") as f:
-        rows = list(csv.DictReader(f, delimiter="\t"))
-    if not rows:
-        raise ValueError(f"benchmark {path} has no rows")
-    row = rows[-1]
-
-    def num(key: str) -> float:
-        v = row.get(key, "NA")
-        return float(v) if v not in ("NA", "", None) else math.nan
-
-    return {"cpu_time": num("cpu_time"), "s": num("s"), "max_rss": num("max_rss")}
-
-
-def read_cpu(path: str) -> dict[str, float]:
-    """A job's exact cost from its CPU file (rules/common.smk TIMED: bash's `time` of the
-    whole pipeline): wall seconds and user + system CPU seconds."""
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"CPU file {path} is missing (was its job run in this work "
-                                "directory?)")
-    fields = p.read_text().split()
-    if len(fields) != 3:
-        raise ValueError(f"CPU file {path}: expected 'wall user sys', got {fields!r}")
-    wall, user, system = map(float, fields)
-    return {"s": wall, "cpu_time": user + system}
-
-
-def job_cost(results: str, job: str | None) -> dict[str, float]:
-    """A job's cpu_time and s from its exact CPU file (results/cpu/<job>.txt), max_rss from
-    its Snakemake benchmark (results/benchmarks/<job>.tsv); no job, no cost."""
-    if job is None:
-        return {"cpu_time": 0.0, "s": 0.0, "max_rss": 0.0}
-    return {**read_cpu(f"{results}/cpu/{job}.txt"),
-            "max_rss": read_benchmark(f"{results}/benchmarks/{job}.tsv")["max_rss"]}
 
 
 def luminance(path: str, env: dict[str, str]):

@@ -25,9 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hdrio  # noqa: E402
-import points as pts  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import hdrio, policy  # noqa: E402
+from radpano import pmap as pm  # noqa: E402
+from radpano import points as pts  # noqa: E402
+from radpano.plan import plan_options  # noqa: E402
 
 
 def parse_options(opts: list[str]) -> dict[str, list[str]]:
@@ -106,8 +108,7 @@ def setting_options(plan_opts: list[str], plan_doc: dict, spec: dict,
                     pmap: str | None) -> tuple[list[str], dict | None]:
     """(rtrace options, photon map to build {photons, bandwidth} or None) of a setting.
 
-    plan_opts: the plan's options with the token planner.PMAP_TOKEN for its photon map."""
-    import plan as planner  # noqa: PLC0415
+    plan_opts: the plan's options with the token policy.PMAP_TOKEN for its photon map."""
     method = spec.get("method", "plan")
     lighting = plan_doc.get("lighting", {})
     if "or_ambient" in spec and lighting.get("method") != "photon_map":
@@ -129,7 +130,7 @@ def setting_options(plan_opts: list[str], plan_doc: dict, spec: dict,
         ab = int(spec["ab"])
         chain = max(lr_plan - ab_plan, 0)
         sets = {"ab": ab, "lr": ab + chain,
-                "lw": min(lw_plan, float(f"{planner.lw_for(ab):.3g}")),
+                "lw": min(lw_plan, float(f"{policy.lw_for(ab):.3g}")),
                 "ap": None, **sets}
     elif method == "photon_map":
         build = {"photons": int(spec["photons"]), "bandwidth": int(spec["bandwidth"])}
@@ -140,7 +141,7 @@ def setting_options(plan_opts: list[str], plan_doc: dict, spec: dict,
     if build is not None:
         sets["ap"] = f"{pmap} {build['bandwidth']}"
     opts = override(plan_opts, sets)
-    if planner.PMAP_TOKEN in opts:
+    if policy.PMAP_TOKEN in opts:
         raise ValueError(f"lighting setting {spec}: the plan's photon map has no file here")
     return opts, build
 
@@ -148,9 +149,8 @@ def setting_options(plan_opts: list[str], plan_doc: dict, spec: dict,
 def run(sm) -> None:
     plist = pts.load_points(Path(sm.input.points))
     if "plan" in sm.input.keys():
-        import plan as planner
         plan_doc = json.loads(Path(sm.input.plan).read_text())
-        base = planner.plan_options(sm.input.plan, planner.PMAP_TOKEN)
+        base = plan_options(sm.input.plan, policy.PMAP_TOKEN)
     else:
         plan_doc, base = {}, list(sm.params.base)
     pmap_file = str(Path(sm.output[0]).with_suffix(".gpm"))
@@ -158,7 +158,6 @@ def run(sm) -> None:
     env = dict(os.environ)
     built = None
     if build is not None:
-        import pmap as pm
         built = pm.build(pmap_file, sm.input.oct, build["photons"], env,
                          float(plan_doc.get("lighting", {}).get("predistribution", 0.02)))
     try:

@@ -18,11 +18,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hdrio  # noqa: E402
-import metrics  # noqa: E402
-import plan as planner  # noqa: E402
-import pmap as pm  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import hdrio  # noqa: E402
+from radpano import metrics  # noqa: E402
+from radpano import pmap as pm  # noqa: E402
+from radpano.plan import plan_options  # noqa: E402
 
 
 def render(rays: str, fmt: str, w: int, h: int, opts: list[str], octree: str, out: Path,
@@ -62,7 +62,7 @@ def run(sm) -> None:
                              float(lt["predistribution"]), seed=int(sm.params.seed))
             pics = []
             for name, gpm in (("a", sm.input.pmap), ("b", t / "seed.gpm")):
-                opts = planner.plan_options(sm.input.plan, gpm)
+                opts = plan_options(sm.input.plan, gpm)
                 render(sm.params.rays, sm.params.fmt, w, h, opts, sm.input.oct,
                        t / f"{name}.hdr", env)
                 pics.append(luminance(t / f"{name}.hdr", env))

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import points as pts  # noqa: E402
-from rule_image_errors import read_benchmark  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import points as pts  # noqa: E402
+from radpano.costs import read_benchmark  # noqa: E402
 
 FIELDS = ["option", "value", "setting", "method", "photons", "bandwidth", "rtrace",
           "grid_rel_rmse", "grid_bias", "points_rel_rmse", "points_max_rel", "rmse_measured",

@@ -10,8 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cct import cct_to_rgb  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano.cct import cct_to_rgb  # noqa: E402
 
 
 def make_luminaires(ies: str, cct_k: float, positions: list[list[float]], prefix: str,

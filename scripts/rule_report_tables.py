@@ -6,8 +6,8 @@ import shutil
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from rule_image_errors import read_benchmark  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano.costs import read_benchmark  # noqa: E402
 
 
 def timings(folder: str, out: str) -> None:

@@ -4,8 +4,8 @@ import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import points as pts  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import points as pts  # noqa: E402
 
 if "snakemake" in globals():
     sm = snakemake  # noqa: F821

@@ -4,8 +4,8 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import validation  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import validation  # noqa: E402
 
 
 def summarise(paths: list[str], out_csv: str, spread: float) -> list[str]:

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(ROOT))                  # the radpano package
+sys.path.insert(1, str(ROOT / "scripts"))      # the rule scripts some tests call into
 
-import radenv  # noqa: E402
-import hdrio  # noqa: E402
+from radpano import hdrio, radenv  # noqa: E402
 
 # Tests run the sanitizer build when it exists (make test builds it), else the plain one.
 ASAN_BIN = ROOT / "build" / "asan" / "bin"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-import metrics
+from radpano import metrics
 from conftest import ROOT
 from wfutil import job_counts, merged, run_ok, smk
 

@@ -1,4 +1,4 @@
-"""scripts/cct.py: Planckian colour in Radiance RGB at unit luminance."""
+"""radpano/cct.py (and bin/cct.py): Planckian colour in Radiance RGB at unit luminance."""
 from __future__ import annotations
 
 import subprocess
@@ -10,8 +10,7 @@ from hypothesis import given, strategies as st
 
 from conftest import ROOT
 
-sys.path.insert(0, str(ROOT / "scripts"))
-import cct  # noqa: E402
+from radpano import cct
 
 W = np.array([0.265105820, 0.670105820, 0.064788360])
 
@@ -73,10 +72,10 @@ def test_out_of_range():
 
 
 def test_cli():
-    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "cct.py"), "3961"],
+    p = subprocess.run([sys.executable, str(ROOT / "bin" / "cct.py"), "3961"],
                        capture_output=True, text=True, check=True)
     rgb = [float(v) for v in p.stdout.split()]
     assert rgb == pytest.approx(cct.cct_to_rgb(3961), abs=1e-6)
-    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "cct.py"), "100"],
+    p = subprocess.run([sys.executable, str(ROOT / "bin" / "cct.py"), "100"],
                        capture_output=True, text=True)
     assert p.returncode == 1 and p.stderr.startswith("cct: ") and p.stdout == ""

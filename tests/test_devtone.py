@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import run, tool
-from hdrio import to_rgbe  # noqa: E402
+from radpano.hdrio import to_rgbe
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
 HSETTINGS = settings(max_examples=12, deadline=None,
@@ -671,13 +671,13 @@ def test_orientation_like_normtiff(tmp_path, rad_env, res):
 
 
 def test_compat_check_script(tmp_path, rad_env):
-    """scripts/compat_check.py (the -compat vs normtiff table of the closing notes): one
+    """bin/compat_check.py (the -compat vs normtiff table of the closing notes): one
     line per kind and flag set, its exit status saying whether any sample differed. On
     its random pictures nothing differs; on the known residual's picture (test above) its
     count is that picture's and the status 1."""
     import sys
     from conftest import ROOT
-    p = run([sys.executable, str(ROOT / "scripts/compat_check.py"), "--pictures", "2",
+    p = run([sys.executable, str(ROOT / "bin/compat_check.py"), "--pictures", "2",
              "--size", "12"], env=rad_env, check=False, text=True)
     lines = p.stdout.splitlines()
     assert len(lines) == 3 * 8, p.stdout + p.stderr
@@ -688,7 +688,7 @@ def test_compat_check_script(tmp_path, rad_env):
     src = write_rgbe(tmp_path / "top.hdr", px)
     ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env)
     differ = int((ours != normtiff(tmp_path, px, ["-h", "-s"], rad_env)).sum())
-    p = run([sys.executable, str(ROOT / "scripts/compat_check.py"), str(src)], env=rad_env,
+    p = run([sys.executable, str(ROOT / "bin/compat_check.py"), str(src)], env=rad_env,
             check=False, text=True)
     # "<picture> <flags> <n> / <size> samples differ, at most <k> levels"
     line = {" ".join(t.split()[1:-9]): t for t in p.stdout.splitlines()}["-h -s"]

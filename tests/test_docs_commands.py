@@ -9,9 +9,9 @@ as it can be without doing its work:
   scratch directory where the relative paths it names (config/, profiles/) are links to
   the project's; so a target swallowed by `--configfile` fails here as it fails a user;
 - `make …`: run as written with `-n`, from the project's root;
-- a Python script (`.venv/bin/python scripts/x.py …`, `python3 fuzz/x.py`): `--help` when it
+- a Python script (`.venv/bin/python bin/x.py …`, `python3 fuzz/x.py`): `--help` when it
   parses its arguments with argparse, else it must compile;
-- a shell script run directly (`scripts/slurm-local status`): `bash -n`, and its usage
+- a shell script run directly (`bin/slurm-local status`): `bash -n`, and its usage
   (`--help`) must name the subcommand the docs give; `sh x.sh …`: `sh -n`;
 - root or SLURM only (`sudo …`, `sinfo`, `export …`): the program exists, syntax only;
 - anything else (Radiance's `oconv`, `cd dir`): the program is on PATH (Radiance's bin/,
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import pytest
 
-import radenv
+from radpano import radenv
 from conftest import ROOT
 
 VENV_BIN = ROOT / ".venv" / "bin"

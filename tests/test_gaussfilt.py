@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from conftest import BIN, read_hdr, run, tool, write_hdr
-from fixtures import peak_rss_mib  # noqa: E402
+from fixtures import peak_rss_mib
 
 PLAIN = Path(__file__).resolve().parent.parent / "build" / "bin" / "gaussfilt"
 
@@ -280,7 +280,7 @@ def test_mean_luminance_preserved(tmp_path, rad_env):
     within 1/256 of its pixel's largest channel, unbiased, so it mostly averages out:
     0.1 % on the mean). The Gaussian, renormalised at the top and bottom edges, weighs the
     edge rows a little differently: 0.2 % for this 48×36 picture (measured 0.03 %)."""
-    from hdrio import luminance
+    from radpano.hdrio import luminance
     rgb = picture(36, 48, seed=11)
     src_l = None
     for opts, tol in ((["-x", "/3", "-y", "/3"], 0.001),
@@ -295,7 +295,7 @@ def test_mean_luminance_preserved(tmp_path, rad_env):
 
 def test_exposure_option_is_photometric(tmp_path, rad_env):
     """-e scales the pixels and records the factor: luminance is unchanged."""
-    from hdrio import luminance
+    from radpano.hdrio import luminance
     rgb = picture(12, 18, seed=2)
     out1, a = filt(tmp_path, rad_env, ["-x", "/2", "-y", "/2", "-r", ".6"], rgb, name="a.hdr")
     out2, b = filt(tmp_path, rad_env, ["-x", "/2", "-y", "/2", "-r", ".6", "-e", "+2"], rgb,

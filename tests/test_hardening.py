@@ -9,7 +9,7 @@ what the header claims would fail there; sanitizer builds cannot run under one).
 Numerical properties are checked on the tools' own output bytes. The workflow: a run
 killed mid-tiles resumes to the same picture; broken scenes (a missing file, a bad IES
 file, geometry oconv rejects, malformed scene.yaml) fail with the problem named and no
-partial artifact; the hard-case scenes compile (scripts/run_hard.py runs them whole).
+partial artifact; the hard-case scenes compile (bin/run_hard.py runs them whole).
 Known findings that
 are not fixed yet are strict xfails naming the finding (fuzz/README.md): fixing one
 turns its test into an XPASS failure, the signal to drop the marker.
@@ -30,9 +30,9 @@ import OpenImageIO as oiio
 import pytest
 
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
-from fixtures import rle_const_row, rle_line  # noqa: E402
+from fixtures import rle_const_row, rle_line
 from wfutil import SNAKEMAKE, merged, smk
-from hdrio import to_rgbe  # noqa: E402
+from radpano.hdrio import to_rgbe
 
 READERS = ["rgbecat", "hdrstack", "gaussfilt", "devtone"]
 FUZZ_REGRESSIONS = ROOT / "fuzz" / "regressions"
@@ -704,7 +704,7 @@ def test_scene_without_luminaire_calibrates_nothing(tmp_path):
     """hard/black_room has no `luminaire:` (lamp.rad is a plain Radiance light): the
     luminaire file is empty and the calibration, though enabled, fits no flux factor."""
     import json
-    import workflow_config as wc
+    from radpano import workflow_config as wc
     assert wc.load_scene("hard/black_room", ROOT)["luminaire"] is None
     cfg = merged(scene="hard/black_room")
     cfg["calibration"] = {"enabled": True, "samples": 1}
@@ -791,8 +791,8 @@ HARD = sorted(p.parent.name for p in (ROOT / "scenes" / "hard").glob("*/scene.ya
 @pytest.mark.parametrize("scene", HARD)
 def test_hard_scene_loads_and_compiles(tmp_path, rad_env, scene):
     """Each hard-case scene is a valid scene description whose files oconv accepts
-    (scripts/run_hard.py runs the whole workflow on them)."""
-    import workflow_config as wc
+    (bin/run_hard.py runs the whole workflow on them)."""
+    from radpano import workflow_config as wc
     sc = wc.load_scene(f"hard/{scene}", ROOT)
     p = run(["oconv", "-f", *sc["files"]], env=rad_env, cwd=sc["dir"])
     assert len(p.stdout) > 100, p.stderr

@@ -17,11 +17,9 @@ from conftest import ROOT
 from wfutil import SNAKEMAKE
 
 from fixtures import build_office
-import hdrio
-import plan as pl
-import pmap
-import points as pts
-import sphere
+from radpano import hdrio, pmap, sphere
+from radpano import policy, plan as pl
+from radpano import points as pts
 from rule_lighting import setting_options
 
 SPHERE_DIR = ROOT / "scenes/hard/integrating_sphere"
@@ -53,7 +51,7 @@ def sphere_plan(rad_env, **kw) -> dict:
 # ---------------------------------------------------------------- the closed form
 
 def test_points_csv_is_the_closed_form():
-    r = subprocess.run([sys.executable, str(ROOT / "scripts/sphere.py"), "check",
+    r = subprocess.run([sys.executable, str(ROOT / "bin/sphere.py"), "check",
                         str(SPHERE_DIR)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
@@ -334,7 +332,7 @@ def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
     pmap.build(gpm, d / "office.oct", p["lighting"]["photons"], rad_env,
                p["lighting"]["predistribution"])
     plist = pts.load_points(ROOT / "scenes/office/points.csv")
-    base = pl.plan_options(plan_json, pl.PMAP_TOKEN)
+    base = pl.plan_options(plan_json, policy.PMAP_TOKEN)
     doc = json.loads(plan_json.read_text())
 
     def lum(spec: dict) -> np.ndarray:

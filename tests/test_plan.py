@@ -16,10 +16,9 @@ import yaml
 
 from conftest import ROOT
 
-sys.path.insert(0, str(ROOT / "scripts"))
-from fixtures import build_office  # noqa: E402
-import plan as pl  # noqa: E402
-import points as pts  # noqa: E402
+from fixtures import build_office
+from radpano import enclosure, materials, policy, radscene, plan as pl
+from radpano import points as pts
 
 VP = (2.0, 1.5, 1.2)
 PAPER = {"dt": 0.05, "dj": 0, "ds": 0.15, "dc": 0.75, "dr": 3, "dp": 512, "st": 0.15,
@@ -79,29 +78,29 @@ red2 polygon "p 1"
 0
 9 0 0 0 1 0 0 0 1 0
 """
-    prims = pl.parse(text)
+    prims = radscene.parse(text)
     assert [(p.type, p.name) for p in prims] == [("plastic", "red"), ("alias", "red2"),
                                                 ("polygon", "p 1")]
-    a = pl.analyse(prims, VP)
+    a = enclosure.analyse(prims, VP)
     assert a.area == pytest.approx(0.5)
-    assert a.rho == pytest.approx(pl.lum((0.5, 0.2, 0.1)))
+    assert a.rho == pytest.approx(materials.lum((0.5, 0.2, 0.1)))
 
 
 def test_parse_errors_name_the_place():
-    with pytest.raises(pl.PlanError, match="line 2: expected an argument count"):
-        pl.parse("void plastic x\nzero\n")
-    with pytest.raises(pl.PlanError, match="3 reals announced, 2 found"):
-        pl.parse("void plastic x 0 0 3 1 2")
+    with pytest.raises(radscene.PlanError, match="line 2: expected an argument count"):
+        radscene.parse("void plastic x\nzero\n")
+    with pytest.raises(radscene.PlanError, match="3 reals announced, 2 found"):
+        radscene.parse("void plastic x 0 0 3 1 2")
 
 
 def test_areas():
-    prims = pl.parse("""void plastic m 0 0 5 .5 .5 .5 0 0
+    prims = radscene.parse("""void plastic m 0 0 5 .5 .5 .5 0 0
 m sphere s 0 0 4 0 0 0 1
 m cylinder c 0 0 7 0 0 0 0 0 2 .5
 m ring r 0 0 8 0 0 0 0 0 1 .5 1
 m cone k 0 0 8 0 0 0 0 0 1 1 0
 """)
-    a = pl.analyse(prims, (5.0, 5.0, 5.0))
+    a = enclosure.analyse(prims, (5.0, 5.0, 5.0))
     assert a.area == pytest.approx(4 * math.pi + 2 * math.pi * 0.5 * 2
                                    + math.pi * 0.75 + math.pi * math.sqrt(2))
 
@@ -313,10 +312,10 @@ def test_white_room_needs_more_bounces_than_dark(tmp_path, rad_env):
 
 
 def test_bounce_rule_values():
-    assert pl.bounces(0.5, 0.05, 8) == (4, 0.5 ** 5, False)
-    assert pl.bounces(0.0, 0.05, 8)[0] == 0
-    assert pl.bounces(0.95, 0.05, 8) == (8, 0.95 ** 9, True)
-    assert pl.bounces(0.05, 0.05, 8)[0] == 0          # rho itself within the target
+    assert policy.bounces(0.5, 0.05, 8) == (4, 0.5 ** 5, False)
+    assert policy.bounces(0.0, 0.05, 8)[0] == 0
+    assert policy.bounces(0.95, 0.05, 8) == (8, 0.95 ** 9, True)
+    assert policy.bounces(0.05, 0.05, 8)[0] == 0          # rho itself within the target
 
 
 def test_user_settings_win(tmp_path, rad_env):
@@ -378,7 +377,7 @@ def test_office_plan(office, rad_env):
     # the white office needs 27 bounces for 1 %: a photon map, gathered once
     lt = p["lighting"]
     assert lt["method"] == "photon_map" and lt["bounces_needed"] == 27
-    per_m2 = pl.PHOTON_MAP_DEFAULTS["photons_per_m2"]
+    per_m2 = policy.PHOTON_MAP_DEFAULTS["photons_per_m2"]
     assert abs(lt["photons"] - per_m2 * a["enclosure"]["area_m2"]) <= per_m2 * 1e-4 + 1
     assert o["ab"]["value"] == 1 and o["lr"]["value"] == 1 and o["ap"]["value"] == "<pmap> 50"
 
@@ -447,16 +446,16 @@ def test_trans_diffuse_only_is_not_specular(tmp_path, rad_env):
 
 
 def test_xform_failure_is_one_message(tmp_path, rad_env):
-    with pytest.raises(pl.PlanError, match="xform .*nosuch.rad"):
+    with pytest.raises(radscene.PlanError, match="xform .*nosuch.rad"):
         pl.build_plan(["nosuch.rad"], tmp_path, VP, rad_env)
 
 
 def test_options_cli(tmp_path, rad_env):
     out = tmp_path / "plan.json"
     pl.write_plan(make(tmp_path, "", env=rad_env), out)
-    r = subprocess.run([sys.executable, str(ROOT / "scripts/plan.py"), "options", str(out)],
+    r = subprocess.run([sys.executable, str(ROOT / "bin/plan.py"), "options", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.split() == pl.plan_options(out)
-    r = subprocess.run([sys.executable, str(ROOT / "scripts/plan.py"), "options",
+    r = subprocess.run([sys.executable, str(ROOT / "bin/plan.py"), "options",
                         str(tmp_path / "none.json")], capture_output=True, text=True)
     assert r.returncode == 1 and r.stderr.startswith("plan: ")

@@ -1,7 +1,7 @@
 """After a crash the same command resumes (issue 18), and outputs do not depend on where the
 workflow runs.
 
-- scripts/snakemake_lock.py on its own: a stale lock is removed, a live run's never (a
+- radpano/snakemake_lock.py on its own: a stale lock is removed, a live run's never (a
   process called snakemake working in the directory, a run on another host, SLURM jobs);
 - the workflow: two clean runs in two directories give the same bytes (stage pictures,
   TIFF, PNG, EXR) and no result names the working directory but provenance.json; a run
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-import snakemake_lock as sl
+from radpano import snakemake_lock as sl
 from conftest import ROOT
 from wfutil import SNAKEMAKE, merged, smk
 

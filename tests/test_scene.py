@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +11,7 @@ import yaml
 
 from conftest import ROOT, run
 
-sys.path.insert(0, str(ROOT / "scripts"))
-import cct  # noqa: E402
+from radpano import cct
 
 SCENE = ROOT / "scenes" / "office"
 KEYS = {"name", "description", "files", "luminaire", "viewpoint", "points"}

@@ -1,7 +1,7 @@
-"""The workflow on a real single-node SLURM (scripts/slurm-local) through profiles/slurm.
+"""The workflow on a real single-node SLURM (bin/slurm-local) through profiles/slurm.
 
-Runs where SLURM can be started: as root (scripts/slurm-local installs the Debian packages
-when missing), or as any user while scripts/slurm-local is already running. Elsewhere the
+Runs where SLURM can be started: as root (bin/slurm-local installs the Debian packages
+when missing), or as any user while bin/slurm-local is already running. Elsewhere the
 tests are skipped, saying why. The SLURM that the tests start, they stop.
 """
 from __future__ import annotations
@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 import yaml
 
-import hdrio
+from radpano import hdrio
 from conftest import ROOT
 
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
-SLURM_LOCAL = ROOT / "scripts" / "slurm-local"
+SLURM_LOCAL = ROOT / "bin" / "slurm-local"
 SLURM_DIR = Path(os.environ.get("RADPANO_SLURM_DIR", "/tmp/radpano-slurm"))
 # stage A's picture and its validation: the part of the DAG every version of the workflow has
 TARGETS = ("results/office/A.hdr", "results/office/validation_A.csv")
@@ -42,7 +42,7 @@ TINY = {
 def slurm_env() -> dict[str, str]:
     env = dict(os.environ)
     env["SLURM_CONF"] = str(SLURM_DIR / "slurm.conf")
-    # the srun that puts SLURM_CONF back for the job side (see scripts/slurm-local)
+    # the srun that puts SLURM_CONF back for the job side (see bin/slurm-local)
     env["PATH"] = os.pathsep.join([str(SLURM_DIR / "bin"), env["PATH"], "/usr/sbin", "/sbin"])
     return env
 
@@ -59,13 +59,13 @@ def slurm():
         yield slurm_env()                    # someone's own instance: use it, leave it running
         return
     if os.geteuid() != 0:
-        pytest.skip("needs SLURM: not root, so scripts/slurm-local cannot install or start it "
-                    "(run `sudo scripts/slurm-local start` first to test as this user)")
+        pytest.skip("needs SLURM: not root, so bin/slurm-local cannot install or start it "
+                    "(run `sudo bin/slurm-local start` first to test as this user)")
     if shutil.which("slurmctld", path=slurm_env()["PATH"]) is None and not shutil.which("apt-get"):
         pytest.skip("SLURM is not installed and there is no apt-get to install it with")
     t0 = time.monotonic()
     p = slurm_local("start")
-    assert p.returncode == 0, f"scripts/slurm-local start failed:\n{p.stdout}\n{p.stderr}"
+    assert p.returncode == 0, f"bin/slurm-local start failed:\n{p.stdout}\n{p.stderr}"
     print(f"slurm-local start: {time.monotonic() - t0:.1f} s")
     try:
         yield slurm_env()

@@ -13,8 +13,8 @@ import OpenImageIO as oiio
 import pytest
 import yaml
 
-import hdrio
-import workflow_config as wc
+from radpano import hdrio
+from radpano import workflow_config as wc
 from conftest import ROOT, run
 from wfutil import TINY, job_counts, merged, run_ok, smk
 
@@ -179,7 +179,7 @@ def test_left_eye_on_top(tmp_path, rad_env):
     text = "".join(f"{o[0]:.9g} {o[1]:.9g} {o[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}\n"
                    for _, _, o, d in rays)
     # the render's own rtrace options: the plan's, with the tiny overrides and -ab 0
-    import plan as planner
+    from radpano import plan as planner
     opts = planner.plan_options(res / "plan.json")
     assert opts[opts.index("-ab") + 1] == "0"
     out = run(["rtrace", "-h", "-ov", "-faa", *opts, str(res / "scene/calibrated.oct")],

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-import points as pts
-import validation
+from radpano import points as pts
+from radpano import validation
 from conftest import run
 
 

@@ -6,14 +6,13 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-import hdrio
+from radpano import hdrio
 from conftest import ROOT
 
 from wfutil import SNAKEMAKE, TINY, merged, run_ok, smk  # noqa: F401 (re-exported)
@@ -57,8 +56,7 @@ def test_validation_outputs(tiny_run, stage):
 
 def test_calibration_scales_the_luminaire(tiny_run, rad_env):
     """The calibrated scene is the nominal one with the flux times k (same traces)."""
-    sys.path.insert(0, str(ROOT / "scripts"))
-    import points as pts
+    from radpano import points as pts
     res = tiny_run / "results/office"
     cal = json.loads((res / "calibration.json").read_text())
     sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())

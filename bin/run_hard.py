@@ -2,7 +2,7 @@
 """The hard-case scenes (scenes/hard/*/) through the whole workflow at a small size, and
 every artifact checked.
 
-    python scripts/run_hard.py [--scenes sun_window black_room ...] [--workdir DIR]
+    python bin/run_hard.py [--scenes sun_window black_room ...] [--workdir DIR]
                                [--keep] [--cores 2]
 
 Each scene runs `snakemake all` in its own scratch work directory with the tiny test
@@ -39,9 +39,8 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
-import hdrio  # noqa: E402
-import radenv  # noqa: E402
+sys.path.insert(0, str(ROOT))                 # the radpano package
+from radpano import hdrio, radenv  # noqa: E402
 
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 BIN = ROOT / "build" / "bin"

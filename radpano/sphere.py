@@ -21,22 +21,19 @@ Phi = 4 pi^2 r^2 L_s (a sphere of radiance L_s has intensity L_s pi r^2 every wa
 The scene's numbers are read from its own files (scenes/hard/integrating_sphere/), so the
 closed form and the scene cannot drift apart:
 
-    python scripts/sphere.py points scenes/hard/integrating_sphere   # rewrite points.csv
-    python scripts/sphere.py check scenes/hard/integrating_sphere    # exit 1 if it differs
+    python bin/sphere.py points scenes/hard/integrating_sphere   # rewrite points.csv
+    python bin/sphere.py check scenes/hard/integrating_sphere    # exit 1 if it differs
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import plan as planner  # noqa: E402
+from radpano.radscene import parse
 
 LM_PER_W = 179.0
 
@@ -112,11 +109,11 @@ class Sphere:
 
 
 def from_scene(scene_dir: Path, env: dict[str, str] | None = None) -> Sphere:
-    """The sphere's numbers from its scene files (through plan.py's parser)."""
+    """The sphere's numbers from its scene files (through radpano.radscene's parser)."""
     import yaml  # noqa: PLC0415
     sc = yaml.safe_load((scene_dir / "scene.yaml").read_text())
     text = "\n".join((scene_dir / f).read_text() for f in sc["files"])
-    prims = planner.parse(text, str(scene_dir))
+    prims = parse(text, str(scene_dir))
     mats = {p.name: p for p in prims if p.type in ("plastic", "light")}
     shells = [p for p in prims if p.type == "bubble"]
     lamps = [p for p in prims if p.type == "sphere" and mats.get(p.modifier) is not None
@@ -152,34 +149,3 @@ def write_points(rows: list[dict], path: Path) -> None:
         w = csv.DictWriter(f, fieldnames=["point", "x", "y", "z", "measured_cd_m2", "surface"])
         w.writeheader()
         w.writerows(rows)
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    ap.add_argument("action", choices=["points", "check"])
-    ap.add_argument("scene_dir", type=Path)
-    ns = ap.parse_args(argv)
-    try:
-        sph = from_scene(ns.scene_dir)
-    except (OSError, SphereError, planner.PlanError) as exc:
-        print(f"sphere: {exc}", file=sys.stderr)
-        return 1
-    rows = reference_points(sph)
-    path = ns.scene_dir / "points.csv"
-    if ns.action == "points":
-        write_points(rows, path)
-        print(f"{path}: {len(rows)} points, indirect part "
-              f"{LM_PER_W * sph.rho * sph.indirect_irradiance() / math.pi:.4f} cd/m²")
-        return 0
-    with open(path, newline="") as f:
-        have = [{**r, "x": float(r["x"]), "y": float(r["y"]), "z": float(r["z"]),
-                 "measured_cd_m2": float(r["measured_cd_m2"])} for r in csv.DictReader(f)]
-    if have != rows:
-        print(f"sphere: {path} differs from the closed form; rerun "
-              f"`python scripts/sphere.py points {ns.scene_dir}`", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

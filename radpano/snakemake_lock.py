@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Snakemake's lock on a work directory, after a crash: remove it when stale, never when live.
 
 Snakemake locks a work directory (.snakemake/locks/N.input.lock, N.output.lock) for the
@@ -16,7 +15,7 @@ A lock is left alone, with a one-line message saying why, when
     that died: they go on writing into it).
 Otherwise it is removed, with a one-line message. Run by hand:
 
-    python scripts/snakemake_lock.py [WORKDIR]      (exit 0: no lock or removed; 1: kept)
+    python bin/snakemake_lock.py [WORKDIR]      (exit 0: no lock or removed; 1: kept)
 """
 from __future__ import annotations
 
@@ -26,7 +25,6 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -163,17 +161,3 @@ def clear_stale_lock(workdir: Path, self_pid: int | None = None) -> tuple[bool, 
           else "no Snakemake process works there")
     remove_lock(workdir)
     return False, f"{PREFIX} removed a stale Snakemake lock in {where} ({by}; no longer running)"
-
-
-def main(argv: list[str]) -> int:
-    if any(a in ("-h", "--help") for a in argv):
-        print(__doc__.strip())
-        return 0
-    workdir = Path(argv[0]) if argv else Path.cwd()
-    kept, msg = clear_stale_lock(workdir)
-    print(msg or f"{PREFIX} {workdir.resolve()} is not locked", file=sys.stderr)
-    return 1 if kept else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

@@ -15,12 +15,12 @@ EFFICACY = 179.0
 
 
 def luminance(rgb: np.ndarray, exposure: float = 1.0) -> np.ndarray:
-    """cd/m² of RGB radiance values (RADIANCE_SPEC.md, top)."""
+    """cd/m² of RGB radiance values (docs/DESIGN.md §A)."""
     return EFFICACY * (rgb @ LUM_WEIGHTS) / exposure
 
 
 def to_rgbe(rgb: np.ndarray) -> np.ndarray:
-    """Radiance's encoding (RADIANCE_SPEC.md §A) of an H×W×3 float picture → H×W×4 bytes.
+    """Radiance's encoding (docs/DESIGN.md §A) of an H×W×3 float picture → H×W×4 bytes.
 
     Written from the spec in numpy, independent of the C library, so tests can check the
     C encoder against it."""

@@ -1,6 +1,6 @@
 """Reference points: reading points.csv, tracing their luminance, finding their pixel.
 
-Geometry follows view360stereo.cal (RADIANCE_SPEC.md §D): azimuth 0 at the image centre
+Geometry follows view360stereo.cal (docs/DESIGN.md §D): azimuth 0 at the image centre
 facing +X, Z up, over-under with the left eye (+IPD/2 to the left) on top; each half
 spans altitude −90…+90° at row centres.
 """
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-import hdrio
+from radpano import hdrio
 
 FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
 

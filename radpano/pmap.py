@@ -8,17 +8,20 @@ every run, and so are the photons: `unshare --user --map-root-user --pid --fork`
 needed where the kernel allows unprivileged user namespaces, as Debian's does). Where it
 does not, mkpmap runs as it is and the result says it is not reproducible.
 
-    python scripts/pmap.py OUT.gpm OCTREE PHOTONS [--predistribution 0.02] [--cpu FILE]
+Contract: `command` gives mkpmap's command line (bad settings raise `PmapError` naming
+the value); `build` runs it (isolated when `isolation` finds unshare working) and
+returns whether the photons are reproducible and the CPU it took; a failed mkpmap
+raises `PmapError` naming the octree, the photon count and mkpmap's message, and leaves
+no partial file. The command is bin/pmap.py, the rule script scripts/rule_pmap.py.
 """
+from __future__ import annotations
 
-import argparse
-import os
 import resource
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
+from typing import IO, Any
 
 UNSHARE = ["unshare", "--user", "--map-root-user", "--pid", "--fork"]
 
@@ -49,7 +52,8 @@ def command(out: Path | str, octree: Path | str, photons: int,
 
 
 def build(out: Path | str, octree: Path | str, photons: int, env: dict[str, str],
-          predistribution: float = 0.02, log=None, seed: int = 0) -> dict:
+          predistribution: float = 0.02, log: IO[str] | None = None,
+          seed: int = 0) -> dict[str, Any]:
     """Build the photon map into `out` (removed again if mkpmap fails; its header names
     the file, so it is written under its own name).
 
@@ -73,54 +77,3 @@ def build(out: Path | str, octree: Path | str, photons: int, env: dict[str, str]
     return {"reproducible": bool(pre), "wall_s": wall,
             "user_s": after.ru_utime - before.ru_utime,
             "sys_s": after.ru_stime - before.ru_stime, "command": cmd}
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    ap.add_argument("out")
-    ap.add_argument("octree")
-    ap.add_argument("photons", type=int)
-    ap.add_argument("--predistribution", type=float, default=0.02)
-    ap.add_argument("--cpu", help="write 'wall_s user_s sys_s' here")
-    ns = ap.parse_args(argv)
-    try:
-        r = build(ns.out, ns.octree, ns.photons, dict(os.environ), ns.predistribution,
-                  sys.stderr)
-    except PmapError as exc:
-        print(f"pmap: {exc}", file=sys.stderr)
-        return 1
-    if ns.cpu:
-        Path(ns.cpu).write_text(f"{r['wall_s']:.3f} {r['user_s']:.3f} {r['sys_s']:.3f}\n")
-    if not r["reproducible"]:
-        print("pmap: no PID namespace here (unshare): the photons differ from run to run",
-              file=sys.stderr)
-    return 0
-
-
-def _rule(sm) -> None:
-    import json  # noqa: PLC0415
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import plan as planner  # noqa: PLC0415
-    doc = json.loads(Path(sm.input.plan).read_text())
-    lt = doc.get("lighting", {})
-    with open(sm.log[0], "w") as log:
-        if not planner.uses_photon_map(sm.input.plan):
-            # the plan traces every bounce with -ab: an empty file keeps the DAG fixed
-            Path(sm.output.pmap).write_bytes(b"")
-            Path(sm.output.cpu).write_text("0 0 0\n")
-            print(f"no photon map: the plan's method is {lt.get('method')} "
-                  f"({lt.get('reason')})", file=log)
-            return
-        r = build(sm.output.pmap, sm.input.oct, int(lt["photons"]), dict(os.environ),
-                  float(lt["predistribution"]), log)
-        Path(sm.output.cpu).write_text(f"{r['wall_s']:.3f} {r['user_s']:.3f} {r['sys_s']:.3f}\n")
-        print(f"{lt['photons']} photons in {r['user_s'] + r['sys_s']:.2f} s CPU; "
-              + ("reproducible (own PID namespace)" if r["reproducible"] else
-                 "NOT reproducible: no PID namespace here, the photons differ run to run"),
-              file=log)
-
-
-if "snakemake" in globals():
-    _rule(snakemake)  # noqa: F821
-elif __name__ == "__main__":
-    sys.exit(main())

@@ -2,7 +2,7 @@
 """How far `devtone -compat` is from `normtiff`: mismatching 8-bit samples over random
 pictures, per picture kind and flag set (or on your own pictures).
 
-    .venv/bin/python scripts/compat_check.py [--pictures 18] [--size 64]
+    .venv/bin/python bin/compat_check.py [--pictures 18] [--size 64]
                                              [--xyze] [PICTURE.hdr ...]
 
 Random pictures are log-normal in luminance with random chroma (kinds: ordinary, dark =
@@ -22,9 +22,9 @@ import numpy as np
 import OpenImageIO as oiio
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "scripts"))
-import radenv  # noqa: E402
-from hdrio import to_rgbe  # noqa: E402
+sys.path.insert(0, str(ROOT))                 # the radpano package
+from radpano import radenv  # noqa: E402
+from radpano.hdrio import to_rgbe  # noqa: E402
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
 FLAGS = {"none": [], "-h": ["-h"], "-h -s": ["-h", "-s"], "-h -c": ["-h", "-c"],

@@ -10,18 +10,15 @@ RGB->XYZ matrix Radiance compiles (its Y row is 0.265105820 0.670105820 0.064788
 and scaled to unit luminance, so that giving a luminaire a colour never changes its
 photometry.
 
-    python scripts/cct.py 3961      prints "r g b"
+    python bin/cct.py 3961      prints "r g b"
 """
 from __future__ import annotations
-
-import argparse
-import sys
 
 import numpy as np
 
 # Radiance's default primaries and white (src/common/color.h: CIE_x_r ... CIE_y_w).
 PRIMARIES = {"r": (0.640, 0.330), "g": (0.290, 0.600), "b": (0.150, 0.060), "w": (1 / 3, 1 / 3)}
-# Luminance weights Radiance compiles for those primaries (RADIANCE_SPEC.md, top).
+# Luminance weights Radiance compiles for those primaries (docs/DESIGN.md §A).
 LUMINANCE_WEIGHTS = (0.265105820, 0.670105820, 0.064788360)
 
 KMIN, KMAX = 1667.0, 25000.0
@@ -85,20 +82,3 @@ def rgb_to_xy(rgb) -> tuple[float, float]:
 def cct_to_rgb(kelvin: float) -> tuple[float, float, float]:
     """Radiance RGB of a Planckian source at `kelvin`, unit luminance."""
     return xy_to_rgb(*planckian_xy(kelvin))
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("kelvin", type=float, help="correlated colour temperature in K (1667-25000)")
-    args = ap.parse_args(argv)
-    try:
-        r, g, b = cct_to_rgb(args.kelvin)
-    except ValueError as exc:
-        print(f"cct: {exc}", file=sys.stderr)
-        return 1
-    print(f"{r:.6f} {g:.6f} {b:.6f}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

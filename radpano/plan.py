@@ -1,0 +1,144 @@
+"""The simulation plan (plan.json): a scene's rtrace options, each with a value, a reason
+and a source, built from the scene, written, shown as a table, and read back.
+
+Contract: `build_plan` expands and reads the scene (radpano.radscene), measures it
+(radpano.enclosure) and plans (radpano.policy): the dict written to plan.json, which
+`write_plan` writes whole (then renames) and shows as a table on stderr and the log.
+The render rules read it back with `plan_options(path, photon_map_file)` (rtrace's
+arguments) and `uses_photon_map(path)`; a plan with a photon map names it `<pmap>` in
+its -ap value, the file of the octree traced. The command `bin/plan.py` builds a plan or
+prints its options for a shell rule; the `plan` rule runs scripts/rule_plan.py.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import IO, Any, Iterable
+
+from radpano.enclosure import analyse
+from radpano.geometry import Vec
+from radpano.policy import ORDER, PMAP_TOKEN, fmt_value, make_plan, rtrace_defaults
+from radpano.radscene import expand, parse
+
+
+def table(options: dict[str, dict[str, Any]]) -> str:
+    """The plan as a readable table: option, value, source, reason."""
+    rows = [("option", "value", "source", "reason")]
+    for k, o in options.items():
+        value = "-" if o["value"] is None else fmt_value(o["value"])
+        rows.append((f"-{k}", value, o["source"], o["reason"]))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    return "\n".join(f"{r[0]:<{w[0]}}  {r[1]:<{w[1]}}  {r[2]:<{w[2]}}  {r[3]}" for r in rows)
+
+
+def uses_photon_map(path: Path | str) -> bool:
+    """Whether a plan.json's lighting method is the photon map."""
+    doc = json.loads(Path(path).read_text())
+    return doc.get("lighting", {}).get("method") == "photon_map"
+
+
+def plan_options(path: Path | str, pmap: Path | str | None = None) -> list[str]:
+    """rtrace arguments from a plan.json, in the plan's order; null values are not passed.
+
+    A plan with a photon map needs its file (the one built from the octree traced): it
+    takes the place of <pmap> in -ap."""
+    opts = json.loads(Path(path).read_text())["options"]
+    out: list[str] = []
+    for k, o in opts.items():
+        v = o["value"]
+        if v is None:
+            continue
+        if k == "ap" and PMAP_TOKEN in str(v):
+            if pmap is None:
+                raise ValueError(f"{path}: the plan uses a photon map (-ap {v}); "
+                                 "no photon map file was given")
+            out.extend(["-ap", *(str(pmap) if t == PMAP_TOKEN else t for t in str(v).split())])
+            continue
+        if isinstance(v, bool):              # Radiance's switches: u: false -> -u-
+            out.append(f"-{k}{'+' if v else '-'}")
+            continue
+        out.append(f"-{k}")
+        out.extend(str(v).split())
+    return out
+
+
+def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
+               env: dict[str, str], base: dict[str, Any] | None = None,
+               user: dict[str, Any] | None = None, target_accuracy: float = 0.05,
+               max_bounces: int = 8, extra: Iterable[Path | str] = (),
+               mode: str = "auto", photon_map: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Expand, analyse and plan; the dict written to plan.json.
+
+    files: scene files (relative to scene_dir or absolute); extra: generated files (the
+    luminaires) added after them. base: values for options the scene does not decide or
+    calls for (default: rtrace's own defaults); user: the config's rtrace block.
+    mode "off": the plan is base + user, every option reported as such.
+    photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks)."""
+    base = {**rtrace_defaults(env), **(base or {})}
+    user = dict(user or {})
+    text = expand([*(str(Path(e).resolve()) for e in extra), *files], scene_dir, env)
+    prims = parse(text, "xform output")
+    a = analyse(prims, tuple(float(x) for x in viewpoint))
+    if mode == "off":
+        options = {k: ({"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
+                       if k in user else
+                       {"value": base[k], "source": "default", "reason": "plan: off"})
+                   for k in [*ORDER, *(k for k in user if k not in ORDER)]
+                   if k in user or k in base}
+        lighting = {"method": "ambient", "reason": "plan: off (the base -ab)"}
+    else:
+        lighting = {}
+        options = make_plan(a, base, user, target_accuracy, max_bounces, photon_map, lighting)
+    return {
+        "mode": mode,
+        "target_accuracy": target_accuracy,
+        "max_bounces": max_bounces,
+        "viewpoint": list(viewpoint),
+        "lighting": lighting,
+        "options": options,
+        "analysis": {
+            "primitives": len(prims),
+            "counts": dict(sorted(a.counts.items())),
+            "enclosure": {"area_m2": round(a.area, 4), "rho_diffuse": round(a.rho, 5),
+                          "rho_total": round(a.rho_total, 5),
+                          "bbox_volume_m3": round(a.volume, 4),
+                          "mean_free_path_m": round(a.mean_free_path, 4)},
+            "sources": a.sources,
+            "virtual_source_surfaces": a.virtual_surfaces,
+            "rough_specular_materials": a.rough_specular,
+            "pure_specular_materials": a.pure_specular,
+            "specular_or_transmitting_surfaces": a.specular_surfaces,
+            "sky": a.sky,
+            "materials": a.materials,
+            "notes": a.notes,
+        },
+    }
+
+
+def write_plan(plan: dict[str, Any], out: Path | str, log: IO[str] | None = None) -> None:
+    """plan.json (written whole, then renamed) and the table on stderr and the log."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(plan, indent=2) + "\n")
+    os.replace(tmp, out)
+    e = plan["analysis"]["enclosure"]
+    head = (f"radpano plan ({plan['mode']}): rho {e['rho_diffuse']:.3f} over "
+            f"{e['area_m2']:.1f} m2, {len(plan['analysis']['sources'])} source surface(s), "
+            f"target accuracy {plan['target_accuracy']:g}")
+    lt = plan.get("lighting", {})
+    head += f"\ninterreflection: {lt.get('method', 'ambient').replace('_', ' ')} ({lt.get('reason', '')})"
+    if lt.get("method") == "photon_map":
+        head += (f"; {lt['photons']} photons, bandwidth {lt['bandwidth']}; "
+                 f"<pmap> is pmap/<octree>.gpm")
+    elif "left_out" in lt:
+        head += f"; light left out: {lt['left_out']:.3g}"
+    text = head + "\n" + table(plan["options"]) + "\n"
+    for n in plan["analysis"]["notes"]:
+        text += f"note: {n}\n"
+    print(text, file=sys.stderr, end="")
+    if log is not None:
+        print(text, file=log, end="")
+

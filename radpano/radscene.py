@@ -1,0 +1,116 @@
+"""A Radiance scene reader: words, primitives, and the scene expanded by xform.
+
+Contract: `expand` runs the scene files through `xform`, which runs their inline `!`
+commands (genbox, xform, ...) and follows their includes, and returns the concatenated
+scene text; `parse` turns expanded text (no `!` command left) into `Primitive`s in file
+order; `tokenize` splits text into words with their line numbers (quotes group words).
+Every error is a `PlanError` naming where (the file or "xform output", the line) and the
+bad word or count.
+"""
+from __future__ import annotations
+
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+
+class PlanError(RuntimeError):
+    """The scene could not be expanded or parsed."""
+
+
+@dataclass
+class Primitive:
+    """One primitive: `modifier type name`, its string and real arguments (the integer
+    arguments, always 0 in practice, are skipped)."""
+    modifier: str
+    type: str
+    name: str
+    sargs: list[str]
+    fargs: list[float]
+
+
+def tokenize(text: str) -> list[tuple[str, int]]:
+    """Words of a Radiance scene description with their line numbers; quotes group words."""
+    out: list[tuple[str, int]] = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        i, n = 0, len(line)
+        while i < n:
+            c = line[i]
+            if c.isspace():
+                i += 1
+            elif c in "\"'":
+                j = line.find(c, i + 1)
+                j = n if j < 0 else j
+                out.append((line[i + 1:j], lineno))
+                i = j + 1
+            else:
+                j = i
+                while j < n and not line[j].isspace():
+                    j += 1
+                out.append((line[i:j], lineno))
+                i = j
+    return out
+
+
+def parse(text: str, where: str = "scene") -> list[Primitive]:
+    """Primitives of an expanded scene description (no `!` commands left).
+
+    A `#` where a primitive may start comments out the rest of its line."""
+    tok = tokenize(text)
+    prims: list[Primitive] = []
+    i = 0
+
+    def count(k: int) -> int:
+        try:
+            return int(tok[k][0])
+        except (IndexError, ValueError):
+            line = tok[k][1] if k < len(tok) else "end"
+            got = tok[k][0] if k < len(tok) else "end of input"
+            raise PlanError(f"{where}: line {line}: expected an argument count, got '{got}'")
+
+    while i < len(tok):
+        word, line = tok[i]
+        if word.startswith("#"):
+            while i < len(tok) and tok[i][1] == line:
+                i += 1
+            continue
+        if word.startswith("!"):
+            raise PlanError(f"{where}: line {line}: inline command left unexpanded: {word}")
+        if i + 2 >= len(tok):
+            raise PlanError(f"{where}: line {line}: truncated primitive after '{word}'")
+        mod, typ, name = word, tok[i + 1][0], tok[i + 2][0]
+        i += 3
+        if typ == "alias":                      # mod alias name [original]
+            orig = tok[i][0] if i < len(tok) and tok[i][1] == tok[i - 1][1] else mod
+            if orig != mod:
+                i += 1
+            prims.append(Primitive(mod, typ, name, [orig], []))
+            continue
+        ns = count(i)
+        sargs = [t for t, _ in tok[i + 1:i + 1 + ns]]
+        i += 1 + ns
+        ni = count(i)
+        i += 1 + ni
+        nf = count(i)
+        try:
+            fargs = [float(t) for t, _ in tok[i + 1:i + 1 + nf]]
+        except ValueError as exc:
+            raise PlanError(f"{where}: line {line}: {typ} {name}: bad real argument: {exc}")
+        if len(fargs) != nf:
+            raise PlanError(f"{where}: line {line}: {typ} {name}: {nf} reals announced, "
+                            f"{len(fargs)} found")
+        i += 1 + nf
+        prims.append(Primitive(mod, typ, name, sargs, fargs))
+    return prims
+
+
+def expand(files: Iterable[Path | str], cwd: Path | str, env: dict[str, str]) -> str:
+    """The scene files through xform (inline commands run from `cwd`), concatenated."""
+    files = [str(f) for f in files]
+    p = subprocess.run(["xform", *files], cwd=cwd, env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise PlanError(f"xform {' '.join(files)} (in {cwd}) failed ({p.returncode}): "
+                        f"{p.stderr.strip()[:500]}")
+    return p.stdout
+
