@@ -50,7 +50,7 @@ rtrace:
   u: false                    # -u-: correlated sampling. rtrace's default -u+ seeds its
                               # random numbers from the clock: no two runs would be equal
 
-# The simulation plan (scripts/plan.py, results/<scene>/plan.json): every other rtrace
+# The simulation plan (radpano/plan.py, results/<scene>/plan.json): every other rtrace
 # option is set from what the scene contains (mirrors -> -dr, rough specular -> -ss/-st,
 # specular chains -> -lr, large sources -> -ds, enclosure reflectance -> the
 # interreflection method, -ab, -lw), switched off where the scene lacks the effect, or

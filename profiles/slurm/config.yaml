@@ -8,7 +8,7 @@
 # compute nodes share), with the project's .venv and build/bin reachable at the same path on
 # the nodes. Each job (or group of jobs, below) becomes one `sbatch` job, its SLURM log in
 # .snakemake/slurm_logs/ (kept when it fails).
-# To try it without a cluster: scripts/slurm-local start (a real single-node SLURM here).
+# To try it without a cluster: bin/slurm-local start (a real single-node SLURM here).
 #
 # What to change for your cluster (`sinfo -s` lists partitions, `sacctmgr show assoc
 # user=$USER` your accounts, `scontrol show partition` the limits):
@@ -30,12 +30,12 @@ latency-wait: 60
 # Resuming: a job SLURM cancelled, pre-empted or timed out (or a node lost) is submitted
 # again, at most this many times, within the run; outputs left by a job killed mid-write,
 # or by a whole run killed (the login node's snakemake), are made again by the next run
-# (a stale lock is removed by the Snakefile; scripts/snakemake_lock.py).
+# (a stale lock is removed by the Snakefile; radpano/snakemake_lock.py).
 retries: 2
 rerun-incomplete: true
 
 default-resources:
-  slurm_partition: "radpano"   # scripts/slurm-local's partition: change to yours
+  slurm_partition: "radpano"   # bin/slurm-local's partition: change to yours
   mem_mb: 1000
   runtime: 30
 
@@ -111,7 +111,7 @@ set-threads:
   tonemap: 1
 
 # Job states come from `squeue`, not `sacct`: clusters without accounting
-# (AccountingStorageType=accounting_storage/none, like scripts/slurm-local's) have a
+# (AccountingStorageType=accounting_storage/none, like bin/slurm-local's) have a
 # `sacct` command that only answers "Slurm accounting storage is disabled". squeue shows a
 # finished job for MinJobAge seconds (300 by default; ask your admins): the plugin falls back
 # to sacct when MinJobAge < 3 x the initial status interval below, so keep that small. On a
