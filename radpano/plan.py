@@ -129,7 +129,8 @@ def write_plan(plan: dict[str, Any], out: Path | str, log: IO[str] | None = None
             f"{e['area_m2']:.1f} m2, {len(plan['analysis']['sources'])} source surface(s), "
             f"target accuracy {plan['target_accuracy']:g}")
     lt = plan.get("lighting", {})
-    head += f"\ninterreflection: {lt.get('method', 'ambient').replace('_', ' ')} ({lt.get('reason', '')})"
+    method = lt.get("method", "ambient").replace("_", " ")
+    head += f"\ninterreflection: {method} ({lt.get('reason', '')})"
     if lt.get("method") == "photon_map":
         head += (f"; {lt['photons']} photons, bandwidth {lt['bandwidth']}; "
                  f"<pmap> is pmap/<octree>.gpm")
