@@ -11,7 +11,7 @@ The planner, in the order the data flows:
   policy      the rtrace options the analysis calls for, each with a reason
   plan        plan.json: built, written, shown as a table, read back as options
 The rest: pmap (photon maps), points and validation (reference points), metrics (image
-error), hdrio (pictures), radenv (Radiance's environment), workflow_config (config and
-scene files), cct (colour temperature), sphere (the integrating sphere's closed form),
-snakemake_lock (a crashed run's lock).
+error), costs (a job's CPU and benchmark files), hdrio (pictures), radenv (Radiance's
+environment), workflow_config (config and scene files), cct (colour temperature), sphere
+(the integrating sphere's closed form), snakemake_lock (a crashed run's lock).
 """
