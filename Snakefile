@@ -2,7 +2,6 @@
 #   snakemake --cores 2 all                          default config (small, minutes)
 #   snakemake --cores 2 all --configfile config/paper.yaml   the paper's size and quality
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -38,19 +37,14 @@ except WorkflowError:
     # one line naming the key and the problem, instead of the whole schema dump
     raise WorkflowError(wc.config_error(config, BASE / "config" / "schema.json"))
 
-# The pictures' dates (CAPDATE=, GMT=; hdrstack) are SOURCE_DATE_EPOCH's, by default the
-# project's last commit time: two clean runs give the same bytes wherever they run. The run's
-# own time and place are provenance.json's.
-if not os.environ.get("SOURCE_DATE_EPOCH"):
-    _git = subprocess.run(["git", "-C", str(BASE), "log", "-1", "--format=%ct"],
-                          capture_output=True, text=True)
-    os.environ["SOURCE_DATE_EPOCH"] = (_git.stdout.strip() if _git.stdout.strip().isdigit()
-                                       else str(int((BASE / "Snakefile").stat().st_mtime)))
-# This Python's bin/ (the venv: oiiotool, snakemake) on PATH, activated or not.
-os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
-# Radiance for every rule: bin/ on PATH, cal/ + lib/ on RAYPATH; fail now if it is not there.
+# Every rule's environment: the pictures' dates (CAPDATE=, GMT=; hdrstack) are
+# SOURCE_DATE_EPOCH's, by default the project's last commit time, so two clean runs give
+# the same bytes wherever they run (the run's own time and place are provenance.json's);
+# this Python's bin/ on PATH; Radiance's bin/ on PATH, cal/ + lib/ on RAYPATH. Fail now if
+# Radiance is not there.
 try:
-    os.environ.update(radenv.radiance_env(config["radiance"]))
+    os.environ.update(radenv.workflow_env(os.environ, BASE, Path(sys.executable).parent,
+                                          config["radiance"]))
     RADIANCE_VERSION = radenv.check_radiance(os.environ)
 except radenv.RadianceNotFound as exc:
     raise WorkflowError(str(exc))
@@ -61,7 +55,7 @@ try:
 except wc.SceneError as exc:
     raise WorkflowError(str(exc))
 # the scene's own folder is on RAYPATH too (its cal files, data files)
-os.environ["RAYPATH"] = os.pathsep.join([os.environ["RAYPATH"], SC["dir"]])
+os.environ.update(radenv.with_scene_dir(os.environ, SC["dir"]))
 RES = f"results/{SCENE}"
 TOOLS = str(BASE / "build" / "bin")
 DEVICE = config["device"]

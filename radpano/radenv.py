@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+from collections.abc import Mapping
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -73,3 +74,34 @@ def check_radiance(env: dict[str, str]) -> str:
             f"radiance: `rtrace -version` did not answer (exit {out.returncode}): {line[:200]}"
         )
     return line
+
+
+def source_date_epoch(base: Path, env: Mapping[str, str]) -> str:
+    """The time the pictures' dates are set to (CAPDATE=, GMT=; hdrstack): the caller's
+    SOURCE_DATE_EPOCH when set, else the last commit time of the checkout at `base`, else
+    the Snakefile's modification time — so two clean runs give the same bytes anywhere."""
+    given = env.get("SOURCE_DATE_EPOCH", "")
+    if given:
+        return given
+    git = subprocess.run(["git", "-C", str(base), "log", "-1", "--format=%ct"],
+                         capture_output=True, text=True)
+    commit = git.stdout.strip()
+    return commit if commit.isdigit() else str(int((base / "Snakefile").stat().st_mtime))
+
+
+def workflow_env(env: Mapping[str, str], base: Path, python_bin: Path,
+                 radiance: str) -> dict[str, str]:
+    """The environment the workflow's rules run in: SOURCE_DATE_EPOCH fixed, this Python's
+    bin/ (the venv's oiiotool, snakemake) first on PATH, activated or not, and Radiance
+    from `radiance` (radiance_env). Raises RadianceNotFound."""
+    out = dict(env)
+    out["SOURCE_DATE_EPOCH"] = source_date_epoch(base, env)
+    out["PATH"] = os.pathsep.join([str(python_bin), out.get("PATH", "")])
+    return radiance_env(radiance, out)
+
+
+def with_scene_dir(env: Mapping[str, str], scene_dir: str) -> dict[str, str]:
+    """env with the scene's own folder last on RAYPATH (its cal and data files)."""
+    out = dict(env)
+    out["RAYPATH"] = os.pathsep.join([out.get("RAYPATH", ""), scene_dir])
+    return out

@@ -158,3 +158,25 @@ def test_radiance_missing_is_one_clear_message(tmp_path):
     env["PATH"] = "/usr/bin:/bin"
     p = smk(tmp_path, merged(radiance="system"), "all", extra=("-n",), env=env)
     assert p.returncode != 0 and "no rtrace is on PATH" in p.out
+
+
+def test_the_rules_environment(tmp_path):
+    """radenv.workflow_env: SOURCE_DATE_EPOCH kept when given, else the last commit's time;
+    this Python's bin/ first on PATH; Radiance on PATH and RAYPATH; the scene folder last."""
+    from radpano import radenv
+    base = {"PATH": "/usr/bin:/bin"}
+    commit = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%ct"],
+                            capture_output=True, text=True).stdout.strip()
+    env = radenv.workflow_env(base, ROOT, tmp_path, "pyradiance")
+    assert env["SOURCE_DATE_EPOCH"] == (commit or env["SOURCE_DATE_EPOCH"])
+    assert env["SOURCE_DATE_EPOCH"].isdigit()
+    parts = env["PATH"].split(os.pathsep)
+    assert parts[0].endswith("bin") and "pyradiance" in parts[0] and parts[1] == str(tmp_path)
+    assert radenv.check_radiance(env).startswith("RADIANCE")
+    assert env["RAYPATH"].split(os.pathsep)[:2] == [".", str(ROOT / "cal")]
+    given = radenv.workflow_env({**base, "SOURCE_DATE_EPOCH": "12345"}, ROOT, tmp_path,
+                                "pyradiance")
+    assert given["SOURCE_DATE_EPOCH"] == "12345"
+    scene = radenv.with_scene_dir(env, "/some/scene")
+    assert scene["RAYPATH"] == env["RAYPATH"] + os.pathsep + "/some/scene"
+    assert base == {"PATH": "/usr/bin:/bin"}      # the caller's mapping is not changed
