@@ -255,7 +255,7 @@ BAD_OPTIONS = {
         (["-w", "-stack", "3", "IN", "OUT"], "-stack 3"), (["-q", "IN", "OUT"], "-q"),
     ],
     "hdrstack": [
-        ([], "usage"), (["-x", "IN"], "usage"), (["IN", "NARROW"], "width"),
+        ([], "no tiles"), (["-x", "IN"], "-x"), (["IN", "NARROW"], "width"),
         (["IN", "BRIGHT"], "EXPOSURE"), (["IN", "nosuch.hdr"], "nosuch.hdr"),
     ],
 }
@@ -297,7 +297,7 @@ def complete_picture_bytes(data: bytes, tmp: Path, env) -> bool:
 def test_fuzz_regressions_run_clean(tmp_path, rad_env):
     """Every committed crash input, through the harness's command line (argv + picture):
     the sanitizer build of the tool must exit with a message, never crash. The harness
-    format is toolmain.h's: argv tokens split by newlines, a NUL, the picture."""
+    format is fuzz/README.md's: argv tokens split by newlines, a NUL, the picture."""
     for f in sorted(FUZZ_REGRESSIONS.glob("*")):
         data = f.read_bytes()
         tool_name = f.name.split("-", 1)[0]

@@ -1,7 +1,7 @@
 /* rgbecat — read a Radiance picture with radpano's RGBE library and write it again.
  *
  * The library's test driver, and a handy validator:
- *   rgbecat [-flat] [-t | -i] [in.hdr]   > out
+ *   rgbecat [-flat] [-t | -i] [in.hdr | -]   > out
  *   default  copy the picture (header kept, command line added, RLE scanlines)
  *   -flat    write flat scanlines
  *   -t       print each pixel's decoded R G B as text (%.9g), one pixel a line
@@ -9,123 +9,89 @@
  *            read every scanline
  *   -r W H   the reverse: read W·H binary float RGB triples (rows top to bottom) from
  *            stdin and write them as a picture
+ * No input file, or -, reads the picture from stdin.
+ *
+ * The work is the library's (picdump.h); this file is the command. Exit status (cli.h):
+ * 0; 2 for a usage error (`rgbecat: message` and the usage on stderr); 1 for a runtime
+ * error (`rgbecat: message`). -help / --help print the usage on stdout.
  */
 #include "cli.h"
-#include "rgbe.h"
+#include "picdump.h"
 
-#include <stdlib.h>
 #include <string.h>
 
-static void die(const char *msg)
-{
-    fprintf(stderr, "rgbecat: %s\n", msg);
-    exit(1);
-}
+static const char usage[] =
+    "usage: rgbecat [-flat] [-t | -i] [in.hdr | -] > out\n"
+    "       rgbecat [-flat] -r W H < floats > out.hdr\n"
+    "       rgbecat -help\n"
+    "Reads a Radiance picture (stdin without a file, or for -) and writes it again:\n"
+    "  (default)  the picture: header kept, command line added, RLE scanlines\n"
+    "  -flat      flat scanlines instead of RLE\n"
+    "  -t         each pixel's decoded R G B as text (%.9g), one pixel a line\n"
+    "  -i         \"width height exposure xyze has_primaries [primaries] standard\"\n"
+    "  -r W H     the reverse: W*H binary float RGB triples from stdin, as a picture\n";
 
-static int reverse(long w, long h, int flat, int argc, char **argv)
+typedef struct {
+    int flat, text, info;
+    long rw, rh;
+    const char *input;
+} options;
+
+/* 0, 1 for help, or −1 with a message. */
+static int parse(int argc, char **argv, options *o, char *err)
 {
-    rgbe_header hdr = {0};
-    if (rgbe_header_add_args(&hdr, argc, argv) < 0) die("out of memory");
-    float *all = malloc((size_t)w * h * 3 * sizeof *all);
-    if (!all) die("out of memory for the whole picture");
-    size_t n = fread(all, sizeof *all, (size_t)w * h * 3, stdin);
-    if (n != (size_t)w * h * 3) {
-        fprintf(stderr, "rgbecat: -r %ld %ld: expected %ld floats on stdin, got %zu\n", w, h,
-                w * h * 3, n);
-        exit(1);
+    memset(o, 0, sizeof *o);
+    int i;
+    for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
+        if (cli_is_help(argv[i])) return 1;
+        if (!strcmp(argv[i], "-flat")) o->flat = 1;
+        else if (!strcmp(argv[i], "-t")) o->text = 1;
+        else if (!strcmp(argv[i], "-i")) o->info = 1;
+        else if (!strcmp(argv[i], "-r")) {
+            if (cli_parse_int("-r W", i + 1 < argc ? argv[i + 1] : NULL, 1, RGBE_MAX_DIM,
+                              &o->rw, err) < 0 ||
+                cli_parse_int("-r H", i + 2 < argc ? argv[i + 2] : NULL, 1, RGBE_MAX_DIM,
+                              &o->rh, err) < 0)
+                return -1;
+            i += 2;
+        } else {
+            snprintf(err, CLI_ERRLEN, "unknown option '%s'", argv[i]);
+            return -1;
+        }
     }
-    rgbe_writer wr;
-    if (rgbe_writer_open(&wr, stdout, &hdr, (int)w, (int)h) < 0) die(wr.err);
-    wr.flat = wr.flat || flat;
-    for (long y = 0; y < h; y++)
-        if (rgbe_write_row(&wr, all + (size_t)y * w * 3) < 0) die(wr.err);
-    if (rgbe_writer_close(&wr) < 0) die(wr.err);
-    free(all);
-    rgbe_header_free(&hdr);
+    if (argc - i > 1) {
+        snprintf(err, CLI_ERRLEN, "more than one input file ('%s', '%s')", argv[i],
+                 argv[i + 1]);
+        return -1;
+    }
+    o->input = i < argc ? argv[i] : NULL;
     return 0;
 }
 
 int main(int argc, char **argv)
 {
-    int flat = 0, text = 0, info = 0, i;
-    long rw = 0, rh = 0;
-    char err[RGBE_ERRLEN];
-    for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
-        if (!strcmp(argv[i], "-flat")) flat = 1;
-        else if (!strcmp(argv[i], "-r")) {
-            if (i + 2 >= argc) die("-r: expected W H");
-            if (cli_parse_int("-r W", argv[i + 1], 1, RGBE_MAX_DIM, &rw, err) < 0 ||
-                cli_parse_int("-r H", argv[i + 2], 1, RGBE_MAX_DIM, &rh, err) < 0)
-                die(err);
-            i += 2;
-        }
-        else if (!strcmp(argv[i], "-t")) text = 1;
-        else if (!strcmp(argv[i], "-i")) info = 1;
-        else {
-            fprintf(stderr, "rgbecat: unknown option '%s'\nusage: rgbecat [-flat] [-t|-i|-r W H] "
-                            "[in.hdr]\n", argv[i]);
-            return 2;
-        }
+    const cli_tool tool = {"rgbecat", usage};
+    options o;
+    char err[CLI_ERRLEN];
+    int rc = parse(argc, argv, &o, err);
+    if (rc == 1) return cli_help(&tool);
+    if (rc < 0) return cli_usage(&tool, err);
+    if (o.rw) {
+        rc = picdump_from_floats(stdin, o.rw, o.rh, o.flat, stdout, argc, argv, err);
+        return rc < 0 ? cli_fail(&tool, err) : CLI_OK;
     }
-    if (argc - i > 1) die("more than one input file");
-    if (rw) return reverse(rw, rh, flat, argc, argv);
-    const char *name = i < argc ? argv[i] : "<stdin>";
-    FILE *in = i < argc ? fopen(argv[i], "rb") : stdin;
-    if (!in) {
-        fprintf(stderr, "rgbecat: cannot open '%s'\n", argv[i]);
-        return 1;
-    }
+    FILE *in = cli_open_input(o.input, err);
+    if (!in) return cli_fail(&tool, err);
     rgbe_reader r;
-    if (rgbe_open(&r, in, name) < 0) die(r.err);
-    int w = r.hdr.width, h = r.hdr.height;
-    unsigned char *raw = malloc((size_t)w * 4);
-    float *rgb = malloc((size_t)w * 3 * sizeof *rgb);
-    if (!raw || !rgb) die("out of memory");
-    if (info) {
-        for (int y = 0; y < h; y++)
-            if (rgbe_read_row_raw(&r, raw) < 0) die(r.err);
-        printf("%d %d %.9g %d %d", w, h, r.hdr.exposure, r.hdr.xyze, r.hdr.has_primaries);
-        for (int k = 0; k < 8 && r.hdr.has_primaries; k++) printf(" %.4f", r.hdr.primaries[k]);
-        printf(" %d\n", rgbe_is_standard(&r.hdr));
-    } else if (text) {
-        for (int y = 0; y < h; y++) {
-            if (rgbe_read_row(&r, rgb) < 0) die(r.err);
-            for (int x = 0; x < w; x++)
-                printf("%.9g %.9g %.9g\n", rgb[3 * x], rgb[3 * x + 1], rgb[3 * x + 2]);
-        }
+    rc = rgbe_open(&r, in, cli_input_name(o.input));
+    if (rc < 0) {
+        snprintf(err, sizeof err, "%s", r.err);
     } else {
-        if (rgbe_require_standard(&r) < 0) die(r.err);
-        /* read everything first: a bad input never leaves a partial picture on stdout; the
-         * buffer grows with the rows read, so a header's claim allocates nothing */
-        size_t rowbytes = (size_t)w * 4, cap = 0;
-        unsigned char *all = NULL;
-        for (int y = 0; y < h; y++) {
-            if ((size_t)(y + 1) * rowbytes > cap) {
-                size_t rows = cap / rowbytes * 2 + 16;
-                if (rows > (size_t)h) rows = (size_t)h;
-                unsigned char *grown = realloc(all, rows * rowbytes);
-                if (!grown) {
-                    fprintf(stderr, "rgbecat: %s: out of memory at row %d of %d x %d pixels\n",
-                            name, y, w, h);
-                    exit(1);
-                }
-                all = grown;
-                cap = rows * rowbytes;
-            }
-            if (rgbe_read_row_raw(&r, all + (size_t)y * rowbytes) < 0) die(r.err);
-        }
-        if (rgbe_header_add_args(&r.hdr, argc, argv) < 0) die("out of memory");
-        rgbe_writer wr;
-        if (rgbe_writer_open(&wr, stdout, &r.hdr, w, h) < 0) die(wr.err);
-        wr.flat = wr.flat || flat;
-        for (int y = 0; y < h; y++)
-            if (rgbe_write_row_raw(&wr, all + (size_t)y * w * 4) < 0) die(wr.err);
-        if (rgbe_writer_close(&wr) < 0) die(wr.err);
-        free(all);
+        rc = o.info ? picdump_info(&r, stdout, err)
+             : o.text ? picdump_text(&r, stdout, err)
+                      : picdump_copy(&r, o.flat, stdout, argc, argv, err);
+        rgbe_close(&r);
     }
-    free(raw);
-    free(rgb);
-    rgbe_close(&r);
-    if (in != stdin) fclose(in);
-    return 0;
+    cli_close_input(in);
+    return rc < 0 ? cli_fail(&tool, err) : CLI_OK;
 }
