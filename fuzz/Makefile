@@ -22,10 +22,25 @@ $(OUT)/fuzz_rgbe: fuzz_rgbe.c ../tools/rgbe.c ../tools/rgbe.h
 	@mkdir -p $(OUT)
 	$(CLANG) $(FFLAGS) -o $@ fuzz_rgbe.c ../tools/rgbe.c -lm
 
-# the tool harnesses #include the tool's .c (its static parser and all), main renamed
-$(OUT)/fuzz_%: fuzz_%.c toolmain.h ../tools/%.c ../tools/rgbe.c ../tools/rgbe.h ../tools/cli.c ../tools/cli.h
+# The tool harnesses call the tools' library (every tools/*.c that is not a command),
+# built here with the fuzzer's instrumentation into one archive; each harness links what
+# it uses (fuzzinput.h splits the input). A command's extra libraries: LIBS_<tool>.
+TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat
+LIBSRC  := $(filter-out $(addprefix ../tools/,$(addsuffix .c,$(TOOLS))),$(wildcard ../tools/*.c))
+LIBOBJ  := $(patsubst ../tools/%.c,$(OUT)/obj/%.o,$(LIBSRC))
+FUZZLIB := $(OUT)/libradpano-fuzz.a
+
+$(OUT)/obj/%.o: ../tools/%.c $(wildcard ../tools/*.h) Makefile
+	@mkdir -p $(OUT)/obj
+	$(CLANG) $(FFLAGS) -c -o $@ $<
+
+$(FUZZLIB): $(LIBOBJ)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(OUT)/fuzz_%: fuzz_%.c fuzzinput.h $(FUZZLIB)
 	@mkdir -p $(OUT)
-	$(CLANG) $(FFLAGS) -o $@ $< -lm $(LIBS_$*)
+	$(CLANG) $(FFLAGS) -o $@ $< $(FUZZLIB) -lm $(LIBS_$*)
 LIBS_devtone := -ltiff -lpthread
 
 run: all

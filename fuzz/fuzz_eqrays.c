@@ -1,21 +1,21 @@
-/* fuzz_eqrays — libFuzzer harness for eqrays' option parser, and the rays it then makes.
+/* fuzz_eqrays — libFuzzer harness for eqrays' library: its option parser, and the rays it
+ * then makes.
  *
- * Input: argv tokens separated by '\n' (see toolmain.h). parse_options (static in
- * eqrays.c, included here) must either fail with a message or give a consistent
- * options struct; then, for pictures up to 4096 columns, the first and last row of the
- * requested -rows range and of each eye are generated with eqrays' own make_row, and
- * checked: every number finite, every direction a unit vector, and in the default mode
- * the first row of an eye's band looks above the horizon and its last row below it
- * (no sample lands at the other pole), and the eye offset has the eye's sign.
+ * Input (fuzzinput.h): argv tokens separated by '\n'. eqray_parse_options must either
+ * fail with a message or give a consistent options struct; then, for pictures up to 4096
+ * columns, the first and last row of the requested -rows range and of each eye are
+ * generated with eqray_make_row, and checked: every number finite, every direction a unit
+ * vector, and in the default mode the first row of an eye's band looks above the horizon
+ * and its last row below it (no sample lands at the other pole), and the eye offset has
+ * the eye's sign.
  */
-#include "toolmain.h"
-#include "../tools/rgbe.c"
-#include "../tools/cli.c"
-#include "../tools/eqrays.c"
+#include "fuzzinput.h"
+
+#include "eqray.h"
 
 #include <math.h>
 
-static void check(int ok, const char *what, const options *o, long row)
+static void check(int ok, const char *what, const eqray_options *o, long row)
 {
     if (!ok) {
         fprintf(stderr, "fuzz_eqrays: property violated: %s (row %ld of %ld x %ld, j %g, "
@@ -25,14 +25,14 @@ static void check(int ok, const char *what, const options *o, long row)
     }
 }
 
-static void check_row(const options *o, const trig_cache *tc, long row, ray *rays)
+static void check_row(const eqray_options *o, const eqray_trig *tc, long row, eqray *rays)
 {
-    make_row(o, tc, row, rays);
+    eqray_make_row(o, tc, row, rays);
     long band = o->mono ? o->height : o->height / 2;
     long lr = row % band;
     int left = !o->mono && row < o->height / 2;
     for (long c = 0; c < o->width; c++) {
-        const ray *r = &rays[c];
+        const eqray *r = &rays[c];
         for (int k = 0; k < 3; k++)
             check(isfinite(r->org[k]) && isfinite(r->dir[k]), "finite ray", o, row);
         double n = r->dir[0] * r->dir[0] + r->dir[1] * r->dir[1] + r->dir[2] * r->dir[2];
@@ -55,35 +55,29 @@ static void check_row(const options *o, const trig_cache *tc, long row, ray *ray
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    int argc = fuzz_split(data, size, "eqrays");
-    options o;
-    char err[RGBE_ERRLEN];
+    fuzz_input in;
+    if (!fuzz_input_split(&in, data, size, "eqrays")) return 0;
+    eqray_options o;
+    char err[EQRAY_ERRLEN];
     err[0] = '\0';
-    if (parse_options(argc, fuzz_argv, &o, err) < 0) {
-        if (!err[0]) abort();  /* a failure must say why */
-        fuzz_end();
-        return 0;
-    }
+    int rc = eqray_parse_options(in.argc, in.argv, &o, err);
+    fuzz_input_free(&in);
+    if (rc < 0 && !err[0]) abort();  /* a failure must say why */
+    if (rc != 0) return 0;
     if (!(o.width >= 2 && o.height >= 2 && o.row0 >= 0 && o.row0 < o.row1 &&
           o.row1 <= o.height && (o.mono || o.height % 2 == 0)))
         abort();
     if (o.width <= 4096 && isfinite(o.vp[0]) && fabs(o.vp[0]) < 1e300) {
-        size_t w = (size_t)o.width;
-        ray *rays = malloc(w * sizeof *rays);
-        trig_cache tc = {malloc(w * sizeof(double)), malloc(w * sizeof(double))};
-        for (long col = 0; col < o.width; col++) {
-            double az, alt;
-            pixel_angles(&o, 0, col, &az, &alt);
-            tc.saz[col] = sin(az);
-            tc.caz[col] = cos(az);
+        eqray *rays = malloc((size_t)o.width * sizeof *rays);
+        eqray_trig tc = {NULL, NULL};
+        if (rays && eqray_trig_init(&o, &tc, err) == 0) {
+            long rows[6] = {o.row0, o.row1 - 1, 0, o.height - 1, o.height / 2 - 1,
+                            o.height / 2};
+            for (int k = 0; k < 6; k++)
+                if (rows[k] >= 0 && rows[k] < o.height) check_row(&o, &tc, rows[k], rays);
         }
-        long rows[6] = {o.row0, o.row1 - 1, 0, o.height - 1, o.height / 2 - 1, o.height / 2};
-        for (int k = 0; k < 6; k++)
-            if (rows[k] >= 0 && rows[k] < o.height) check_row(&o, &tc, rows[k], rays);
         free(rays);
-        free(tc.saz);
-        free(tc.caz);
+        eqray_trig_free(&tc);
     }
-    fuzz_end();
     return 0;
 }

@@ -1,23 +1,25 @@
-/* fuzz_gaussfilt — libFuzzer harness for gaussfilt: its option parser and its whole run
- * on a fuzzed picture.
+/* fuzz_gaussfilt — libFuzzer harness for gaussfilt's library: its option parser, its 1-D
+ * filters, and the whole filter on a fuzzed picture.
  *
- * Input: argv tokens separated by '\n', a NUL, then the picture (opened by the name
- * "in.hdr", or stdin when no file is named; see toolmain.h). parse_options must fail
- * with a message or succeed; then, if the requested output is small enough to make a
- * unit fast (sizes and radius bounded below), gaussfilt's main runs: any exit status is
- * fine, a crash or sanitizer report is a finding. Output goes to /dev/null.
- * Before that, the parsed options' 1-D filters (axis_build / axis_weights, static in
- * gaussfilt.c) are built for an input size taken from the picture's resolution line and
- * checked directly: every output's weights are finite, >= 0 and sum to 1 within 1e-12,
- * its window lies inside the input (or its periodic padding with -wrap), and the weight
- * set it shares with the outputs a whole period away equals its own weights (computed
- * for it alone, as the vertical axis does) within 1e-12.
+ * Input (fuzzinput.h): argv tokens separated by '\n', a NUL, then the picture (the file
+ * named "in.hdr", or stdin when no file or "-" is named, is that piece; any other name is
+ * a missing file). gf_parse_options must fail with a message or succeed; then, if the
+ * requested output is small enough to make a unit fast (sizes and radius bounded below),
+ * gf_filter runs on the piece, opened with fmemopen, writing to /dev/null: success or a
+ * failure with a message are both fine, a crash, leak or sanitizer report is a finding.
+ * Before that, the parsed options' 1-D filters (axis_build / axis_weights, filter_taps.h)
+ * are built for an input size taken from the picture's resolution line and checked
+ * directly: every output's weights are finite, >= 0 and sum to 1 within 1e-12, its window
+ * lies inside the input (or its periodic padding with -wrap), and the weight set it shares
+ * with the outputs a whole period away equals its own weights (computed for it alone, as
+ * the vertical axis does) within 1e-12.
  */
+#include "fuzzinput.h"
+
+#include "filter.h"
+#include "filter_taps.h"
+
 #include <math.h>
-#include "toolmain.h"
-#include "../tools/rgbe.c"
-#include "../tools/cli.c"
-#include "../tools/gaussfilt.c"
 
 static void wcheck(int ok, const char *what, int n_in, int n_out, double rad, int i)
 {
@@ -30,12 +32,16 @@ static void wcheck(int ok, const char *what, int n_in, int n_out, double rad, in
 
 static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
 {
-    long n_out = out_size(n_in, div, abs_);
+    long n_out = gf_out_size(n_in, div, abs_);
     if (n_out < 1 || n_out > 4096) return;
     axis_taps a;
-    char err[RGBE_ERRLEN];
+    char err[GF_ERRLEN];
     if (axis_build(&a, n_in, (int)n_out, rad, wrap, 1, err) < 0) return;
     double *w = malloc(sizeof(double) * ((size_t)a.ntaps + (size_t)n_in + 2));
+    if (!w) {
+        axis_free(&a);
+        return;
+    }
     for (int i = 0; i < n_out; i++) {
         long double sum = 0;  /* the check's own sum must not add n·eps of error */
         const double *t = a.w + (size_t)a.set[i] * a.ntaps;  /* shared by phase */
@@ -71,10 +77,10 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
     axis_free(&a);
 }
 
-static int claimed_width(int *w, int *h)
+static int claimed_size(const fuzz_input *in, int *w, int *h)
 {
-    if (!fuzz_npieces || !fuzz_piece_len[0]) return -1;
-    FILE *fp = fmemopen((void *)fuzz_piece[0], fuzz_piece_len[0], "rb");
+    if (!in->npieces || !in->piece_len[0]) return -1;
+    FILE *fp = fmemopen((void *)in->piece[0], in->piece_len[0], "rb");
     if (!fp) return -1;
     rgbe_reader r;
     int rc = rgbe_open(&r, fp, "in.hdr");
@@ -87,30 +93,42 @@ static int claimed_width(int *w, int *h)
     return rc;
 }
 
+/* gf_filter on the input the options name, as gaussfilt's main would open it. */
+static void run_filter(const fuzz_input *in, const gf_options *o)
+{
+    int k = 0;  /* stdin: the first piece */
+    if (o->input && strcmp(o->input, "-")) k = fuzz_piece_index(in, o->input);
+    if (k < 0) return;  /* a missing file: main stops at its open */
+    FILE *fp = fuzz_piece_open(in, k), *out = fuzz_devnull();
+    if (!fp || !out) abort();
+    char err[GF_ERRLEN];
+    err[0] = '\0';
+    if (gf_filter(o, fp, o->input ? o->input : "stdin", out, in->argc, in->argv, err) < 0 &&
+        !err[0])
+        abort();  /* a failure must say why */
+    fclose(fp);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    int argc = fuzz_split(data, size, "gaussfilt");
-    options o;
-    char err[RGBE_ERRLEN];
+    fuzz_input in;
+    if (!fuzz_input_split(&in, data, size, "gaussfilt")) return 0;
+    gf_options o;
+    char err[GF_ERRLEN];
     err[0] = '\0';
-    int rc = parse_options(argc, fuzz_argv, &o, err);
+    int rc = gf_parse_options(in.argc, in.argv, &o, err);
     if (rc < 0 && !err[0]) abort();
     int pw, ph;
-    if (rc == 0 && claimed_width(&pw, &ph) == 0) {
-        fuzz_jmp_armed = 1;
-        if (setjmp(fuzz_jmp) == 0) {  /* axis_build may die() for a too-large window */
-            check_axis(pw, o.xdiv, o.xabs, o.rad, o.wrap);
-            if (ph % o.stack == 0 && (o.yabs == 0 || o.yabs % o.stack == 0))
-                check_axis((int)(ph / o.stack), o.ydiv, o.yabs / o.stack, o.rad, 0);
-        }
-        fuzz_jmp_armed = 0;
-        fuzz_free_all();
+    if (rc == 0 && claimed_size(&in, &pw, &ph) == 0) {
+        check_axis(pw, o.xdiv, o.xabs, o.rad, o.wrap);
+        if (ph % o.stack == 0 && (o.yabs == 0 || o.yabs % o.stack == 0))
+            check_axis((int)(ph / o.stack), o.ydiv, o.yabs / o.stack, o.rad, 0);
     }
     /* keep a unit cheap: at most 1024 output columns/rows asked outright, divisors that
      * at most enlarge 16x, radii up to 64 */
     if (rc == 0 && o.xabs <= 1024 && o.yabs <= 1024 && (o.xabs || o.xdiv >= 1.0 / 16) &&
         (o.yabs || o.ydiv >= 1.0 / 16) && o.rad <= 64)
-        (void)fuzz_run_main(argc);
-    fuzz_end();
+        run_filter(&in, &o);
+    fuzz_input_free(&in);
     return 0;
 }
