@@ -450,3 +450,16 @@ def test_bad_arguments(args, named):
     assert named in first
     assert sum(line.startswith("eqrays:") for line in err.splitlines()) == 1
     assert "runtime error" not in err and "AddressSanitizer" not in err
+
+
+@pytest.mark.parametrize("flag", ["-help", "--help"])
+def test_help_is_usage_on_stdout(flag):
+    p = eqrays(flag)
+    assert p.returncode == 0 and p.stderr == b""
+    assert p.stdout.decode().startswith("usage: eqrays ")
+
+
+def test_usage_error_prints_the_usage():
+    p = eqrays("-x", "8", check=False)
+    err = p.stderr.decode().split("\n", 1)
+    assert p.returncode == 2 and err[0].startswith("eqrays: ") and err[1].startswith("usage:")

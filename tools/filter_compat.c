@@ -226,23 +226,27 @@ static void compat_gauss(const compat *c, long r, long col, long ycent, float cs
     for (int ch = 0; ch < 3; ch++) cs[ch] = (float)((double)cs[ch] * f);
 }
 
+/* pfilt's box membership of input p along one axis (ratio: output / input size) for
+ * output pixel out centred on input cent: −1 before the pixel, 0 in it, 1 past it. */
+static int box_side(double ratio, long p, long out, long cent)
+{
+    double d = ratio < 1.0 ? ratio * p - (out + .5) : (double)(p - cent);
+    return d < -0.5 ? -1 : d >= 0.5 ? 1 : 0;
+}
+
 /* Output pixel (r, col) of the box: the mean of the pixels pfilt counts in. */
 static void compat_box(const compat *c, long r, long col, long ycent, float cs[3])
 {
     long xc = c->xcent[col], cnt = 0;
     for (long y = ycent - c->yrad; y <= ycent + c->yrad; y++) {
-        if (y < 0) continue;
-        if (y >= c->H) break;
-        double d = c->y_r < 1.0 ? c->y_r * y - (r + .5) : (double)(y - ycent);
-        if (d < -0.5) continue;
-        if (d >= 0.5) break;
+        int ys = y < 0 ? -1 : y >= c->H ? 1 : box_side(c->y_r, y, r, ycent);
+        if (ys < 0) continue;
+        if (ys > 0) break;
         const float *row = c->ring + 3 * (size_t)c->W * (size_t)(y % c->S);
         for (long x = xc - c->xrad; x <= xc + c->xrad; x++) {
-            if (x < 0) continue;
-            if (x >= c->W) break;
-            double dd = c->x_c < 1.0 ? c->x_c * x - (col + .5) : (double)(x - xc);
-            if (dd < -0.5) continue;
-            if (dd >= 0.5) break;
+            int xs = x < 0 ? -1 : x >= c->W ? 1 : box_side(c->x_c, x, col, xc);
+            if (xs < 0) continue;
+            if (xs > 0) break;
             cnt++;
             for (int ch = 0; ch < 3; ch++) cs[ch] += row[3 * x + ch];
         }

@@ -33,22 +33,24 @@ static int read_all(rgbe_reader *r, unsigned char **all, char *err)
     return 0;
 }
 
-static int write_all(rgbe_reader *r, const unsigned char *all, int flat, FILE *out,
-                     int argc, char *const argv[], char *err)
+/* The picture of h rows onto out: RGBE bytes (4·w a row) when raw, else float RGB. */
+static int write_rows(const void *rows, int raw, long w, long h, int flat, FILE *out,
+                      const rgbe_header *hdr, char *err)
 {
-    int w = r->hdr.width, h = r->hdr.height;
-    if (rgbe_header_add_args(&r->hdr, argc, argv) < 0) return fail(err, "out of memory");
     rgbe_writer wr;
-    if (rgbe_writer_open(&wr, out, &r->hdr, w, h) < 0) {
+    if (rgbe_writer_open(&wr, out, hdr, (int)w, (int)h) < 0) {
         free(wr.buf);
         return fail(err, wr.err);
     }
     wr.flat = wr.flat || flat;
-    for (int y = 0; y < h; y++)
-        if (rgbe_write_row_raw(&wr, all + (size_t)y * w * 4) < 0) {
+    for (long y = 0; y < h; y++) {
+        int rc = raw ? rgbe_write_row_raw(&wr, (const unsigned char *)rows + (size_t)y * w * 4)
+                     : rgbe_write_row(&wr, (const float *)rows + (size_t)y * w * 3);
+        if (rc < 0) {
             free(wr.buf);
             return fail(err, wr.err);
         }
+    }
     return rgbe_writer_close(&wr) < 0 ? fail(err, wr.err) : 0;
 }
 
@@ -58,7 +60,8 @@ int picdump_copy(rgbe_reader *r, int flat, FILE *out, int argc, char *const argv
     if (rgbe_require_standard(r) < 0) return fail(err, r->err);
     unsigned char *all = NULL;
     int rc = read_all(r, &all, err);
-    if (rc == 0) rc = write_all(r, all, flat, out, argc, argv, err);
+    if (rc == 0 && rgbe_header_add_args(&r->hdr, argc, argv) < 0) rc = fail(err, "out of memory");
+    if (rc == 0) rc = write_rows(all, 1, r->hdr.width, r->hdr.height, flat, out, &r->hdr, err);
     free(all);
     return rc;
 }
@@ -98,23 +101,6 @@ int picdump_info(rgbe_reader *r, FILE *out, char err[RGBE_ERRLEN])
     return 0;
 }
 
-static int floats_out(const float *all, long w, long h, int flat, FILE *out,
-                      rgbe_header *hdr, char *err)
-{
-    rgbe_writer wr;
-    if (rgbe_writer_open(&wr, out, hdr, (int)w, (int)h) < 0) {
-        free(wr.buf);
-        return fail(err, wr.err);
-    }
-    wr.flat = wr.flat || flat;
-    for (long y = 0; y < h; y++)
-        if (rgbe_write_row(&wr, all + (size_t)y * w * 3) < 0) {
-            free(wr.buf);
-            return fail(err, wr.err);
-        }
-    return rgbe_writer_close(&wr) < 0 ? fail(err, wr.err) : 0;
-}
-
 int picdump_from_floats(FILE *in, long w, long h, int flat, FILE *out, int argc,
                         char *const argv[], char err[RGBE_ERRLEN])
 {
@@ -136,7 +122,7 @@ int picdump_from_floats(FILE *in, long w, long h, int flat, FILE *out, int argc,
             snprintf(err, RGBE_ERRLEN, "-r %ld %ld: expected %zu floats on stdin, got %zu", w,
                      h, n, got);
         else
-            rc = floats_out(all, w, h, flat, out, &hdr, err);
+            rc = write_rows(all, 0, w, h, flat, out, &hdr, err);
     }
     free(all);
     rgbe_header_free(&hdr);
