@@ -31,8 +31,8 @@ typedef struct {
 } fuzz_input;
 
 /* Splits data; fuzz_input_free releases it. Returns argc (0 when out of memory). */
-static int fuzz_input_split(fuzz_input *in, const uint8_t *data, size_t size,
-                            const char *argv0)
+static inline int fuzz_input_split(fuzz_input *in, const uint8_t *data, size_t size,
+                                   const char *argv0)
 {
     memset(in, 0, sizeof *in);
     const uint8_t *nul = memchr(data, 0, size);
@@ -62,14 +62,14 @@ static int fuzz_input_split(fuzz_input *in, const uint8_t *data, size_t size,
     return in->argc;
 }
 
-static void fuzz_input_free(fuzz_input *in)
+static inline void fuzz_input_free(fuzz_input *in)
 {
     free(in->store);
     in->store = NULL;
 }
 
 /* The piece a file name stands for ("in.hdr" → 0, "inK.hdr" → K), or −1 (no such file). */
-static int fuzz_piece_index(const fuzz_input *in, const char *path)
+static inline int fuzz_piece_index(const fuzz_input *in, const char *path)
 {
     int k = -1;
     if (!strcmp(path, "in.hdr")) k = 0;
@@ -81,14 +81,14 @@ static int fuzz_piece_index(const fuzz_input *in, const char *path)
 
 /* Piece k as a stream (fclose it), or /dev/null when there is no such piece or it is
  * empty (fmemopen refuses size 0). */
-static FILE *fuzz_piece_open(const fuzz_input *in, int k)
+static inline FILE *fuzz_piece_open(const fuzz_input *in, int k)
 {
     if (k < 0 || k >= in->npieces || in->piece_len[k] == 0) return fopen("/dev/null", "rb");
     return fmemopen((void *)in->piece[k], in->piece_len[k], "rb");
 }
 
 /* The stream the harness writes outputs to (/dev/null, opened once, errors cleared). */
-static FILE *fuzz_devnull(void)
+static inline FILE *fuzz_devnull(void)
 {
     static FILE *null;
     if (!null) null = fopen("/dev/null", "wb");
