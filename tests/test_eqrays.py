@@ -3,7 +3,7 @@
 -compat is compared number for number (as text) with Radiance's rcalc on the stock
 view360stereo.cal, on our cal/view360stereo_jitter.cal (the paper's jitter) and on
 cal/view360mono.cal. The default mode is checked by what its rays must satisfy, with
-the geometry recovered from the rays themselves (RADIANCE_SPEC.md §D).
+the geometry recovered from the rays themselves (docs/DESIGN.md §D).
 """
 from __future__ import annotations
 
@@ -128,7 +128,7 @@ def test_jitter_cal_is_the_papers_equation(rad_env, tmp_path):
 
 
 def test_paper_jitter_first_values(rad_env):
-    """0.6(1 − 2 rand(3.5381 recno + 17.385)) for recno 1…5, as RADIANCE_SPEC §D lists
+    """0.6(1 − 2 rand(3.5381 recno + 17.385)) for recno 1…5, as docs/DESIGN.md §D lists
     them: recovered from the azimuth of the first five rays of -compat -j 1.2."""
     W, H = 4096, 2
     rays = rays_fd("-x", W, "-y", H, "-compat", "-j", "1.2", "-rows", 0, 1)[:5]
