@@ -1,7 +1,7 @@
 /* gaussfilt — Gaussian (or box) resampling of a Radiance picture, streaming.
  *
  *   gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K]
- *             [-compat] [in.hdr] > out.hdr
+ *             [-compat] [in.hdr | -] > out.hdr
  *
  * Options use pfilt's spelling (docs/DESIGN.md §B): -x /N divides the width by the
  * real N (output (int)(W/N + .5) columns), -x W asks for W columns; -y likewise. -r R
@@ -39,18 +39,21 @@
  * cylindrical (-vtc) and at least 360° wide (-vh). A second pass over a pipe reads a
  * spooled copy of the picture's RGBE rows in a temporary file (tmpfile()), never memory.
  * Refused with -compat (not reproduced): -wrap, -stack, XYZE input, a Gaussian that
- * enlarges, and kernels narrower than COMPAT_MIN_RAD input pixels (see below).
+ * enlarges, and kernels narrower than COMPAT_MIN_RAD input pixels (filter_compat.c).
  * Single-threaded: a reader thread measured no gain on a 2-core host, so there is no -t.
  *
  * Memory: one input row, the output rows in progress (about 2·4R + 2 of them) and one
  * weight set per column phase, never the whole picture.
+ *
  * The work is the library's (filter.h: filter_opts.c, filter_exact.c, filter_compat.c,
  * filter_taps.c, filter_io.c); this file is the command. Exit status (cli.h): 0; 2 for a
- * usage error (message and usage on stderr); 1 for a runtime error (`gaussfilt: message`).
- * -help / --help print the usage on stdout. No input file, or -, reads stdin.
- * Everything that can be checked before the output header (options, sizes, radius, a
- * two-pass read of the whole input) is; a truncated or corrupt input found later ends the run with exit 1 before the last output
- * row is written (every input row is read before it), so the output never looks complete.
+ * usage error (`gaussfilt: message`, then the usage, on stderr); 1 for a runtime error
+ * (`gaussfilt: message`). -help / --help print the usage on stdout; -h is pfilt's star
+ * patterns, not reproduced, and refused. No input file, or -, reads stdin. Everything that
+ * can be checked before the output header (options, sizes, radius, a two-pass read of the
+ * whole input) is; a truncated or corrupt input found later ends the run with exit 1
+ * before the last output row is written (every input row is read before it), so the
+ * output never looks complete.
  */
 #include "cli.h"
 #include "filter.h"
