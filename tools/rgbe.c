@@ -473,6 +473,8 @@ int rgbe_writer_open(rgbe_writer *w, FILE *fp, const rgbe_header *h, int width, 
         fprintf(fp, "FORMAT=%s\n\n-Y %d +X %d\n",
                 h && h->xyze ? "32-bit_rle_xyze" : "32-bit_rle_rgbe", height, width) < 0) {
         seterr(w->err, "write error in the output header (%s)", strerror(errno));
+        free(w->buf);     /* a failed open leaves nothing to close */
+        w->buf = NULL;
         return -1;
     }
     return 0;

@@ -92,6 +92,7 @@ int  rgbe_header_add_args(rgbe_header *h, int argc, char *const argv[]);
 void rgbe_header_free(rgbe_header *h);
 
 /* Writing. The header written is: magic, h->text, FORMAT, empty line, "-Y H +X W". */
+/* A failed open frees what it allocated (rgbe_writer_close on it is harmless). */
 int  rgbe_writer_open(rgbe_writer *w, FILE *fp, const rgbe_header *h, int width, int height);
 int  rgbe_write_row_raw(rgbe_writer *w, const unsigned char *rgbe);
 int  rgbe_write_row(rgbe_writer *w, const float *rgb);
