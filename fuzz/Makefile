@@ -26,7 +26,14 @@ $(OUT)/fuzz_rgbe: fuzz_rgbe.c ../tools/rgbe.c ../tools/rgbe.h
 $(OUT)/fuzz_%: fuzz_%.c toolmain.h ../tools/%.c ../tools/rgbe.c ../tools/rgbe.h ../tools/cli.c ../tools/cli.h
 	@mkdir -p $(OUT)
 	$(CLANG) $(FFLAGS) -o $@ $< -lm $(LIBS_$*)
-LIBS_devtone := -ltiff -lpthread
+
+# fuzz_devtone calls devtone's library (these sources of tools/), not its main
+DEVTONE_SRC := $(addprefix ../tools/,cli.c rgbe.c colour.c devtone_options.c devtone_run.c \
+                 fasttab.c histadj.c normtiff_fixed.c picstore.c tiffout.c toneengine.c \
+                 tonekernel.c tonepass.c)
+$(OUT)/fuzz_devtone: fuzz_devtone.c $(DEVTONE_SRC) $(wildcard ../tools/*.h)
+	@mkdir -p $(OUT)
+	$(CLANG) $(FFLAGS) -o $@ fuzz_devtone.c $(DEVTONE_SRC) -lm -ltiff -lpthread
 
 run: all
 	@mkdir -p artifacts
