@@ -255,7 +255,7 @@ def test_compat_out_of_gamut_and_grey(tmp_path, rad_env, flags, source):
 
 
 def test_compat_linear_top_entry_residual(tmp_path, rad_env):
-    """The one known -compat residual (tools/devtone.c's header): in some linear mappings
+    """The one known -compat residual (tools/normtiff_fixed.h): in some linear mappings
     normtiff's display luminance for the brightest brightness lands 1–3 ulps below Ld_max
     (its rounding follows the EXPOSURE's, not the brightness alone), so its top lumap
     entry is 4095 where the exact value is 4096. Bound: one level, on the brightest
@@ -347,8 +347,8 @@ KERNEL_PICTURES = {**PICTURES,
 def test_kernel_equals_exact(tmp_path, rad_env, pic):
     """The single-precision kernel (8-bit RGB) against -exact (double precision, libm per
     pixel, the mapping evaluated exactly): the kernel's error bound is 0.05 of an 8-bit
-    level (devtone.c), so a code may differ by one only where the exact value lies within
-    0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture),
+    level (tools/tonekernel.h), so a code may differ by one only where the exact value lies
+    within 0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture),
     and measured against -exact's 16-bit levels. 16-bit output (the double path: exact
     mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
     px = KERNEL_PICTURES[pic]()
@@ -365,8 +365,8 @@ def test_kernel_equals_exact(tmp_path, rad_env, pic):
         # the sub-level bound itself: -exact's 16-bit code gives the exact 8-bit level to
         # 255/65535/2 < 0.002; a kernel code may differ only where that level lies within
         # the kernel's error of a rounding step, 0.05 of a level on the first few codes
-        # above the darkest pixel and 0.03 elsewhere (devtone.c; seen: ≤ 0.002, the limit
-        # of this measurement)
+        # above the darkest pixel and 0.03 elsewhere (tools/tonekernel.h; seen: ≤ 0.002, the
+        # limit of this measurement)
         level = 255 * x16 / 65535
         dist = np.abs(level % 1 - 0.5)                        # to the nearest step
         assert (np.rint(level) == exact)[dist > 0.002].all(), fl     # the same mapping
@@ -629,10 +629,55 @@ def test_out_of_range_values_fall_back_like_normtiff(tmp_path, rad_env, opt, val
 def test_bad_options(tmp_path, rad_env, args, what):
     src = write_rgbe(tmp_path / "o.hdr", PICTURES["ordinary"]())
     rc, err = devtone_fail(tmp_path, [*args, str(src), str(tmp_path / "o.tif")], rad_env)
-    assert rc != 0 and what in err, err
+    assert rc == 2 and what in err and "usage" in err, err
     assert not (tmp_path / "o.tif").exists()
-    rc, err = devtone_fail(tmp_path, [str(src)], rad_env)
-    assert rc != 0 and "usage" in err
+    rc, err = devtone_fail(tmp_path, [], rad_env)  # no output TIFF
+    assert rc == 2 and "output TIFF" in err and "usage" in err
+    rc, err = devtone_fail(tmp_path, [str(src), "a.tif", "b.tif"], rad_env)
+    assert rc == 2 and "3 file arguments" in err
+
+
+def test_help_is_the_usage_on_stdout(tmp_path, rad_env):
+    """-help and --help: the usage on stdout, exit 0, nothing on stderr (-h is normtiff's
+    flag, not help); wherever it stands among the options."""
+    for args in (["-help"], ["--help"], ["-h", "-s", "-help"]):
+        p = run([tool("devtone"), *args], env=rad_env, check=False)
+        assert p.returncode == 0 and p.stderr == b"", args
+        assert p.stdout.decode().startswith("usage: devtone"), args
+
+
+def test_usage_error_is_exit_2_with_the_usage_on_stderr(tmp_path, rad_env):
+    """A usage error: "devtone: message", then the usage, on stderr, exit 2; a runtime
+    error (a missing input file) one line, exit 1."""
+    p = run([tool("devtone"), "-g", "x", "o.tif"], env=rad_env, check=False, cwd=tmp_path)
+    err = p.stderr.decode()
+    assert p.returncode == 2 and p.stdout == b""
+    assert err.startswith("devtone: -g: ") and "\nusage: devtone" in err, err
+    p = run([tool("devtone"), str(tmp_path / "missing.hdr"), str(tmp_path / "m.tif")],
+            env=rad_env, check=False)
+    err = p.stderr.decode()
+    assert p.returncode == 1 and err.startswith("devtone: ") and "missing.hdr" in err
+    assert len(err.strip().splitlines()) == 1 and "usage: devtone" not in err
+
+
+@pytest.mark.parametrize("mode", [[], ["-compat", "-h"], ["-h", "-s", "-w", "-16"]])
+def test_no_input_file_reads_stdin(tmp_path, rad_env, mode):
+    """Without an input file (or with -) the picture comes from stdin: the same TIFF as
+    from the file, but for the command line in its ImageDescription."""
+    src = write_rgbe(tmp_path / "p.hdr", PICTURES["ordinary"]())
+    fmt = "uint16" if "-16" in mode else "uint8"
+    outs = {}
+    for how, files in {"file": [str(src)], "none": [], "dash": ["-"]}.items():
+        out = tmp_path / "out.tif"  # one name: the command lines differ by the input only
+        run([tool("devtone"), *mode, *files, str(out)], env=rad_env,
+            input=None if how == "file" else src.read_bytes())
+        outs[how] = out.rename(tmp_path / f"{how}.tif")
+    for how in ("none", "dash"):
+        np.testing.assert_array_equal(read_tif(outs[how], fmt), read_tif(outs["file"], fmt))
+        tags, ref = tiff_tags(outs[how]), tiff_tags(outs["file"])
+        assert {k: v for k, v in tags.items() if k not in (270, 273)} == \
+            {k: v for k, v in ref.items() if k not in (270, 273)}
+        assert tags[270][0] == ref[270][0].replace(f" {src}", "" if how == "none" else " -")
 
 
 def test_note_when_s_follows_h(tmp_path, rad_env):

@@ -251,7 +251,7 @@ BAD_OPTIONS = {
         (["-p", "2", "0.3", "0.3", "0.6", "0.15", "0.06", "0.33", "0.33", "IN", "OUT"], "-p"),
         (["-stack", "0", "-w", "IN", "OUT"], "-stack"), (["-threads", "99", "IN", "OUT"],
                                                          "-threads"),
-        (["-compat", "-w", "IN", "OUT"], "-compat"), (["IN"], "output TIFF"),
+        (["-compat", "-w", "IN", "OUT"], "-compat"), ([], "output TIFF"),
         (["-w", "-stack", "3", "IN", "OUT"], "-stack 3"), (["-q", "IN", "OUT"], "-q"),
     ],
     "hdrstack": [
