@@ -27,7 +27,8 @@ typedef struct {
 
 static int nomem(const picture *p, char err[CLI_ERRLEN])
 {
-    snprintf(err, CLI_ERRLEN, "out of memory (picture of %d x %d pixels)", p->w, p->h);
+    snprintf(err, CLI_ERRLEN, "%.200s: out of memory (picture of %d x %d pixels)", p->r.name,
+             p->w, p->h);
     return -1;
 }
 
@@ -93,8 +94,8 @@ static int setup(tone_state *st, const colour_space *cs, char err[CLI_ERRLEN])
     if (setup_arithmetic(en, cs, &bhi) < 0) return nomem(p, err);
     if (bhi < MINBRT) return black_error(p, err);
     if (bhi - MINBRT > 16e6) {
-        snprintf(err, CLI_ERRLEN, "EXPOSURE %g gives an unusable brightness range",
-                 p->exposure);
+        snprintf(err, CLI_ERRLEN, "%.200s: EXPOSURE %g gives an unusable brightness range",
+                 p->r.name, p->exposure);
         return -1;
     }
     en->nbins = (size_t)((bhi - MINBRT) / HISTEP) + 2;
