@@ -680,6 +680,32 @@ def test_no_input_file_reads_stdin(tmp_path, rad_env, mode):
         assert tags[270][0] == ref[270][0].replace(f" {src}", "" if how == "none" else " -")
 
 
+@pytest.mark.parametrize("name", ["p.hdr", "P.PIC", "x.rgbe"])
+def test_one_picture_argument_is_never_taken_as_the_output(tmp_path, rad_env, name):
+    """`devtone in.hdr` (the output forgotten) must not overwrite the picture with a TIFF:
+    an output named like a Radiance picture is a usage error, whatever stdin holds."""
+    src = write_rgbe(tmp_path / name, PICTURES["ordinary"]())
+    before = src.read_bytes()
+    p = run([tool("devtone"), str(src)], env=rad_env, input=before, check=False)
+    assert p.returncode == 2 and "named like a Radiance picture" in p.stderr.decode()
+    assert src.read_bytes() == before and sorted(tmp_path.iterdir()) == [src]
+
+
+def test_no_input_and_a_terminal_on_stdin_is_a_usage_error(tmp_path, rad_env):
+    """Without an input picture devtone reads stdin, but not from a terminal: it says so
+    at once instead of waiting for a picture to be typed."""
+    import pty
+    master, slave = pty.openpty()
+    try:
+        p = run([tool("devtone"), str(tmp_path / "out.tif")], env=rad_env, stdin=slave,
+                check=False, timeout=30)
+    finally:
+        os.close(slave)
+        os.close(master)
+    assert p.returncode == 2 and "no input picture" in p.stderr.decode()
+    assert not (tmp_path / "out.tif").exists()
+
+
 def test_note_when_s_follows_h(tmp_path, rad_env):
     src = write_rgbe(tmp_path / "s.hdr", PICTURES["ordinary"]())
     out = str(tmp_path / "s.tif")

@@ -33,6 +33,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define STR_(x) #x
 #define STR(x) STR_(x)
@@ -90,6 +91,8 @@ int main(int argc, char **argv)
     print_notes(o.notes);
     if (rc > 0) return cli_help(&TOOL);
     if (rc < 0) return cli_usage(&TOOL, err);
+    if ((!o.in || !strcmp(o.in, "-")) && isatty(STDIN_FILENO))
+        return cli_usage(&TOOL, "no input picture: name one, or pipe it into stdin");
     FILE *in = cli_open_input(o.in, err);
     if (!in) return cli_fail(&TOOL, err);
     char *iobuf = in != stdin ? malloc(IOBUF) : NULL;

@@ -76,6 +76,21 @@ static int int_arg(int argc, char *const argv[], int *i, long hi, int *out,
     return 0;
 }
 
+/* 1 when path ends in a Radiance picture's suffix (.hdr, .pic, .rgbe, .xyze; any case). */
+static int looks_like_picture(const char *path)
+{
+    static const char *const suffix[] = {".hdr", ".pic", ".rgbe", ".xyze"};
+    size_t n = strlen(path);
+    for (size_t k = 0; k < sizeof suffix / sizeof suffix[0]; k++) {
+        size_t m = strlen(suffix[k]);
+        if (n < m) continue;
+        size_t j = 0;
+        while (j < m && (path[n - m + j] | 0x20) == suffix[k][j]) j++;
+        if (j == m) return 1;
+    }
+    return 0;
+}
+
 /* The options without a value; 0 when a is none of them. */
 static int plain_flag(const char *a, dt_options *o, int *seen_h)
 {
@@ -155,6 +170,11 @@ int devtone_parse_options(int argc, char *const argv[], dt_options *o, char err[
     }
     o->in = nfiles == 2 ? argv[i] : NULL;
     o->out = argv[argc - 1];
+    if (looks_like_picture(o->out)) {   /* `devtone in.hdr` would overwrite the picture */
+        snprintf(err, CLI_ERRLEN, "the output '%s' is named like a Radiance picture; devtone "
+                 "writes a TIFF (devtone [options] in.hdr out.tif)", o->out);
+        return -1;
+    }
     if (o->compat && (o->weight || o->bits16)) {
         snprintf(err, CLI_ERRLEN, "-compat reproduces normtiff: it takes neither -w nor -16");
         return -1;
