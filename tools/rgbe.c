@@ -177,6 +177,144 @@ int rgbe_require_standard(rgbe_reader *r)
     return -1;
 }
 
+/* One header line into line (size bytes): its length, or −1 with a message (read error,
+ * end of file, too long, a NUL byte, the header over RGBE_MAX_HEADER in all). */
+static long header_line(rgbe_reader *r, char *line, size_t size, int lineno, size_t *total)
+{
+    long n = read_line(r->fp, line, size);
+    if (n == -1) {
+        if (ferror(r->fp))
+            seterr(r->err, "%s: header line %d: read error (%s)", r->name, lineno,
+                   strerror(errno));
+        else if (lineno == 1 && line[0] == '\0')
+            seterr(r->err, "%s: empty file, not a Radiance picture", r->name);
+        else
+            seterr(r->err, "%s: header line %d: end of file inside the header", r->name,
+                   lineno);
+        return -1;
+    }
+    if (n == -2) {
+        seterr(r->err, "%s: header line %d: longer than %zu bytes", r->name, lineno,
+               size - 1);
+        return -1;
+    }
+    if (memchr(line, '\0', (size_t)n)) {
+        seterr(r->err, "%s: header line %d: contains a NUL byte (not a text header)",
+               r->name, lineno);
+        return -1;
+    }
+    *total += (size_t)n + 1;
+    if (*total > RGBE_MAX_HEADER) {
+        seterr(r->err, "%s: header longer than %d bytes", r->name, RGBE_MAX_HEADER);
+        return -1;
+    }
+    return n;
+}
+
+/* FORMAT=: 0 with r->hdr.xyze set, or −1 with a message. */
+static int format_line(rgbe_reader *r, const char *line, int lineno)
+{
+    const char *f = line + 7;
+    while (*f == ' ' || *f == '\t') f++;
+    size_t fl = strlen(f);
+    while (fl && (f[fl - 1] == ' ' || f[fl - 1] == '\t')) fl--;
+    if (fl == 15 && !strncmp(f, "32-bit_rle_rgbe", 15)) r->hdr.xyze = 0;
+    else if (fl == 15 && !strncmp(f, "32-bit_rle_xyze", 15)) r->hdr.xyze = 1;
+    else {
+        seterr(r->err, "%s: header line %d: unsupported FORMAT '%.60s' (expected "
+                       "32-bit_rle_rgbe or 32-bit_rle_xyze)", r->name, lineno, f);
+        return -1;
+    }
+    return 0;
+}
+
+/* A positive finite number filling the rest of the line after its key (skip bytes);
+ * exact: EXPOSURE= also refuses a range error. 0 with *v, or −1. */
+static int positive_value(const char *line, size_t skip, int exact, double *v)
+{
+    char *end;
+    errno = 0;
+    double x = strtod(line + skip, &end);
+    while (*end == ' ' || *end == '\t') end++;
+    if (end == line + skip || *end || (exact && errno) || !(x > 0) || !isfinite(x)) return -1;
+    *v = x;
+    return 0;
+}
+
+/* A header line other than the first and FORMAT=: the fields we read (EXPOSURE,
+ * PIXASPECT, PRIMARIES, VIEW), then kept in the header text. 0, or −1 with a message. */
+static int field_line(rgbe_reader *r, const char *line, int lineno)
+{
+    double v;
+    if (starts(line, "EXPOSURE=")) {
+        if (positive_value(line, 9, 1, &v) < 0) {
+            seterr(r->err, "%s: header line %d: bad exposure '%.60s'", r->name, lineno, line);
+            return -1;
+        }
+        r->hdr.exposure *= v;
+    } else if (starts(line, "PIXASPECT=")) {
+        if (positive_value(line, 10, 0, &v) < 0) {
+            seterr(r->err, "%s: header line %d: bad pixel aspect '%.60s'", r->name, lineno,
+                   line);
+            return -1;
+        }
+        r->hdr.pixaspect *= v;
+    } else if (starts(line, "PRIMARIES=")) {
+        double *p = r->hdr.primaries;
+        char extra;
+        if (sscanf(line + 10, "%lf %lf %lf %lf %lf %lf %lf %lf %c", &p[0], &p[1], &p[2],
+                   &p[3], &p[4], &p[5], &p[6], &p[7], &extra) != 8) {
+            seterr(r->err, "%s: header line %d: bad primaries '%.80s' (expected 8 "
+                           "numbers)", r->name, lineno, line);
+            return -1;
+        }
+        r->hdr.has_primaries = 1;
+    } else if (starts(line, "VIEW=")) {
+        r->hdr.has_view = 1;
+    }
+    if (rgbe_header_add(&r->hdr, line) < 0) {
+        seterr(r->err, "%s: out of memory for the header", r->name);
+        return -1;
+    }
+    return 0;
+}
+
+/* The header up to its empty line, then the resolution line. 0, or −1 with a message. */
+static int read_header(rgbe_reader *r, char *line, size_t size)
+{
+    int lineno = 0, have_format = 0;
+    size_t total = 0;
+    for (;;) {
+        long n = header_line(r, line, size, ++lineno, &total);
+        if (n < 0) return -1;
+        if (lineno == 1) {
+            if (!starts(line, "#?")) {
+                seterr(r->err, "%s: not a Radiance picture (first line '%.40s', expected "
+                               "'#?RADIANCE')", r->name, line);
+                return -1;
+            }
+            continue;
+        }
+        if (n == 0) break;  /* end of header */
+        if (starts(line, "FORMAT=")) {
+            if (format_line(r, line, lineno) < 0) return -1;
+            have_format = 1;
+        } else if (field_line(r, line, lineno) < 0) {
+            return -1;
+        }
+    }
+    if (!have_format) {
+        seterr(r->err, "%s: header has no FORMAT= line (expected FORMAT=32-bit_rle_rgbe)",
+               r->name);
+        return -1;
+    }
+    if (read_line(r->fp, line, size) < 0) {
+        seterr(r->err, "%s: missing resolution line after the header", r->name);
+        return -1;
+    }
+    return parse_resolution(line, &r->hdr, r->err, r->name);
+}
+
 int rgbe_open(rgbe_reader *r, FILE *fp, const char *name)
 {
     memset(r, 0, sizeof *r);
@@ -190,112 +328,12 @@ int rgbe_open(rgbe_reader *r, FILE *fp, const char *name)
         seterr(r->err, "%s: out of memory", r->name);
         return -1;
     }
-    int lineno = 0, have_format = 0;
-    size_t total = 0;
-    for (;;) {
-        long n = read_line(fp, line, size);
-        lineno++;
-        if (n == -1) {
-            if (ferror(fp))
-                seterr(r->err, "%s: header line %d: read error (%s)", r->name, lineno,
-                       strerror(errno));
-            else if (lineno == 1 && line[0] == '\0')
-                seterr(r->err, "%s: empty file, not a Radiance picture", r->name);
-            else
-                seterr(r->err, "%s: header line %d: end of file inside the header", r->name,
-                       lineno);
-            goto fail;
-        }
-        if (n == -2) {
-            seterr(r->err, "%s: header line %d: longer than %zu bytes", r->name, lineno,
-                   size - 1);
-            goto fail;
-        }
-        if (memchr(line, '\0', (size_t)n)) {
-            seterr(r->err, "%s: header line %d: contains a NUL byte (not a text header)",
-                   r->name, lineno);
-            goto fail;
-        }
-        total += (size_t)n + 1;
-        if (total > RGBE_MAX_HEADER) {
-            seterr(r->err, "%s: header longer than %d bytes", r->name, RGBE_MAX_HEADER);
-            goto fail;
-        }
-        if (lineno == 1) {
-            if (!starts(line, "#?")) {
-                seterr(r->err, "%s: not a Radiance picture (first line '%.40s', expected "
-                               "'#?RADIANCE')", r->name, line);
-                goto fail;
-            }
-            continue;
-        }
-        if (n == 0) break;  /* end of header */
-        if (starts(line, "FORMAT=")) {
-            const char *f = line + 7;
-            while (*f == ' ' || *f == '\t') f++;
-            size_t fl = strlen(f);
-            while (fl && (f[fl - 1] == ' ' || f[fl - 1] == '\t')) fl--;
-            if (fl == 15 && !strncmp(f, "32-bit_rle_rgbe", 15)) r->hdr.xyze = 0;
-            else if (fl == 15 && !strncmp(f, "32-bit_rle_xyze", 15)) r->hdr.xyze = 1;
-            else {
-                seterr(r->err, "%s: header line %d: unsupported FORMAT '%.60s' (expected "
-                               "32-bit_rle_rgbe or 32-bit_rle_xyze)", r->name, lineno, f);
-                goto fail;
-            }
-            have_format = 1;
-            continue;
-        }
-        if (starts(line, "EXPOSURE=")) {
-            char *end;
-            errno = 0;
-            double e = strtod(line + 9, &end);
-            while (*end == ' ' || *end == '\t') end++;
-            if (end == line + 9 || *end || errno || !(e > 0) || !isfinite(e)) {
-                seterr(r->err, "%s: header line %d: bad exposure '%.60s'", r->name, lineno,
-                       line);
-                goto fail;
-            }
-            r->hdr.exposure *= e;
-        } else if (starts(line, "PIXASPECT=")) {
-            char *end;
-            double a = strtod(line + 10, &end);
-            while (*end == ' ' || *end == '\t') end++;
-            if (end == line + 10 || *end || !(a > 0) || !isfinite(a)) {
-                seterr(r->err, "%s: header line %d: bad pixel aspect '%.60s'", r->name,
-                       lineno, line);
-                goto fail;
-            }
-            r->hdr.pixaspect *= a;
-        } else if (starts(line, "PRIMARIES=")) {
-            double *p = r->hdr.primaries;
-            char extra;
-            if (sscanf(line + 10, "%lf %lf %lf %lf %lf %lf %lf %lf %c", &p[0], &p[1], &p[2],
-                       &p[3], &p[4], &p[5], &p[6], &p[7], &extra) != 8) {
-                seterr(r->err, "%s: header line %d: bad primaries '%.80s' (expected 8 "
-                               "numbers)", r->name, lineno, line);
-                goto fail;
-            }
-            r->hdr.has_primaries = 1;
-        } else if (starts(line, "VIEW=")) {
-            r->hdr.has_view = 1;
-        }
-        if (rgbe_header_add(&r->hdr, line) < 0) {
-            seterr(r->err, "%s: out of memory for the header", r->name);
-            goto fail;
-        }
-    }
-    if (!have_format) {
-        seterr(r->err, "%s: header has no FORMAT= line (expected FORMAT=32-bit_rle_rgbe)",
-               r->name);
-        goto fail;
-    }
-    long n = read_line(fp, line, size);
-    if (n < 0) {
-        seterr(r->err, "%s: missing resolution line after the header", r->name);
-        goto fail;
-    }
-    if (parse_resolution(line, &r->hdr, r->err, r->name) < 0) goto fail;
+    int rc = read_header(r, line, size);
     free(line);
+    if (rc < 0) {
+        rgbe_header_free(&r->hdr);
+        return -1;
+    }
     r->buf = malloc((size_t)r->hdr.width * 4);
     if (!r->buf) {
         seterr(r->err, "%s: out of memory for a scanline of %d pixels", r->name,
@@ -304,10 +342,6 @@ int rgbe_open(rgbe_reader *r, FILE *fp, const char *name)
         return -1;
     }
     return 0;
-fail:
-    free(line);
-    rgbe_header_free(&r->hdr);
-    return -1;
 }
 
 void rgbe_close(rgbe_reader *r)
