@@ -78,3 +78,15 @@ def write_with_pvalue(path: Path, rgb: np.ndarray, env: dict[str, str],
         extra = "".join(line.rstrip("\n") + "\n" for line in header).encode()
         out = out[: nl + 1] + extra + out[nl + 1:]
     Path(path).write_bytes(out)
+
+
+def read_cd(path: Path | str, env: dict[str, str]) -> np.ndarray:
+    """H×W×3 in cd/m² units per channel (EXPOSURE undone, × 179)."""
+    info = header_info(Path(path), env)
+    return read_with_pvalue(Path(path), env) * EFFICACY / info["exposure"]
+
+
+def read_luminance(path: Path | str, env: dict[str, str]) -> np.ndarray:
+    """H×W luminance in cd/m² (EXPOSURE undone)."""
+    info = header_info(Path(path), env)
+    return luminance(read_with_pvalue(Path(path), env), info["exposure"])
