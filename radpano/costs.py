@@ -2,14 +2,23 @@
 
 Contract: `read_cpu` reads a job's CPU file (rules/common.smk's TIMED: bash's `time` of
 the whole pipeline, 'wall user sys'), `read_benchmark` the last row of its Snakemake
-benchmark TSV, `job_cost` both for a job of a results folder. A missing file raises
-FileNotFoundError and a malformed one ValueError, each naming the file and what is wrong.
+benchmark TSV, `job_cost` both for a job, given the folders of the two. A missing file
+raises FileNotFoundError and a malformed one ValueError, each naming the file and what is
+wrong. `picture_cost` prices a stage or sweep picture from its jobs (rules/common.smk's
+ERROR_PARAMS), `write_timings` tabulates every benchmark of a folder.
+
+Cost of a picture = its lighting (the calibrated octree's photon map, when the plan has
+one; `lighting_jobs`) + the overture + every tile of its render + its filter: CPU and wall
+seconds from each job's CPU file, summed; max_rss the largest of their benchmark files.
+Rays are primary rays (the overture's and the render's; ambient rays are not counted).
 """
 from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 
 def read_benchmark(path: str) -> dict[str, float]:
@@ -45,10 +54,45 @@ def read_cpu(path: str) -> dict[str, float]:
     return {"s": wall, "cpu_time": user + system}
 
 
-def job_cost(results: str, job: str | None) -> dict[str, float]:
-    """A job's cpu_time and s from its exact CPU file (results/cpu/<job>.txt), max_rss from
-    its Snakemake benchmark (results/benchmarks/<job>.tsv); no job, no cost."""
+def job_cost(cpu_dir: str, bench_dir: str, job: str | None) -> dict[str, float]:
+    """A job's cpu_time and s from its exact CPU file (<cpu_dir>/<job>.txt), max_rss from
+    its Snakemake benchmark (<bench_dir>/<job>.tsv); no job, no cost."""
     if job is None:
         return {"cpu_time": 0.0, "s": 0.0, "max_rss": 0.0}
-    return {**read_cpu(f"{results}/cpu/{job}.txt"),
-            "max_rss": read_benchmark(f"{results}/benchmarks/{job}.tsv")["max_rss"]}
+    return {**read_cpu(f"{cpu_dir}/{job}.txt"),
+            "max_rss": read_benchmark(f"{bench_dir}/{job}.tsv")["max_rss"]}
+
+
+def picture_cost(entry: Mapping[str, Any], p: Mapping[str, Any]) -> dict[str, float]:
+    """What one picture cost (the module's contract): entry names its render and filter
+    job; p holds cpu_dir, bench_dir, overture_rays, lighting_jobs, render_jobs (by
+    render), render_sizes, size."""
+    def cost(job: str | None) -> dict[str, float]:
+        return job_cost(p["cpu_dir"], p["bench_dir"], job)
+
+    over = cost("overture")
+    for job in p.get("lighting_jobs", []):           # the photon map: shared, like the overture
+        extra = cost(job)
+        over = {"cpu_time": over["cpu_time"] + extra["cpu_time"], "s": over["s"] + extra["s"],
+                "max_rss": max(over["max_rss"], extra["max_rss"])}
+    tiles = [cost(job) for job in p["render_jobs"][entry["render"]]]
+    filt = cost(entry.get("filter_job"))
+    render_cpu = over["cpu_time"] + sum(t["cpu_time"] for t in tiles)
+    w, h = p["size"]
+    rw, rh = p["render_sizes"][entry["render"]]
+    rays = p["overture_rays"] + rw * rh
+    return {"cpu_s": render_cpu + filt["cpu_time"], "render_cpu_s": render_cpu,
+            "filter_cpu_s": filt["cpu_time"],
+            "wall_s": over["s"] + sum(t["s"] for t in tiles) + filt["s"],
+            "max_rss_mb": max([over["max_rss"], filt["max_rss"], *(t["max_rss"] for t in tiles)]),
+            "rays": rays, "rays_per_px": rays / (w * h)}
+
+
+def write_timings(folder: str, out: str) -> None:
+    """One CSV row per benchmark TSV of a folder, by name: wall_s, cpu_s, max_rss_mb."""
+    with open(out, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["benchmark", "wall_s", "cpu_s", "max_rss_mb"])
+        for p in sorted(Path(folder).glob("*.tsv")):
+            b = read_benchmark(str(p))
+            w.writerow([p.stem, f"{b['s']:.6g}", f"{b['cpu_time']:.6g}", f"{b['max_rss']:.6g}"])

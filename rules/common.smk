@@ -110,10 +110,11 @@ SWEEP_POINTS = expand("x{factor}_{sampling}_r{radius}", factor=SWEEP["factors"],
 # ---------------------------------------------------------------- pricing a picture
 # What scripts/rule_image_errors.py needs (rules/sweep.smk, rules/accuracy.smk): the names
 # of the jobs whose cost a picture is (the overture and every tile of its render; their
-# files RES/cpu/<job>.txt, exact, and RES/benchmarks/<job>.tsv, peak memory, read by path:
+# files <cpu_dir>/<job>.txt, exact, and <bench_dir>/<job>.tsv, peak memory, read by path:
 # a tile's picture is temporary), sizes; and one row per sweep point.
 ERROR_PARAMS = {
-    "results": RES,
+    "cpu_dir": f"{RES}/cpu",
+    "bench_dir": f"{RES}/benchmarks",
     "overture_rays": OW * OH,
     "lighting_jobs": ["pmap_calibrated"],
     "render_jobs": {n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
