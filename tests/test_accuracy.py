@@ -290,7 +290,7 @@ def test_report_has_the_plots(reported):
 
 
 def test_lighting_overrides_replace_options_in_place():
-    from rule_lighting import override
+    from radpano.lighting import override
     opts = ["-ab", "2", "-u-", "-av", "0", "0", "0", "-lr", "-10"]
     assert override(opts, {"ab": 8, "u": True, "aa": 0.05}) == \
         ["-ab", "8", "-av", "0", "0", "0", "-lr", "-10", "-u+", "-aa", "0.05"]

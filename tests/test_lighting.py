@@ -20,7 +20,7 @@ from fixtures import build_office
 from radpano import hdrio, pmap, sphere
 from radpano import policy, plan as pl
 from radpano import points as pts
-from rule_lighting import setting_options
+from radpano.lighting import setting_options
 
 SPHERE_DIR = ROOT / "scenes/hard/integrating_sphere"
 FAST = {"dt": 0.05, "dc": 0.75, "dj": 0, "ds": 0.15, "dr": 3, "dp": 512, "st": 0.15,
@@ -375,7 +375,7 @@ def test_lighting_settings_resolve_to_options():
 
 
 def test_the_convergence_check_fails_when_the_methods_disagree():
-    from rule_lighting_table import NotConverged, check_converged
+    from radpano.lighting import NotConverged, check_converged
     rows = [{"setting": "converged", "method": "photon_map", "rtrace": "a",
              "points_rel_rmse": 0.0, "points_max_rel": 0.0, "grid_bias": 0.0,
              "grid_rel_rmse": 0.0},
