@@ -1,4 +1,10 @@
-"""Stage V: luminance at the reference points against the measured values, as RMSE."""
+"""Stage V: luminance at the reference points against the measured values, as RMSE.
+
+Contract: `write_table` writes one stage's table and summary, `check` fails a stage whose
+RMSE is above its threshold; `summarise` writes validation.csv across the stages and
+lists the points whose stages disagree, `check_one_solution` fails on those. Failures
+raise ValidationFailed naming the stage or point and its values.
+"""
 from __future__ import annotations
 
 import csv
@@ -66,3 +72,33 @@ def check(summary: Mapping[str, object]) -> None:
             f"validation.max_rmse = {summary['max_rmse']} cd/m² (points: "
             + ", ".join(f"{n} {v['simulated']:.1f} vs {v['measured']:.1f}"
                         for n, v in summary["points"].items()) + ")")
+
+
+def summarise(paths: Sequence[str], out_csv: str, spread: float) -> list[str]:
+    """validation.csv (stage, rmse, rmse_traced, each point's simulated luminance) from the
+    stages' summaries (`write_table`'s JSON); returns the problems: the points whose
+    stages spread by more than `spread` of their mean."""
+    runs = [json.loads(Path(p).read_text()) for p in paths]
+    names = list(runs[0]["points"])
+    with open(out_csv, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["stage", "rmse", "rmse_traced", *names])
+        for r in runs:
+            w.writerow([r["stage"], f"{r['rmse']:.2f}", f"{r.get('rmse_traced', float('nan')):.2f}",
+                        *(f"{r['points'][n]['simulated']:.2f}" for n in names)])
+    problems = []
+    for n in names:
+        vals = [r["points"][n]["simulated"] for r in runs]
+        mean = sum(vals) / len(vals)
+        rel = (max(vals) - min(vals)) / mean if mean > 0 else float("inf")
+        if rel > spread:
+            problems.append(f"point {n}: stages give {', '.join(f'{v:.1f}' for v in vals)} "
+                            f"cd/m² (spread {rel:.1%} > validation.stage_spread {spread:.0%})")
+    return problems
+
+
+def check_one_solution(problems: Sequence[str]) -> None:
+    """ValidationFailed when `summarise` found points whose stages disagree."""
+    if problems:
+        raise ValidationFailed(
+            "stages A-E do not share one lighting solution: " + "; ".join(problems))

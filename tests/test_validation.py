@@ -98,8 +98,6 @@ def test_points_csv_errors(tmp_path):
 
 def test_stage_summary_checks_one_lighting_solution(tmp_path):
     """validation.csv lists every stage; a point whose stages disagree is reported."""
-    import rule_validation_summary as summ
-
     def stage(name, c_value):
         sim = dict(validation.PAPER_SIMULATED, C=c_value)
         p = tmp_path / f"v_{name}.json"
@@ -109,9 +107,9 @@ def test_stage_summary_checks_one_lighting_solution(tmp_path):
 
     paths = [stage(s, 128.0 + i) for i, s in enumerate("ABCDE")]       # 3 % apart
     out = tmp_path / "validation.csv"
-    assert summ.summarise(paths, str(out), spread=0.1) == []
+    assert validation.summarise(paths, str(out), spread=0.1) == []
     rows = out.read_text().splitlines()
     assert rows[0] == "stage,rmse,rmse_traced,A,B,C,D,E" and [r[0] for r in rows[1:]] == list("ABCDE")
     paths[2] = stage("C", 64.0)                                         # C halves at stage C
-    problems = summ.summarise(paths, str(out), spread=0.1)
+    problems = validation.summarise(paths, str(out), spread=0.1)
     assert len(problems) == 1 and problems[0].startswith("point C:") and "64.0" in problems[0]
