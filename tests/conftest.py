@@ -11,7 +11,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))                  # the radpano package
-sys.path.insert(1, str(ROOT / "scripts"))      # the rule scripts some tests call into
 
 from radpano import hdrio, radenv  # noqa: E402
 
