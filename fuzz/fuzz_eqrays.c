@@ -53,17 +53,23 @@ static void check_row(const eqray_options *o, const eqray_trig *tc, long row, eq
     }
 }
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+/* The options the input's argv tokens give: 0, else not a run (help, a usage error —
+ * which must say why —, or no memory for the tokens). */
+static int options_of(const uint8_t *data, size_t size, eqray_options *o)
 {
     fuzz_input in;
-    if (!fuzz_input_split(&in, data, size, "eqrays")) return 0;
-    eqray_options o;
-    char err[EQRAY_ERRLEN];
-    err[0] = '\0';
-    int rc = eqray_parse_options(in.argc, in.argv, &o, err);
+    if (!fuzz_input_split(&in, data, size, "eqrays")) return -1;
+    char err[EQRAY_ERRLEN] = "";
+    int rc = fuzz_said_why(eqray_parse_options(in.argc, in.argv, o, err), err);
     fuzz_input_free(&in);
-    if (rc < 0 && !err[0]) abort();  /* a failure must say why */
-    if (rc != 0) return 0;
+    return rc;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    eqray_options o;
+    if (options_of(data, size, &o) != 0) return 0;
+    char err[EQRAY_ERRLEN] = "";
     if (!(o.width >= 2 && o.height >= 2 && o.row0 >= 0 && o.row0 < o.row1 &&
           o.row1 <= o.height && (o.mono || o.height % 2 == 0)))
         abort();

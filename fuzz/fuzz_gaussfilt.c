@@ -101,11 +101,9 @@ static void run_filter(const fuzz_input *in, const gf_options *o)
     if (k < 0) return;  /* a missing file: main stops at its open */
     FILE *fp = fuzz_piece_open(in, k), *out = fuzz_devnull();
     if (!fp || !out) abort();
-    char err[GF_ERRLEN];
-    err[0] = '\0';
-    if (gf_filter(o, fp, o->input ? o->input : "stdin", out, in->argc, in->argv, err) < 0 &&
-        !err[0])
-        abort();  /* a failure must say why */
+    char err[GF_ERRLEN] = "";
+    fuzz_said_why(gf_filter(o, fp, o->input ? o->input : "stdin", out, in->argc, in->argv, err),
+                  err);
     fclose(fp);
 }
 
@@ -114,10 +112,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_input in;
     if (!fuzz_input_split(&in, data, size, "gaussfilt")) return 0;
     gf_options o;
-    char err[GF_ERRLEN];
-    err[0] = '\0';
-    int rc = gf_parse_options(in.argc, in.argv, &o, err);
-    if (rc < 0 && !err[0]) abort();
+    char err[GF_ERRLEN] = "";
+    int rc = fuzz_said_why(gf_parse_options(in.argc, in.argv, &o, err), err);
     int pw, ph;
     if (rc == 0 && claimed_size(&in, &pw, &ph) == 0) {
         check_axis(pw, o.xdiv, o.xabs, o.rad, o.wrap);

@@ -48,13 +48,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (in.argc >= 2 && !(argv[1][0] == '-' && argv[1][1])) {
         tiles t = {&in, 0, 0};
         const tilestack_files files = {open_tile, close_tile, &t};
-        char err[TILESTACK_ERRLEN];
-        err[0] = '\0';
+        char err[TILESTACK_ERRLEN] = "";
         FILE *out = fuzz_devnull();
         if (!out) abort();
-        if (tilestack_run(in.argc - 1, argv + 1, &files, out, getenv("SOURCE_DATE_EPOCH"),
-                          in.argc, argv, err) < 0 && !err[0])
-            abort();  /* a failure must say why */
+        fuzz_said_why(tilestack_run(in.argc - 1, argv + 1, &files, out,
+                                    getenv("SOURCE_DATE_EPOCH"), in.argc, argv, err), err);
         if (t.open != 0) abort();  /* every stream opened is closed */
     }
     fuzz_input_free(&in);

@@ -87,6 +87,13 @@ static inline FILE *fuzz_piece_open(const fuzz_input *in, int k)
     return fmemopen((void *)in->piece[k], in->piece_len[k], "rb");
 }
 
+/* A library call's result, checked: a failure (rc < 0) must leave a message in err. */
+static inline int fuzz_said_why(int rc, const char *err)
+{
+    if (rc < 0 && !err[0]) abort();
+    return rc;
+}
+
 /* The stream the harness writes outputs to (/dev/null, opened once, errors cleared). */
 static inline FILE *fuzz_devnull(void)
 {

@@ -46,6 +46,17 @@ int cli_fail(const cli_tool *t, const char *msg)
     return CLI_FAIL;
 }
 
+int cli_main(const cli_command *c, void *opts, int argc, char **argv)
+{
+    char err[CLI_ERRLEN] = "";
+    int rc = c->parse(argc, argv, opts, err);
+    if (rc > 0) return cli_help(&c->tool);
+    if (rc < 0) return cli_usage(&c->tool, err);
+    rc = c->run(opts, argc, argv, err);
+    if (rc == CLI_RUN_USAGE) return cli_usage(&c->tool, err);
+    return rc < 0 ? cli_fail(&c->tool, err) : CLI_OK;
+}
+
 int cli_parse_double(const char *opt, const char *s, double *out, char err[CLI_ERRLEN])
 {
     if (!s) {

@@ -7,8 +7,9 @@
  *   a runtime error     "tool: message" on stderr, exit 1 (CLI_FAIL)
  *   no input file, "-"  the picture is read from stdin (tools that read one picture)
  *
- * A tool's main is the only place that exits: it returns cli_help(), cli_usage() or
- * cli_fail() from main. The parsers below only fill a message (naming the option and the
+ * A tool's main is the only place that exits: it returns cli_main(), which parses, runs
+ * and turns the outcome into the exit status (or, for a tool with no options to parse,
+ * cli_help(), cli_usage() or cli_fail()). The parsers below only fill a message (naming the option and the
  * bad value) and return −1; they never print or exit. Nothing here keeps state.
  */
 #ifndef RADPANO_CLI_H
@@ -36,6 +37,21 @@ int cli_wants_help(int argc, char *const argv[]);
 int cli_help(const cli_tool *t);                    /* usage → stdout; CLI_OK */
 int cli_usage(const cli_tool *t, const char *msg);  /* msg + usage → stderr; CLI_USAGE */
 int cli_fail(const cli_tool *t, const char *msg);   /* msg → stderr; CLI_FAIL */
+
+/* A command: its name and usage, its option parser and its run. parse fills opts and
+ * returns 0, 1 (help asked) or −1 (a usage error, the message in err); run returns 0,
+ * −1 (a runtime error, the message in err) or CLI_RUN_USAGE (a usage error only found
+ * once running, e.g. no input and a terminal on stdin). */
+#define CLI_RUN_USAGE (-2)
+typedef struct {
+    cli_tool tool;
+    int (*parse)(int argc, char **argv, void *opts, char err[CLI_ERRLEN]);
+    int (*run)(void *opts, int argc, char **argv, char err[CLI_ERRLEN]);
+} cli_command;
+
+/* The whole convention, for main to return: parse; help → usage on stdout, 0; a usage
+ * error → message and usage on stderr, 2; else run; a runtime error → message, 1. */
+int cli_main(const cli_command *c, void *opts, int argc, char **argv);
 
 /* Number parsing: 0 on success, else −1 with "opt: …'value'…" in err. A NULL s is a
  * missing value. Doubles must be finite; integers must lie in [lo, hi]. */

@@ -83,22 +83,36 @@ static void print_notes(const char *notes)
     }
 }
 
-int main(int argc, char **argv)
+/* The options, and the parser's notes on stderr whatever the outcome. */
+static int parse(int argc, char **argv, void *opts, char err[CLI_ERRLEN])
 {
-    dt_options o;
-    char err[CLI_ERRLEN] = "";
-    int rc = devtone_parse_options(argc, argv, &o, err);
-    print_notes(o.notes);
-    if (rc > 0) return cli_help(&TOOL);
-    if (rc < 0) return cli_usage(&TOOL, err);
-    if ((!o.in || !strcmp(o.in, "-")) && isatty(STDIN_FILENO))
-        return cli_usage(&TOOL, "no input picture: name one, or pipe it into stdin");
-    FILE *in = cli_open_input(o.in, err);
-    if (!in) return cli_fail(&TOOL, err);
+    dt_options *o = opts;
+    int rc = devtone_parse_options(argc, argv, o, err);
+    print_notes(o->notes);
+    return rc;
+}
+
+/* The input picture (stdin without one, never a terminal) tone-mapped into the TIFF. */
+static int tone(void *opts, int argc, char **argv, char err[CLI_ERRLEN])
+{
+    const dt_options *o = opts;
+    if ((!o->in || !strcmp(o->in, "-")) && isatty(STDIN_FILENO)) {
+        snprintf(err, CLI_ERRLEN, "no input picture: name one, or pipe it into stdin");
+        return CLI_RUN_USAGE;
+    }
+    FILE *in = cli_open_input(o->in, err);
+    if (!in) return -1;
     char *iobuf = in != stdin ? malloc(IOBUF) : NULL;
     if (iobuf) setvbuf(in, iobuf, _IOFBF, IOBUF);  /* a read call per 256 KiB, not per page */
-    rc = devtone_run(&o, in, cli_input_name(o.in), argc, argv, err);
+    int rc = devtone_run(o, in, cli_input_name(o->in), argc, argv, err);
     cli_close_input(in);
     free(iobuf);
-    return rc < 0 ? cli_fail(&TOOL, err) : CLI_OK;
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    const cli_command devtone = {TOOL, parse, tone};
+    dt_options o;
+    return cli_main(&devtone, &o, argc, argv);
 }

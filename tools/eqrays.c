@@ -66,16 +66,23 @@ static const char usage[] =
     "  -compat        exactly cnt H W | rcalc -f view360stereo.cal (with -j: the paper's\n"
     "                 jitter; with -m: view360mono.cal); no -pole, no -seed\n";
 
+static int parse(int argc, char **argv, void *o, char err[CLI_ERRLEN])
+{
+    return eqray_parse_options(argc, argv, o, err);
+}
+
+/* The rays on stdout, through a 64 KiB buffer. */
+static int run(void *o, int argc, char **argv, char err[CLI_ERRLEN])
+{
+    static char obuf[1 << 16];
+    (void)argc, (void)argv;  /* a ray stream has no header to record them in */
+    setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
+    return eqray_write(o, stdout, "stdout", err);
+}
+
 int main(int argc, char **argv)
 {
-    const cli_tool tool = {"eqrays", usage};
-    static char obuf[1 << 16];
+    static const cli_command eqrays = {{"eqrays", usage}, parse, run};
     eqray_options o;
-    char err[CLI_ERRLEN];
-    int rc = eqray_parse_options(argc, argv, &o, err);
-    if (rc == 1) return cli_help(&tool);
-    if (rc < 0) return cli_usage(&tool, err);
-    setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
-    if (eqray_write(&o, stdout, "stdout", err) < 0) return cli_fail(&tool, err);
-    return CLI_OK;
+    return cli_main(&eqrays, &o, argc, argv);
 }

@@ -81,17 +81,25 @@ static const char usage[] =
     "  (no auto-exposure, EXPOSURE kept), rows streamed.\n"
     "no input file, or -: the picture is read from stdin. pfilt's -h is not reproduced.\n";
 
+/* The input picture (stdin without one) filtered onto stdout. */
+static int filter(void *opts, int argc, char **argv, char err[CLI_ERRLEN])
+{
+    const gf_options *o = opts;
+    FILE *in = cli_open_input(o->input, err);
+    if (!in) return -1;
+    int rc = gf_filter(o, in, cli_input_name(o->input), stdout, argc, argv, err);
+    cli_close_input(in);
+    return rc;
+}
+
+static int parse(int argc, char **argv, void *o, char err[CLI_ERRLEN])
+{
+    return gf_parse_options(argc, argv, o, err);
+}
+
 int main(int argc, char **argv)
 {
-    const cli_tool tool = {"gaussfilt", usage};
+    static const cli_command gaussfilt = {{"gaussfilt", usage}, parse, filter};
     gf_options o;
-    char err[CLI_ERRLEN];
-    int rc = gf_parse_options(argc, argv, &o, err);
-    if (rc == 1) return cli_help(&tool);
-    if (rc < 0) return cli_usage(&tool, err);
-    FILE *in = cli_open_input(o.input, err);
-    if (!in) return cli_fail(&tool, err);
-    rc = gf_filter(&o, in, cli_input_name(o.input), stdout, argc, argv, err);
-    cli_close_input(in);
-    return rc < 0 ? cli_fail(&tool, err) : CLI_OK;
+    return cli_main(&gaussfilt, &o, argc, argv);
 }

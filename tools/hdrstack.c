@@ -47,20 +47,34 @@ static void close_tile(FILE *fp, void *ctx)
     cli_close_input(fp);
 }
 
-int main(int argc, char **argv)
+/* hdrstack has no options: -help, or tile names (one of them may be "-"). */
+static int check_args(int argc, char **argv, void *opts, char err[CLI_ERRLEN])
 {
-    const cli_tool tool = {"hdrstack", usage};
-    char err[CLI_ERRLEN];
-    if (argc < 2) return cli_usage(&tool, "no tiles given");
-    if (cli_is_help(argv[1])) return cli_help(&tool);
-    if (argv[1][0] == '-' && argv[1][1]) {
-        snprintf(err, sizeof err, "unknown option '%s'", argv[1]);
-        return cli_usage(&tool, err);
+    (void)opts;
+    if (argc < 2) {
+        snprintf(err, CLI_ERRLEN, "no tiles given");
+        return -1;
     }
+    if (cli_is_help(argv[1])) return 1;
+    if (argv[1][0] == '-' && argv[1][1]) {
+        snprintf(err, CLI_ERRLEN, "unknown option '%s'", argv[1]);
+        return -1;
+    }
+    return 0;
+}
+
+/* The tiles stacked onto stdout, SOURCE_DATE_EPOCH's dates in the header. */
+static int stack_tiles(void *opts, int argc, char **argv, char err[CLI_ERRLEN])
+{
     int stdin_used = 0;
     const tilestack_files files = {open_tile, close_tile, &stdin_used};
-    if (tilestack_run(argc - 1, argv + 1, &files, stdout, getenv("SOURCE_DATE_EPOCH"), argc,
-                      argv, err) < 0)
-        return cli_fail(&tool, err);
-    return CLI_OK;
+    (void)opts;
+    return tilestack_run(argc - 1, argv + 1, &files, stdout, getenv("SOURCE_DATE_EPOCH"), argc,
+                         argv, err);
+}
+
+int main(int argc, char **argv)
+{
+    static const cli_command hdrstack = {{"hdrstack", usage}, check_args, stack_tiles};
+    return cli_main(&hdrstack, NULL, argc, argv);
 }

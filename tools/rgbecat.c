@@ -38,8 +38,9 @@ typedef struct {
 } options;
 
 /* 0, 1 for help, or −1 with a message. */
-static int parse(int argc, char **argv, options *o, char *err)
+static int parse(int argc, char **argv, void *opts, char err[CLI_ERRLEN])
 {
+    options *o = opts;
     memset(o, 0, sizeof *o);
     int i;
     for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
@@ -68,30 +69,31 @@ static int parse(int argc, char **argv, options *o, char *err)
     return 0;
 }
 
-int main(int argc, char **argv)
+/* One of the four forms onto stdout: -r from floats on stdin, else the input picture
+ * (stdin without one) copied, as text (-t) or as its facts (-i). */
+static int dump(void *opts, int argc, char **argv, char err[CLI_ERRLEN])
 {
-    const cli_tool tool = {"rgbecat", usage};
-    options o;
-    char err[CLI_ERRLEN];
-    int rc = parse(argc, argv, &o, err);
-    if (rc == 1) return cli_help(&tool);
-    if (rc < 0) return cli_usage(&tool, err);
-    if (o.rw) {
-        rc = picdump_from_floats(stdin, o.rw, o.rh, o.flat, stdout, argc, argv, err);
-        return rc < 0 ? cli_fail(&tool, err) : CLI_OK;
-    }
-    FILE *in = cli_open_input(o.input, err);
-    if (!in) return cli_fail(&tool, err);
+    const options *o = opts;
+    if (o->rw) return picdump_from_floats(stdin, o->rw, o->rh, o->flat, stdout, argc, argv, err);
+    FILE *in = cli_open_input(o->input, err);
+    if (!in) return -1;
     rgbe_reader r;
-    rc = rgbe_open(&r, in, cli_input_name(o.input));
+    int rc = rgbe_open(&r, in, cli_input_name(o->input));
     if (rc < 0) {
-        snprintf(err, sizeof err, "%s", r.err);
+        snprintf(err, CLI_ERRLEN, "%s", r.err);
     } else {
-        rc = o.info ? picdump_info(&r, stdout, err)
-             : o.text ? picdump_text(&r, stdout, err)
-                      : picdump_copy(&r, o.flat, stdout, argc, argv, err);
+        rc = o->info ? picdump_info(&r, stdout, err)
+             : o->text ? picdump_text(&r, stdout, err)
+                       : picdump_copy(&r, o->flat, stdout, argc, argv, err);
         rgbe_close(&r);
     }
     cli_close_input(in);
-    return rc < 0 ? cli_fail(&tool, err) : CLI_OK;
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    static const cli_command rgbecat = {{"rgbecat", usage}, parse, dump};
+    options o;
+    return cli_main(&rgbecat, &o, argc, argv);
 }
