@@ -17,7 +17,7 @@ tonemap: devtone              # devtone (solid-angle weighted histogram) | normt
 output:
   scale: 0.0222222222         # 5760 x 5760 for the Quest 2 -> 128 x 128
 
-# Stages (DESIGN.md): A pixel centres; B jittered; C, D, E jittered at `factor` x the
+# Stages (docs/DESIGN.md): A pixel centres; B jittered; C, D, E jittered at `factor` x the
 # output size, reduced by a Gaussian of `radius` output pixels. E reuses D's render.
 jitter: 1.2                   # box width in pixels (rpict -pj meaning): the paper's +-0.6
 seed: 1                       # eqrays' jitter seed

@@ -1,7 +1,7 @@
 /*
  * rgbe.h — reading and writing Radiance pictures (.hdr, RGBE / XYZE).
  *
- * The format (RADIANCE_SPEC.md §A):
+ * The format (docs/DESIGN.md §A):
  *
  *   #?RADIANCE                      first line: magic ("#?" + program name)
  *   any header lines                one per line, '\n'-terminated; kept verbatim
