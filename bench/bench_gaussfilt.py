@@ -65,14 +65,7 @@ def run_once(argv: list[str], env: dict[str, str]) -> common.Sample:
     with open(os.devnull, "wb") as null:
         t0 = time.perf_counter()
         p = subprocess.Popen(argv, env=env, stdout=null, stderr=subprocess.PIPE)
-        peak = 0.0
-        while p.poll() is None:
-            peak = max(peak, peak_rss_mib(p.pid) or 0.0)
-            time.sleep(0.005)
-        dt = time.perf_counter() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"{argv} failed: {p.stderr.read().decode(errors='replace')}")
-    return common.Sample(dt, peak)
+        return common.watch(p, argv, t0, peak_rss_mib)
 
 
 def main() -> None:

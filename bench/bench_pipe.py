@@ -85,15 +85,10 @@ def run_once(argv: list[str], rows: list[bytes], env: dict[str, str]) -> common.
 
     feeder = threading.Thread(target=feed)
     feeder.start()
-    peak = 0.0
-    while p.poll() is None:
-        peak = max(peak, peak_rss_mib(p.pid) or 0.0)
-        time.sleep(0.005)
-    dt = time.perf_counter() - t0
-    feeder.join()
-    if p.returncode != 0:
-        raise RuntimeError(f"{argv} failed: {p.stderr.read().decode(errors='replace')}")
-    return common.Sample(dt, peak)
+    try:
+        return common.watch(p, argv, t0, peak_rss_mib)
+    finally:
+        feeder.join()
 
 
 def main() -> None:

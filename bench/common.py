@@ -14,6 +14,8 @@ import resource
 import statistics
 import subprocess
 import tempfile
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,3 +92,17 @@ def report(name: str, res: dict[str, float], ours: str, theirs: str) -> str:
 
 def rusage_children() -> resource.struct_rusage:
     return resource.getrusage(resource.RUSAGE_CHILDREN)
+
+
+def watch(p: subprocess.Popen, argv: list[str], t0: float,
+          peak_rss_mib: Callable[[int], float | None]) -> Sample:
+    """Polls a running process's resident memory every 5 ms until it exits; its wall time
+    since t0 and that peak. Raises with its stderr when it failed."""
+    peak = 0.0
+    while p.poll() is None:
+        peak = max(peak, peak_rss_mib(p.pid) or 0.0)
+        time.sleep(0.005)
+    dt = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"{argv} failed: {p.stderr.read().decode(errors='replace')}")
+    return Sample(dt, peak)

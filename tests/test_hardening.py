@@ -20,7 +20,6 @@ import os
 import re
 import resource
 import shutil
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -31,7 +30,7 @@ import pytest
 
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
 from fixtures import rle_const_row, rle_line
-from wfutil import SNAKEMAKE, merged, smk
+from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 from radpano.hdrio import to_rgbe
 
 READERS = ["rgbecat", "hdrstack", "gaussfilt", "devtone"]
@@ -597,22 +596,11 @@ def test_killed_run_resumes(tmp_path):
                             start_new_session=True, env=env)
     try:
         deadline = time.time() + 120
-        done: dict[str, float] = {}
-        while time.time() < deadline and proc.poll() is None:
-            done = {f.name: f.stat().st_mtime for f in bench.glob("render_A_*.tsv")}
-            # some tiles finished (two: the first has surely been recorded by then), at
-            # least two still to come
-            if 2 <= len(done) <= 4:
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the run ended before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)
+        # some tiles finished (two: the first has surely been recorded by then), at least
+        # two still to come
+        kill_when(proc, lambda: 2 <= len(list(bench.glob("render_A_*.tsv"))) <= 4, deadline)
     finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
+        reap(proc)
     time.sleep(0.2)
     assert not (wd / KILL_TARGET).exists()
     # a tile is finished when snakemake recorded it so: a SIGKILL can land after a tile's

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ import pytest
 
 from radpano import snakemake_lock as sl
 from conftest import ROOT
-from wfutil import SNAKEMAKE, merged, smk
+from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 
 # 32 x 32, three tiles per render (A, os1, os2, os3: twelve tile jobs)
 CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1})
@@ -171,18 +170,9 @@ def test_killed_run_resumes_with_the_same_command(clean_runs, tmp_path):
         assert beside.returncode != 0 and f"pid {proc.pid}" in beside.out \
             and "nothing removed" in beside.out, beside.out[-3000:]
         assert proc.poll() is None and {p: p.read_bytes() for p in sl.lock_files(wd)} == locks
-        while time.time() < deadline and proc.poll() is None:
-            if 2 <= len(tile_benchmarks(wd)) <= total - 3:
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the run ended before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)   # the power goes
+        kill_when(proc, lambda: 2 <= len(tile_benchmarks(wd)) <= total - 3, deadline)
     finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
+        reap(proc)
     time.sleep(0.2)
     assert sl.lock_files(wd), "the killed run left no lock: nothing tested"
     assert not (wd / RES / "E.hdr").exists()

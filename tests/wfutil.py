@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import yaml
@@ -63,3 +67,24 @@ def job_counts(out: str) -> dict[str, int]:
                 counts[parts[0]] = int(parts[1])
             break
     return counts
+
+
+def kill_when(proc: subprocess.Popen, ready: Callable[[], bool], deadline: float) -> None:
+    """Polls ready() every 20 ms until it holds (or the deadline passes), then kills the
+    run's whole process group with SIGKILL — the power goes. Fails if the run ended first."""
+    while time.time() < deadline and proc.poll() is None:
+        if ready():
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+
+
+def reap(proc: subprocess.Popen) -> None:
+    """A killed run's end, for a test's `finally`: its process group killed if it is still
+    there, the run waited for."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait()
