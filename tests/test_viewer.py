@@ -1,0 +1,356 @@
+"""The headset viewer (issue 17) in a real browser: headless Chromium (SwiftShader WebGL)
+driven by Playwright, on a tiny synthetic panorama with fiducials.
+
+The panorama (256 × 256, over-under): a grey background whose luminance rises with
+azimuth; straight ahead (the image centre, the panorama's forward direction) a red square
+of FID_TOP cd/m² in the top half (left eye) and a blue one of FID_BOTTOM cd/m² in the
+bottom half (right eye), each with a white bar above it (which way is up). Stage s is that picture × STAGE_SCALE[s], so each stage reads
+differently; stage E carries EXPOSURE=0.5 in its header. Set RADPANO_VIEWER_SHOTS=dir to
+keep the screenshots (docs/ holds the README's)."""
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, read_hdr, write_hdr
+from radpano import hdrio, viewer
+
+W, H = 256, 256
+FID_TOP, FID_BOTTOM = 150.0, 60.0          # cd/m²
+STAGE_SCALE = {"A": 0.6, "B": 0.7, "C": 0.8, "D": 0.9, "E": 1.0}
+E_EXPOSURE = 0.5
+NODE_MODULES = ROOT / "viewer" / "node_modules"
+IWER = NODE_MODULES / "iwer" / "build" / "iwer.js"
+
+
+def chromium() -> str:
+    for name in ("chromium", "chromium-browser"):
+        path = shutil.which(name)
+        if path:
+            return path
+    pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
+
+
+def panorama_cd() -> np.ndarray:
+    """H×W×3 cd/m² per channel: background, the two fiducials."""
+    col = np.arange(W)
+    bg = 5.0 * 10 ** (2.0 * col / (W - 1))               # 5 … 500 cd/m² round the seam
+    pic = np.repeat(np.repeat(bg[None, :, None], H, 0), 3, 2).copy()
+    c0, half = W // 2 - 10, H // 2
+    for top, lum, rgb in ((True, FID_TOP, (1.0, 0.15, 0.1)), (False, FID_BOTTOM, (0.1, 0.2, 1.0))):
+        r0 = (0 if top else half) + half // 2 - 10
+        rgb = np.array(rgb) * lum / (np.array(rgb) @ hdrio.LUM_WEIGHTS)
+        pic[r0:r0 + 20, c0:c0 + 20] = rgb
+        pic[r0 - 7:r0 - 3, c0:c0 + 20] = 1000.0        # a white bar above it: which way is up
+    return pic
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory, rad_env):
+    """A viewer folder built by radpano.viewer.build from the synthetic stages, served."""
+    if not (NODE_MODULES / "three").is_dir():
+        pytest.fail("viewer/node_modules is missing: run `npm ci` in viewer/ (make test does)")
+    from PIL import Image
+
+    src = tmp_path_factory.mktemp("stages")
+    cd = panorama_cd()
+    stages = {}
+    for s, k in STAGE_SCALE.items():
+        exp = E_EXPOSURE if s == "E" else 1.0
+        write_hdr(src / f"{s}.hdr", cd * k / hdrio.EFFICACY * exp, rad_env,
+                  [f"EXPOSURE={exp:g}"] if s == "E" else None)
+        stages[s] = src / f"{s}.hdr"
+    shown = np.clip(cd / 200.0, 0, 1) ** (1 / 2.2)          # a plain device mapping for T
+    Image.fromarray((shown * 255 + 0.5).astype(np.uint8)).save(src / "T.png")
+    out = tmp_path_factory.mktemp("site") / "viewer"
+    manifest = viewer.build(out, stages, src / "T.png", "E", 2.2, "test panorama", rad_env)
+    server, url = viewer.make_server(out, 0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    yield {"url": url, "dir": out, "manifest": manifest, "stages": stages, "env": rad_env}
+    server.shutdown()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium(), headless=True,
+                              args=["--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+                                    "--ignore-gpu-blocklist"])
+        yield b
+        b.close()
+
+
+def open_page(browser, url: str, init_script: str | None = None, size=(640, 400)):
+    page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+    page.errors = []
+    page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: page.errors.append(str(e)))
+    if init_script:
+        page.add_init_script(script=init_script)
+    page.goto(url)
+    page.wait_for_function("window.radpano && window.radpano.ready", timeout=30000)
+    page.wait_for_timeout(300)                                 # a few frames
+    return page
+
+
+def canvas_rgb(page) -> np.ndarray:
+    """The page's canvas as H×W×3 bytes (screenshot of the element)."""
+    from io import BytesIO
+
+    from PIL import Image
+    png = page.locator("#view").screenshot()
+    return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
+
+
+def keep(page, name: str) -> None:
+    shots = os.environ.get("RADPANO_VIEWER_SHOTS")
+    if shots:
+        Path(shots).mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(Path(shots) / name))
+
+
+def centre_patch(img: np.ndarray, x: float = 0.5, r: int = 4) -> np.ndarray:
+    h, w, _ = img.shape
+    cx, cy = int(w * x), h // 2
+    return img[cy - r:cy + r, cx - r:cx + r].reshape(-1, 3).mean(axis=0)
+
+
+def rgbe_precision(eye: int) -> float:
+    """The relative luminance error RGBE's 8-bit shared-exponent mantissa allows for a
+    fiducial's colour: at most half a step of max/128 in each channel."""
+    rgb = np.array((1.0, 0.15, 0.1) if eye == 0 else (0.1, 0.2, 1.0))
+    return float(rgb.max() / 256 / (rgb @ hdrio.LUM_WEIGHTS))
+
+
+def red(r: float, g: float, b: float) -> bool:
+    """The top half's fiducial as the device mapping shows it (its red channel clips)."""
+    return r > 200 and r - max(g, b) > 60
+
+
+def blue(r: float, g: float, b: float) -> bool:
+    return b > 150 and b - max(r, g) > 60
+
+
+def upright(img: np.ndarray, colour) -> bool:
+    """Down the centre column: the fiducial (colour(r, g, b)) with the white bar above
+    it and none below."""
+    col = img[:, img.shape[1] // 2]
+    rows = [y for y, (r, g, b) in enumerate(col) if colour(r, g, b)]
+    white = [y for y, px in enumerate(col) if min(px) > 235]
+    return bool(rows) and any(rows[0] - 40 < y < rows[0] for y in white) and \
+        not any(rows[-1] < y < rows[-1] + 40 for y in white)
+
+
+def expected_lum(site, stage: str, row: int, col: int) -> float:
+    """The linear picture's luminance at a pixel, as Radiance's pvalue decodes it."""
+    pic = site["stages"][stage]
+    info = hdrio.header_info(pic, site["env"])
+    return float(hdrio.luminance(read_hdr(pic, site["env"])[row, col], info["exposure"]))
+
+
+def read_at_centre(page) -> tuple[float, dict]:
+    box = page.locator("#view").bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.wait_for_timeout(50)
+    shown = float(page.locator("#readout").get_attribute("data-cd"))
+    p = page.evaluate(f"window.radpano.readAt({box['x'] + box['width'] / 2}, "
+                      f"{box['y'] + box['height'] / 2})")
+    return shown, p
+
+
+def test_desktop_view_renders_without_errors(site, browser):
+    page = open_page(browser, site["url"])
+    img = canvas_rgb(page)
+    keep(page, "viewer-desktop.png")
+    assert page.errors == [], page.errors
+    assert img.std() > 10, "the canvas is blank"
+    # straight ahead at start, left eye: the top half's red fiducial, through stage T
+    r, g, b = centre_patch(img)
+    assert red(r, g, b), (r, g, b)
+    assert upright(img, red)
+    page.close()
+
+
+def test_reticle_reads_the_linear_luminance(site, browser):
+    page = open_page(browser, site["url"])
+    for eye, stage, fid in ((0, "T", FID_TOP), (1, "E", FID_BOTTOM), (1, "B", FID_BOTTOM)):
+        page.select_option("#eye", str(eye))
+        page.evaluate(f"window.radpano.showStage('{stage}')")
+        page.wait_for_function(f"window.radpano.state.stage === '{stage}'")
+        shown, p = read_at_centre(page)
+        linear = "E" if stage == "T" else stage
+        want = expected_lum(site, linear, p["row"], p["col"])
+        assert p["row"] >= (H // 2 if eye else 0) and p["row"] < (H if eye else H // 2)
+        # the same RGBE pixel, decoded as Radiance does: equal to float32 precision, and
+        # the fiducial's luminance within the encoding's (8-bit mantissa) precision
+        assert shown == pytest.approx(want, rel=1e-5), (stage, shown, want)
+        assert shown == pytest.approx(fid * STAGE_SCALE[linear], rel=rgbe_precision(eye)), stage
+    # a pixel off the fiducial, on the background gradient: drag the view round
+    box = page.locator("#view").bounding_box()
+    page.mouse.move(box["x"] + 100, box["y"] + 200)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 300, box["y"] + 250, steps=4)
+    page.mouse.up()
+    page.mouse.move(box["x"] + 200, box["y"] + 120)
+    page.wait_for_timeout(50)
+    shown = float(page.locator("#readout").get_attribute("data-cd"))
+    p = page.evaluate(f"window.radpano.readAt({box['x'] + 200}, {box['y'] + 120})")
+    assert shown == pytest.approx(expected_lum(site, "B", p["row"], p["col"]), rel=1e-5)
+    assert page.errors == [], page.errors
+    page.close()
+
+
+def test_false_colour_changes_the_picture(site, browser):
+    page = open_page(browser, site["url"])
+    before = canvas_rgb(page)
+    page.click("#fc")
+    page.wait_for_timeout(200)
+    after = canvas_rgb(page)
+    keep(page, "viewer-false-colour.png")
+    assert np.abs(after - before).mean() > 20
+    assert page.locator("#legend").is_visible()
+    # 150 cd/m² on a 1…1000 cd/m² log scale: t ≈ 0.72, yellow-orange (red high, blue low)
+    lo, hi = site["manifest"]["false_colour"]["min_cd_m2"], site["manifest"]["false_colour"]["max_cd_m2"]
+    assert (lo, hi) == (1.0, 1000.0)
+    r, g, b = centre_patch(after)
+    assert r > 200 and b < 60, (r, g, b)
+    assert page.errors == [], page.errors
+    page.close()
+
+
+def test_stage_switcher_loads_each_stage(site, browser):
+    page = open_page(browser, site["url"])
+    names = [s["name"] for s in site["manifest"]["stages"]]
+    assert names == ["T", "A", "B", "C", "D", "E"]
+    assert page.evaluate("window.radpano.state.stage") == "T"       # the default
+    means = {}
+    for name in names:
+        page.click(f"#stages button[data-stage='{name}']")
+        page.wait_for_function(f"window.radpano.state.stage === '{name}'")
+        page.wait_for_timeout(100)
+        shown, p = read_at_centre(page)
+        linear = "E" if name == "T" else name
+        assert shown == pytest.approx(FID_TOP * STAGE_SCALE[linear], rel=rgbe_precision(0)), name
+        means[name] = canvas_rgb(page).mean()
+    # each linear stage shows brighter than the one before at the same exposure
+    lin = [means[s] for s in "ABCDE"]
+    assert all(a < b for a, b in zip(lin, lin[1:])), means
+    assert page.errors == [], page.errors
+    page.close()
+
+
+# iwer in the page before it loads: an emulated Quest 3, both eyes side by side on the
+# canvas. With layers, iwer's WebXR Layers polyfill: iwer 2.5 skips it where the browser
+# has XRMediaBinding (Chromium does) and then overwrites its XRWebGLBinding with its own
+# (no layers), so XRMediaBinding is hidden first and the polyfill's binding kept.
+EMULATE = """
+(() => {
+  %s
+  const layers = %s;
+  if (layers) {
+    delete globalThis.XRMediaBinding;
+    let kept;
+    Object.defineProperty(globalThis, 'XRWebGLBinding', { configurable: true,
+      get: () => kept,
+      set: (v) => { if (!(kept && 'createEquirectLayer' in kept.prototype)) kept = v; } });
+  }
+  const device = new IWER.XRDevice(IWER.metaQuest3, { stereoEnabled: true });
+  device.installRuntime({ forceInstall: true, polyfillLayers: layers });
+  window.__xrdevice = device;
+})();
+"""
+
+
+@pytest.mark.parametrize("layers", ["0", "1"])
+def test_emulated_headset_eyes_and_forward(site, browser, layers):
+    if not IWER.is_file():
+        pytest.fail(f"{IWER} is missing: run `npm ci` in viewer/ (make test does)")
+    page = open_page(browser, site["url"] + f"?layers={layers}",
+                     EMULATE % (IWER.read_text(), "true" if layers == "1" else "false"), size=(800, 400))
+    page.evaluate("window.radpano.enterVR()")
+    page.wait_for_function("window.radpano.xrReadout !== undefined", timeout=20000)
+    page.wait_for_timeout(500)
+    img = canvas_rgb(page)
+    keep(page, f"viewer-xr-eyes{'-layer' if layers == '1' else ''}.png")
+    # the path asked for: the equirect layer (stage T) where layers exist, else spheres
+    assert page.evaluate("Boolean(window.radpano.xr.layer)") == (layers == "1")
+    h, w, _ = img.shape
+    left, right = img[:, : w // 2], img[:, w // 2:]
+    if layers == "0":
+        from PIL import Image
+        shots = os.environ.get("RADPANO_VIEWER_SHOTS")
+        if shots:
+            Image.fromarray(left.astype(np.uint8)).save(Path(shots) / "viewer-xr-left.png")
+            Image.fromarray(right.astype(np.uint8)).save(Path(shots) / "viewer-xr-right.png")
+    # each eye looks straight ahead at session start: its own half's fiducial in front
+    lr, lg, lb = centre_patch(left)
+    rr, rg, rb = centre_patch(right)
+    assert red(lr, lg, lb), ("left eye", lr, lg, lb)
+    assert blue(rr, rg, rb), ("right eye", rr, rg, rb)
+    assert upright(left, red) and upright(right, blue)
+    # the reticle (on the emulated controller's ray, which points ahead) reads the forward
+    # pixel's luminance from the left eye's half
+    xr = page.evaluate("window.radpano.xrReadout")
+    assert abs(xr["az"]) < 1 and abs(xr["alt"]) < 1, xr
+    assert xr["L"] == pytest.approx(FID_TOP, rel=rgbe_precision(0))
+    assert page.errors == [], page.errors
+    page.close()
+
+
+# ---------------------------------------------------------------- the server
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_serve_binds_localhost_by_default(site):
+    port = _free_port()
+    p = subprocess.Popen([sys.executable, str(ROOT / "bin" / "serve"), str(site["dir"]),
+                          "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True)
+    try:
+        head = p.stdout.readline() + p.stdout.readline()
+        assert f"http://localhost:{port}/" in head
+        deadline = time.time() + 10
+        while True:
+            try:
+                body = urllib.request.urlopen(f"http://127.0.0.1:{port}/viewer.json", timeout=2).read()
+                break
+            except OSError:
+                assert time.time() < deadline, "the server did not answer"
+                time.sleep(0.1)
+        assert b'"stages"' in body
+        out = subprocess.run(["ss", "-Hltn", f"sport = :{port}"], capture_output=True,
+                             text=True).stdout if shutil.which("ss") else ""
+        if out:
+            local = out.split()[3]                 # State Recv-Q Send-Q Local Peer
+            assert local == f"127.0.0.1:{port}", out
+    finally:
+        p.terminate()
+        p.wait(10)
+
+
+def test_serve_help_and_adb_recipe():
+    out = subprocess.run([sys.executable, str(ROOT / "bin" / "serve"), "--help"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0 and "--lan" in out.stdout and "127.0.0.1" in out.stdout
+
+
+def test_make_server_binds_loopback_unless_lan(site):
+    server, url = viewer.make_server(site["dir"], 0)
+    try:
+        assert server.server_address[0] == "127.0.0.1" and url.startswith("http://localhost:")
+    finally:
+        server.server_close()

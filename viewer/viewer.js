@@ -1,0 +1,536 @@
+// radpano's headset viewer (issue 17). The over-under panorama (left eye on top) on a
+// sphere round the viewer, one half per eye; the simulated luminance under a reticle from
+// the linear picture; false colour; the stages A–E beside the device mapping T.
+//
+// Conventions (docs/DESIGN.md §D): column c faces azimuth 2π((W−1)/2 − c)/W from the
+// image centre, which is the panorama's forward direction; each half spans altitude
+// +90° (top row) to −90°. three.js is Y up with −Z forward, so a direction d maps to
+// azimuth atan2(−d.x, −d.z) and altitude asin(d.y): forward is in front when a WebXR
+// session starts (its 'local' space faces −Z).
+import * as THREE from 'three';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+
+// ------------------------------------------------------------------ Radiance pictures
+/** Decode a Radiance RGBE picture (flat, new-style or old-style run length) into
+ *  RGBA float32, top row first, values as Radiance decodes them: (m + ½)·2^(e−136). */
+export function decodeRGBE(buffer) {
+  const bytes = new Uint8Array(buffer);
+  let pos = 0;
+  const line = () => {
+    let s = '';
+    while (pos < bytes.length && bytes[pos] !== 10) s += String.fromCharCode(bytes[pos++]);
+    pos++;
+    return s;
+  };
+  if (!line().startsWith('#?')) throw new Error('not a Radiance picture');
+  let exposure = 1;
+  for (let s = line(); s !== ''; s = line()) {
+    if (pos >= bytes.length) throw new Error('picture header has no end');
+    const m = s.match(/^\s*EXPOSURE\s*=\s*([-+0-9.eE]+)/);
+    if (m) exposure *= parseFloat(m[1]);
+    if (s.startsWith('FORMAT=') && !s.includes('32-bit_rle_rgbe')) throw new Error(`unsupported ${s}`);
+  }
+  const res = line().trim().match(/^-Y\s+(\d+)\s+\+X\s+(\d+)$/);
+  if (!res) throw new Error('unsupported picture orientation (want -Y H +X W)');
+  const h = +res[1], w = +res[2];
+  const rgbe = new Uint8Array(w * 4);
+  const out = new Float32Array(w * h * 4);
+  for (let y = 0; y < h; y++) {
+    if (w >= 8 && w < 32768 && bytes[pos] === 2 && bytes[pos + 1] === 2 && !(bytes[pos + 2] & 128)) {
+      if (((bytes[pos + 2] << 8) | bytes[pos + 3]) !== w) throw new Error('bad scanline width');
+      pos += 4;
+      for (let c = 0; c < 4; c++) {
+        for (let x = 0; x < w;) {
+          let n = bytes[pos++];
+          if (n > 128) {
+            n -= 128;
+            const v = bytes[pos++];
+            for (; n > 0; n--) rgbe[4 * x++ + c] = v;
+          } else {
+            for (; n > 0; n--) rgbe[4 * x++ + c] = bytes[pos++];
+          }
+        }
+      }
+    } else {
+      let shift = 0;
+      for (let x = 0; x < w;) {
+        const p = bytes.subarray(pos, pos + 4);
+        pos += 4;
+        if (p[0] === 1 && p[1] === 1 && p[2] === 1 && x > 0) {    // old-style run
+          const n = p[3] << shift;
+          for (let k = 0; k < n; k++, x++) rgbe.copyWithin(4 * x, 4 * (x - 1), 4 * x);
+          shift += 8;
+        } else {
+          rgbe.set(p, 4 * x++);
+          shift = 0;
+        }
+      }
+    }
+    for (let x = 0; x < w; x++) {
+      const e = rgbe[4 * x + 3], o = 4 * (y * w + x);
+      const f = e ? Math.pow(2, e - 136) : 0;
+      out[o] = e ? (rgbe[4 * x] + 0.5) * f : 0;
+      out[o + 1] = e ? (rgbe[4 * x + 1] + 0.5) * f : 0;
+      out[o + 2] = e ? (rgbe[4 * x + 2] + 0.5) * f : 0;
+      out[o + 3] = 1;
+    }
+  }
+  return { width: w, height: h, data: out, exposure };
+}
+
+// ------------------------------------------------------------------ geometry
+/** The picture's pixel (column, row) that direction d (three.js, Y up) falls in, in
+ *  the half of the given eye (0 left = top, 1 right = bottom). */
+export function pixelOf(d, width, height, eye) {
+  const n = Math.hypot(d.x, d.y, d.z);
+  const az = Math.atan2(-d.x, -d.z);
+  const alt = Math.asin(Math.max(-1, Math.min(1, d.y / n)));
+  let u = 0.5 - az / (2 * Math.PI);
+  u -= Math.floor(u);
+  const v = 0.5 - alt / Math.PI;
+  const half = height / 2;
+  const col = Math.min(width - 1, Math.floor(u * width));
+  const row = Math.min(half - 1, Math.floor(v * half)) + eye * half;
+  return { col, row, az: az * 180 / Math.PI, alt: alt * 180 / Math.PI };
+}
+
+/** The false-colour ramp (blue, cyan, green, yellow, red) at t in 0..1; the shader's too. */
+function ramp(t) {
+  t = Math.max(0, Math.min(1, t));
+  const c = (k) => Math.max(0, Math.min(1, 1.5 - Math.abs(4 * t - k)));
+  return [c(3), c(2), c(1)];
+}
+
+const VERT = `
+varying vec3 vDir;
+void main() {
+  vDir = position;
+  gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+}`;
+const FRAG = `
+precision highp float;
+uniform sampler2D map;        // the stage shown: device bytes or linear radiance
+uniform sampler2D lumMap;     // the linear picture false colour reads
+uniform float eyeHalf;        // 0: top half (left eye), 1: bottom half (right eye)
+uniform bool linearMap;
+uniform bool falseColour;
+uniform float scale;          // linear: exposure k · 179 / EXPOSURE · 2^EV
+uniform float lumScale;       // lumMap: 179 / EXPOSURE
+uniform float gammaInv;
+uniform float logMin, logMax;
+varying vec3 vDir;
+const float PI = 3.141592653589793;
+vec3 ramp(float t) {
+  t = clamp(t, 0.0, 1.0);
+  return clamp(vec3(1.5 - abs(4.0 * t - 3.0), 1.5 - abs(4.0 * t - 2.0), 1.5 - abs(4.0 * t - 1.0)), 0.0, 1.0);
+}
+void main() {
+  vec3 d = normalize(vDir);
+  float az = atan(-d.x, -d.z);
+  float alt = asin(clamp(d.y, -1.0, 1.0));
+  vec2 uv = vec2(fract(0.5 - az / (2.0 * PI)), (eyeHalf + 0.5 - alt / PI) * 0.5);
+  vec3 c;
+  if (falseColour) {
+    float L = dot(texture2D(lumMap, uv).rgb, vec3(0.265105820, 0.670105820, 0.064788360)) * lumScale;
+    c = ramp((log(max(L, 1e-9)) / log(10.0) - logMin) / (logMax - logMin));
+  } else if (linearMap) {
+    c = pow(clamp(texture2D(map, uv).rgb * scale, 0.0, 1.0), vec3(gammaInv));
+  } else {
+    c = texture2D(map, uv).rgb;
+  }
+  gl_FragColor = vec4(c, 1.0);
+}`;
+
+// ------------------------------------------------------------------ the viewer
+const manifest = await (await fetch('./viewer.json')).json();
+const W = manifest.weights = manifest.luminance.weights;
+const state = {
+  stage: params.get('stage') || manifest.default, eye: 0, sbs: false, fc: false, ev: 0,
+  yaw: 0, pitch: 0, pointer: null, loaded: {}, errors: [],
+};
+window.radpano = { state, manifest, ready: false, pixelOf, readAt: null };
+
+const canvas = $('view');
+const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+renderer.outputColorSpace = THREE.LinearSRGBColorSpace;   // the shader writes display values
+renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
+renderer.xr.enabled = true;
+renderer.xr.setReferenceSpaceType('local');
+const floatLinear = renderer.extensions.has('OES_texture_float_linear');
+
+const scene = new THREE.Scene();
+const camera = new THREE.PerspectiveCamera(75, 1, 0.05, 200);
+camera.rotation.order = 'YXZ';
+const fcLog = [Math.log10(manifest.false_colour.min_cd_m2), Math.log10(manifest.false_colour.max_cd_m2)];
+
+function sphereFor(eye) {
+  const mat = new THREE.ShaderMaterial({
+    vertexShader: VERT, fragmentShader: FRAG, side: THREE.BackSide, depthWrite: false,
+    uniforms: {
+      map: { value: null }, lumMap: { value: null }, eyeHalf: { value: eye },
+      linearMap: { value: false }, falseColour: { value: false }, scale: { value: 1 },
+      lumScale: { value: 179 }, gammaInv: { value: 1 / manifest.gamma },
+      logMin: { value: fcLog[0] }, logMax: { value: fcLog[1] },
+    },
+  });
+  const mesh = new THREE.Mesh(new THREE.SphereGeometry(50, 96, 48), mat);
+  mesh.layers.set(eye + 1);       // three's XR cameras: layer 1 left eye, 2 right eye
+  mesh.renderOrder = -1;
+  scene.add(mesh);
+  return mesh;
+}
+const spheres = [sphereFor(0), sphereFor(1)];
+
+async function loadStage(name) {
+  if (state.loaded[name]) return state.loaded[name];
+  const entry = manifest.stages.find((s) => s.name === name);
+  if (!entry) throw new Error(`no stage ${name}`);
+  let tex, pic = null;
+  if (entry.kind === 'device') {
+    const blob = await (await fetch(entry.file)).blob();
+    const bitmap = await createImageBitmap(blob, { imageOrientation: 'none', colorSpaceConversion: 'none', premultiplyAlpha: 'none' });
+    tex = new THREE.Texture(bitmap);
+    tex.colorSpace = THREE.NoColorSpace;
+    tex.magFilter = THREE.LinearFilter;
+    tex.userData.bitmap = bitmap;
+  } else {
+    const buf = await (await fetch(entry.file)).arrayBuffer();
+    pic = decodeRGBE(buf);
+    pic.exposure = entry.exposure;       // the manifest's (getinfo's product)
+    tex = new THREE.DataTexture(pic.data, pic.width, pic.height, THREE.RGBAFormat, THREE.FloatType);
+    tex.magFilter = floatLinear ? THREE.LinearFilter : THREE.NearestFilter;
+  }
+  tex.flipY = false;                      // row 0 (the top) at v = 0, as the shader samples
+  tex.generateMipmaps = false;
+  tex.minFilter = tex.magFilter;
+  tex.wrapS = THREE.RepeatWrapping;       // the 360° seam
+  tex.wrapT = THREE.ClampToEdgeWrapping;
+  tex.needsUpdate = true;
+  state.loaded[name] = { entry, tex, pic };
+  return state.loaded[name];
+}
+
+/** The linear picture luminance is read from for the stage shown (T: the one it maps). */
+function linearOf(name) {
+  const entry = manifest.stages.find((s) => s.name === name);
+  return entry.kind === 'device' ? entry.linear : name;
+}
+
+function applyUniforms() {
+  const shown = state.loaded[state.stage], lum = state.loaded[linearOf(state.stage)];
+  for (const s of spheres) {
+    const u = s.material.uniforms;
+    u.map.value = shown.tex;
+    u.linearMap.value = shown.entry.kind === 'linear';
+    u.scale.value = manifest.exposure * 179 / (shown.entry.exposure || 1) * Math.pow(2, state.ev);
+    u.lumMap.value = lum.tex;
+    u.lumScale.value = 179 / lum.entry.exposure;
+    u.falseColour.value = state.fc;
+  }
+  $('ev').textContent = `${state.ev > 0 ? '+' : ''}${state.ev} EV`;
+  $('fc').classList.toggle('on', state.fc);
+  for (const b of $('stages').children) b.classList.toggle('on', b.dataset.stage === state.stage);
+  $('legend').style.display = state.fc ? 'block' : 'none';
+  updateLayer();
+}
+
+async function showStage(name) {
+  $('status').textContent = `loading ${name}…`;
+  await loadStage(name);
+  await loadStage(linearOf(name));
+  state.stage = name;
+  applyUniforms();
+  $('status').textContent = `${manifest.title} · stage ${name}`;
+  readout();
+}
+
+/** Luminance (cd/m²) of the linear picture of the stage shown, in direction d, for an eye. */
+function luminanceAt(d, eye) {
+  const lum = state.loaded[linearOf(state.stage)];
+  const p = pixelOf(d, lum.pic.width, lum.pic.height, eye);
+  const o = 4 * (p.row * lum.pic.width + p.col), px = lum.pic.data;
+  const L = manifest.luminance.efficacy * (W[0] * px[o] + W[1] * px[o + 1] + W[2] * px[o + 2]) / lum.pic.exposure;
+  return { ...p, L };
+}
+
+function fmt(L) {
+  return L >= 100 ? L.toFixed(0) : L >= 1 ? L.toPrecision(3) : L.toPrecision(2);
+}
+
+// ------------------------------------------------------------------ desktop: look, point, read
+function resize() {
+  if (renderer.xr.isPresenting) return;
+  renderer.setSize(window.innerWidth, window.innerHeight, false);
+  camera.aspect = (state.sbs ? 0.5 : 1) * window.innerWidth / window.innerHeight;
+  camera.updateProjectionMatrix();
+}
+window.addEventListener('resize', resize);
+
+let drag = null;
+canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY, yaw: state.yaw, pitch: state.pitch }; canvas.setPointerCapture(e.pointerId); });
+canvas.addEventListener('pointerup', () => { drag = null; });
+canvas.addEventListener('pointermove', (e) => {
+  state.pointer = { x: e.clientX, y: e.clientY };
+  if (drag) {
+    const k = camera.fov / window.innerHeight;
+    state.yaw = drag.yaw + (e.clientX - drag.x) * k;
+    state.pitch = Math.max(-89, Math.min(89, drag.pitch + (e.clientY - drag.y) * k));
+  }
+  readout();
+});
+
+/** The direction under the pointer at client (x, y), and the eye whose half it shows. */
+function directionAt(x, y) {
+  const r = canvas.getBoundingClientRect();
+  let nx = (x - r.left) / r.width, eye = state.eye;
+  if (state.sbs) { eye = nx < 0.5 ? 0 : 1; nx = (nx % 0.5) * 2; }
+  const ndc = new THREE.Vector2(nx * 2 - 1, 1 - 2 * (y - r.top) / r.height);
+  const ray = new THREE.Raycaster();
+  camera.updateMatrixWorld();
+  ray.setFromCamera(ndc, camera);
+  return { d: ray.ray.direction.clone(), eye };
+}
+
+function readout() {
+  if (!window.radpano.ready || !state.pointer || renderer.xr.isPresenting) return;
+  const { d, eye } = directionAt(state.pointer.x, state.pointer.y);
+  const p = luminanceAt(d, eye);
+  $('readout').textContent = `${fmt(p.L)} cd/m²  ·  stage ${linearOf(state.stage)}, ${eye ? 'right' : 'left'} eye, az ${p.az.toFixed(1)}°, alt ${p.alt.toFixed(1)}°`;
+  $('readout').dataset.cd = String(p.L);
+}
+window.radpano.readAt = (x, y) => { const { d, eye } = directionAt(x, y); return luminanceAt(d, eye); };
+
+function drawLegend() {
+  const c = $('legend'), g = c.getContext('2d');
+  const w = c.width - 20, x0 = 10;
+  for (let i = 0; i < w; i++) {
+    const [r, gg, b] = ramp(i / (w - 1));
+    g.fillStyle = `rgb(${r * 255},${gg * 255},${b * 255})`;
+    g.fillRect(x0 + i, 4, 1, 22);
+  }
+  g.fillStyle = '#eee';
+  g.font = '12px system-ui, sans-serif';
+  g.textAlign = 'center';
+  for (let e = Math.round(fcLog[0]); e <= Math.round(fcLog[1]); e++) {
+    const x = x0 + (e - fcLog[0]) / (fcLog[1] - fcLog[0]) * (w - 1);
+    g.fillRect(x, 26, 1, 4);
+    g.fillText(e >= 0 && e < 5 ? String(10 ** e) : `1e${e}`, Math.min(c.width - 14, Math.max(14, x)), 41);
+  }
+  g.textAlign = 'left';
+  g.fillText('cd/m², log scale', 4, c.height - 2);
+}
+
+// ------------------------------------------------------------------ controls
+for (const s of manifest.stages) {
+  const b = document.createElement('button');
+  b.textContent = s.name;
+  b.dataset.stage = s.name;
+  b.title = s.kind === 'device' ? `T: the device mapping (from ${s.linear})` : `stage ${s.name}, linear`;
+  b.addEventListener('click', () => showStage(s.name));
+  $('stages').appendChild(b);
+}
+const nextStage = (k) => {
+  const names = manifest.stages.map((s) => s.name);
+  return showStage(names[(names.indexOf(state.stage) + k + names.length) % names.length]);
+};
+const toggleFC = () => { state.fc = !state.fc; applyUniforms(); };
+const stepEV = (k) => { state.ev += k; applyUniforms(); };
+$('fc').addEventListener('click', toggleFC);
+$('evup').addEventListener('click', () => stepEV(1));
+$('evdown').addEventListener('click', () => stepEV(-1));
+$('eye').addEventListener('change', (e) => {
+  state.sbs = e.target.value === 'sbs';
+  state.eye = state.sbs ? 0 : +e.target.value;
+  resize();
+  readout();
+});
+window.addEventListener('keydown', (e) => {
+  if (e.key === 'f' || e.key === 'F') toggleFC();
+  else if (e.key === 'ArrowRight' || e.key === 'n') nextStage(1);
+  else if (e.key === 'ArrowLeft' || e.key === 'p') nextStage(-1);
+  else if (e.key === '+' || e.key === '=') stepEV(1);
+  else if (e.key === '-') stepEV(-1);
+});
+window.radpano.showStage = showStage;
+
+// ------------------------------------------------------------------ WebXR
+// Reticle: a ring where the controller's ray (or, without one, the gaze) points, with the
+// luminance under it on a small label; 'select' steps the stage, 'squeeze' false colour.
+const reticle = new THREE.Group();
+const ring = new THREE.Mesh(new THREE.RingGeometry(0.012, 0.018, 32),
+  new THREE.MeshBasicMaterial({ color: 0xffffff, depthTest: false, transparent: true }));
+const labelCanvas = Object.assign(document.createElement('canvas'), { width: 512, height: 96 });
+const labelTex = new THREE.CanvasTexture(labelCanvas);
+const label = new THREE.Mesh(new THREE.PlaneGeometry(0.32, 0.06),
+  new THREE.MeshBasicMaterial({ map: labelTex, depthTest: false, transparent: true }));
+label.position.set(0, -0.06, 0);
+reticle.add(ring, label);
+reticle.renderOrder = 10;
+ring.renderOrder = label.renderOrder = 10;
+reticle.visible = false;
+scene.add(reticle);
+const RETICLE_DISTANCE = 20;        // m; inside the spheres (50 m)
+const controller = renderer.xr.getController(0);
+const ray = new THREE.Line(new THREE.BufferGeometry().setFromPoints(
+  [new THREE.Vector3(0, 0, 0), new THREE.Vector3(0, 0, -RETICLE_DISTANCE)]),
+new THREE.LineBasicMaterial({ color: 0xffffff, transparent: true, opacity: 0.5 }));
+ray.visible = false;
+controller.add(ray);
+scene.add(controller);
+controller.addEventListener('connected', (e) => { controller.userData.source = e.data; });
+controller.addEventListener('disconnected', () => { controller.userData.source = null; });
+controller.addEventListener('select', () => nextStage(1));
+controller.addEventListener('squeeze', toggleFC);
+
+let lastLabel = '';
+function updateReticle() {
+  const head = renderer.xr.getCamera();
+  const origin = new THREE.Vector3(), dir = new THREE.Vector3(0, 0, -1);
+  const src = controller.userData.source;
+  if (src && src.targetRayMode === 'tracked-pointer') {
+    controller.getWorldPosition(origin);
+    dir.applyQuaternion(controller.getWorldQuaternion(new THREE.Quaternion()));
+  } else {
+    head.getWorldPosition(origin);
+    dir.applyQuaternion(head.getWorldQuaternion(new THREE.Quaternion()));
+  }
+  // far along the ray, so that it sits on the panorama point it reads (which is at
+  // infinity: no parallax between the ray's origin and the eyes); scaled to stay the size
+  // it would be at 1.2 m
+  reticle.position.copy(origin).addScaledVector(dir, RETICLE_DISTANCE);
+  reticle.scale.setScalar(RETICLE_DISTANCE / 1.2);
+  reticle.lookAt(origin);
+  reticle.visible = true;
+  ray.visible = Boolean(src && src.targetRayMode === 'tracked-pointer');
+  const p = luminanceAt(dir, 0);
+  const text = `${fmt(p.L)} cd/m²  ·  ${state.stage}${state.fc ? ' · false colour' : ''}`;
+  if (text !== lastLabel) {
+    const g = labelCanvas.getContext('2d');
+    g.clearRect(0, 0, 512, 96);
+    g.fillStyle = 'rgba(0,0,0,0.6)';
+    g.fillRect(0, 0, 512, 96);
+    g.fillStyle = '#fff';
+    g.font = '44px system-ui, sans-serif';
+    g.textAlign = 'center';
+    g.fillText(text, 256, 64);
+    labelTex.needsUpdate = true;
+    lastLabel = text;
+  }
+  window.radpano.xrReadout = p;
+}
+
+// A WebXR equirect layer (stereo-top-bottom) shows stage T at the panorama's resolution
+// where the browser has layers; otherwise, and for the linear stages and false colour,
+// the per-eye spheres do. ?layers=0 forces the spheres.
+const xr = { layer: null, projection: null, uploaded: false };
+window.radpano.xr = xr;
+function layerWanted() {
+  return xr.layer && state.stage === manifest.default && !state.fc;
+}
+function updateLayer() {
+  const session = renderer.xr.getSession();
+  if (!session || !xr.layer) return;
+  const on = layerWanted();
+  session.updateRenderState({ layers: on ? [xr.layer, xr.projection] : [xr.projection] });
+  for (const s of spheres) s.visible = !on;
+  renderer.setClearAlpha(on ? 0 : 1);
+}
+async function startLayer(session) {
+  if (params.get('layers') === '0' || typeof XRWebGLBinding === 'undefined' ||
+      !('createEquirectLayer' in XRWebGLBinding.prototype) || !session.renderState.layers) return;
+  xr.projection = session.renderState.layers[0];
+  if (!xr.projection) return;
+  const binding = renderer.xr.getBinding();
+  xr.binding = binding;
+  xr.layer = binding.createEquirectLayer({
+    space: renderer.xr.getReferenceSpace(), viewPixelWidth: manifest.width,
+    viewPixelHeight: manifest.height / 2, layout: 'stereo-top-bottom', radius: 0,
+    centralHorizontalAngle: 2 * Math.PI, upperVerticalAngle: Math.PI / 2,
+    lowerVerticalAngle: -Math.PI / 2,
+  });
+  // a layer's texture is a WebGL texture (t = 0 the bottom row): the picture goes in
+  // flipped, its first row at the top, so its top half (the left eye) is the upper half of
+  // stereo-top-bottom (UNPACK_FLIP_Y does not apply to an ImageBitmap: flip it here)
+  xr.bitmap = await createImageBitmap(state.loaded[manifest.default].tex.userData.bitmap,
+    { imageOrientation: 'flipY' });
+  xr.uploaded = false;
+  updateLayer();
+}
+function drawLayer(frame) {
+  if (!xr.layer || !layerWanted() || (xr.uploaded && !xr.layer.needsRedraw)) return;
+  const gl = renderer.getContext();
+  const sub = xr.binding.getSubImage(xr.layer, frame);
+  gl.bindTexture(gl.TEXTURE_2D, sub.colorTexture);
+  gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, manifest.width, manifest.height, gl.RGBA,
+    gl.UNSIGNED_BYTE, xr.bitmap);
+  renderer.resetState();
+  xr.uploaded = true;
+}
+
+renderer.xr.addEventListener('sessionstart', async () => {
+  camera.layers.set(0);                          // the XR cameras add layer 1 / 2 per eye
+  await startLayer(renderer.xr.getSession());
+});
+renderer.xr.addEventListener('sessionend', () => {
+  xr.layer = null;
+  for (const s of spheres) s.visible = true;
+  renderer.setClearAlpha(1);
+  reticle.visible = false;
+  resize();
+});
+
+async function enterVR() {
+  const session = await navigator.xr.requestSession('immersive-vr', { optionalFeatures: ['layers'] });
+  await renderer.xr.setSession(session);
+  return session;
+}
+window.radpano.enterVR = enterVR;
+if (navigator.xr) {
+  navigator.xr.isSessionSupported('immersive-vr').then((ok) => {
+    if (!ok) return;
+    $('vr').style.display = '';
+    $('vr').addEventListener('click', () => enterVR().catch((e) => { $('status').textContent = `VR: ${e.message}`; }));
+  });
+}
+
+// ------------------------------------------------------------------ the loop
+renderer.setAnimationLoop((t, frame) => {
+  if (renderer.xr.isPresenting) {
+    const head = renderer.xr.getCamera();
+    for (const s of spheres) s.position.setFromMatrixPosition(head.matrixWorld);   // head-locked
+    updateReticle();
+    if (frame) drawLayer(frame);
+    renderer.render(scene, camera);
+    return;
+  }
+  camera.rotation.set(THREE.MathUtils.degToRad(state.pitch), THREE.MathUtils.degToRad(state.yaw), 0);
+  for (const s of spheres) s.position.set(0, 0, 0);
+  const w = window.innerWidth, h = window.innerHeight;
+  if (state.sbs) {
+    renderer.setScissorTest(true);
+    for (const eye of [0, 1]) {
+      renderer.setViewport(eye * w / 2, 0, w / 2, h);
+      renderer.setScissor(eye * w / 2, 0, w / 2, h);
+      camera.layers.set(eye + 1);
+      renderer.render(scene, camera);
+    }
+    renderer.setScissorTest(false);
+  } else {
+    renderer.setViewport(0, 0, w, h);
+    camera.layers.set(state.eye + 1);
+    renderer.render(scene, camera);
+  }
+});
+
+resize();
+drawLegend();
+try {
+  await showStage(state.stage);
+  window.radpano.ready = true;
+  readout();
+} catch (e) {
+  $('status').textContent = `error: ${e.message}`;
+  throw e;
+}
