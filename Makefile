@@ -9,7 +9,11 @@ STAMP   := $(VENV)/.installed
 SMK     := $(VENV)/bin/snakemake
 CORES   ?= 2
 
-.PHONY: run test tools asan bench clean libtiff setup help hard
+NPM_STAMP := viewer/node_modules/.installed
+PORT    ?= 8017
+VIEWDIR ?= results/office/viewer
+
+.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium
 
 help:
 	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
@@ -17,6 +21,7 @@ help:
 	@echo "make tools  build the C tools into build/bin/"
 	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
 	@echo "make hard   the workflow on the hard-case scenes (scenes/hard/) at a small size"
+	@echo "make view   the headset viewer (snakemake viewer), served on localhost:$(PORT) (LAN=1: HTTPS on the LAN)"
 	@echo "make clean  remove build/, results/ and .snakemake/ (keeps .venv/)"
 
 $(STAMP): requirements.txt
@@ -24,10 +29,21 @@ $(STAMP): requirements.txt
 	$(VPY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	@touch $@
 
+# the viewer's JavaScript libraries, exact versions from viewer/package-lock.json
+$(NPM_STAMP): viewer/package.json viewer/package-lock.json
+	@command -v npm >/dev/null 2>&1 || { echo "make: npm is missing: install Node.js and npm (Debian: sudo apt-get install nodejs npm)" >&2; exit 1; }
+	cd viewer && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+npm: $(NPM_STAMP)
+
 libtiff:
 	@sh bin/ensure-libtiff
 
-setup: $(STAMP) libtiff
+chromium:
+	@sh bin/ensure-chromium
+
+setup: $(STAMP) libtiff $(NPM_STAMP)
 
 tools: libtiff
 	$(MAKE) -C tools
@@ -38,8 +54,12 @@ asan: libtiff
 run: setup tools
 	$(SMK) --cores $(CORES) all
 
-test: setup tools asan
+test: setup tools asan chromium
 	$(VPY) -m pytest -q tests
+
+view: setup tools
+	$(SMK) --cores $(CORES) viewer
+	$(VPY) bin/serve $(VIEWDIR) --port $(PORT) $(if $(LAN),--lan)
 
 hard: setup tools
 	$(VPY) bin/run_hard.py

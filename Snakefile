@@ -83,14 +83,16 @@ include: "rules/sweep.smk"       # sweep/x<N>_<jit|pc>_r<R>.hdr, sweep/sweep.csv
 include: "rules/accuracy.smk"    # reference.hdr, accuracy.csv/.png, figure8.png
 include: "rules/lighting.smk"    # lighting/<setting>.json, lighting.csv/.png, lighting_noise.json
 include: "rules/report.smk"      # the report's previews and tables (preview/, report/)
+include: "rules/viewer.smk"      # viewer/: the WebXR headset page, its libraries, T.png, A–E.hdr
 
 # cheap bookkeeping runs where snakemake runs, never as a cluster job
-localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr
+localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr,
+    viewer_page, viewer
 
 
 # ---------------------------------------------------------------- targets
 rule all:
-    # every stage, its validation, stage T and its exports, provenance
+    # every stage, its validation, stage T and its exports, provenance, the headset viewer
     input:
         expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
         expand(f"{RES}/validation_{{stage}}.csv", stage=STAGES),
@@ -99,7 +101,14 @@ rule all:
         f"{RES}/E_{DEVICE}.png",
         f"{RES}/E.exr",
         f"{RES}/provenance.json",
+        VIEWER_DIR,
     default_target: True
+
+
+# The headset viewer alone (part of `all`): serve it with bin/serve (make view)
+rule viewer:
+    input:
+        VIEWER_DIR,
 
 
 # The studies (none is part of `all`):

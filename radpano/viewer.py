@@ -36,6 +36,40 @@ LIBRARIES = {
 PAGE_FILES = ["index.html", "viewer.js"]
 
 
+class NpmMissing(RuntimeError):
+    """npm is not installed: the page's libraries cannot be installed."""
+
+
+def ensure_node_modules(page_dir: Path = PAGE_DIR) -> Path:
+    """`npm ci` in viewer/ unless its stamp is newer than package.json and the lockfile
+    (the Makefile's stamp too); one run at a time (a lock on the lockfile). Returns
+    viewer/node_modules."""
+    import fcntl
+
+    modules = page_dir / "node_modules"
+    stamp = modules / ".installed"
+    lock = page_dir / "package-lock.json"
+
+    def fresh() -> bool:
+        return stamp.is_file() and all(stamp.stat().st_mtime >= (page_dir / f).stat().st_mtime
+                                       for f in ("package.json", "package-lock.json"))
+
+    if fresh():
+        return modules
+    if shutil.which("npm") is None:
+        raise NpmMissing("npm is missing: install Node.js and npm (Debian: sudo apt-get "
+                         "install nodejs npm); the viewer's libraries come from the npm registry")
+    with open(lock) as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        if not fresh():
+            p = subprocess.run(["npm", "ci", "--no-audit", "--no-fund"], cwd=page_dir,
+                               capture_output=True, text=True)
+            if p.returncode != 0:
+                raise RuntimeError(f"npm ci in {page_dir} failed: {p.stderr.strip()[-2000:]}")
+            stamp.touch()
+    return modules
+
+
 def device_exposure(device_rgb8: np.ndarray, linear_cd: np.ndarray, gamma: float) -> float:
     """The factor k with display ≈ (k · cd/m²)^(1/γ) that best matches the device mapping.
 

@@ -150,3 +150,7 @@ def tonemap_command():
         weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
         return f"{TOOLS}/devtone {flags}{weight}"
     return f"normtiff {flags}"
+
+
+# ---------------------------------------------------------------- the viewer
+VIEWER_DIR = f"{RES}/viewer"       # the headset viewer's static folder (rules/viewer.smk)

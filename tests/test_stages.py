@@ -42,7 +42,7 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
         "overture": 1, "trace_points": 1,
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
         "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 5,
-        "validation_summary": 1, "provenance": 1, "all": 1,
+        "validation_summary": 1, "provenance": 1, "viewer_page": 1, "all": 1,
     }
 
 
@@ -85,7 +85,8 @@ def test_radius_change_reruns_only_e_and_what_follows(staged):
     assert p.returncode == 0, p.out[-3000:]
     counts = job_counts(p.out)
     assert counts == {"filter": 1, "tonemap": 1, "export_png": 1, "export_exr": 1,
-                      "validate": 1, "validation_summary": 1, "provenance": 1, "all": 1}
+                      "validate": 1, "validation_summary": 1, "provenance": 1,
+                      "viewer_page": 1, "all": 1}
     assert "results/office/E.hdr" in p.out and "results/office/D.hdr" not in \
         p.out.split("rule filter")[1].split("\n\n")[0]
 
