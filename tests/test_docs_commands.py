@@ -35,7 +35,8 @@ from radpano import radenv
 from conftest import ROOT
 
 VENV_BIN = ROOT / ".venv" / "bin"
-SKIP_DIRS = {"build", "results", "corpus", "regressions", "artifacts", "__pycache__"}
+SKIP_DIRS = {"build", "results", "corpus", "regressions", "artifacts", "__pycache__",
+             "node_modules"}
 SHELL_TAGS = {"", "sh", "bash", "shell", "console"}
 INLINE_PREFIXES = ("make ", ".venv/bin/", "sudo ")
 SYNTAX_ONLY = {"sinfo", "squeue", "sbatch", "scancel", "scontrol", "sacct", "srun", "export"}

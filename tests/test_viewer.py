@@ -4,9 +4,11 @@ driven by Playwright, on a tiny synthetic panorama with fiducials.
 The panorama (256 × 256, over-under): a grey background whose luminance rises with
 azimuth; straight ahead (the image centre, the panorama's forward direction) a red square
 of FID_TOP cd/m² in the top half (left eye) and a blue one of FID_BOTTOM cd/m² in the
-bottom half (right eye), each with a white bar above it (which way is up). Stage s is that picture × STAGE_SCALE[s], so each stage reads
-differently; stage E carries EXPOSURE=0.5 in its header. Set RADPANO_VIEWER_SHOTS=dir to
-keep the screenshots (docs/ holds the README's)."""
+bottom half (right eye), each with a white bar above it (which way is up). Stage s is
+that picture × STAGE_SCALE[s], so each stage reads differently; stage E carries
+EXPOSURE=0.5 in its header. Set RADPANO_VIEWER_SHOTS=dir to
+keep the screenshots (docs/viewer-*.png are the office scene's, taken the same way
+from a small run)."""
 from __future__ import annotations
 
 import os
@@ -78,6 +80,7 @@ def site(tmp_path_factory, rad_env):
     threading.Thread(target=server.serve_forever, daemon=True).start()
     yield {"url": url, "dir": out, "manifest": manifest, "stages": stages, "env": rad_env}
     server.shutdown()
+    server.server_close()
 
 
 @pytest.fixture(scope="module")
@@ -308,6 +311,32 @@ def test_emulated_headset_eyes_and_forward(site, browser, layers):
     page.close()
 
 
+def test_workflow_viewer_opens_and_renders(tmp_path, browser):
+    """`snakemake viewer` on the tiny office: the folder a run makes renders in Chromium."""
+    from wfutil import TINY, run_ok
+
+    wd = run_ok(tmp_path / "wf", TINY, "viewer")
+    folder = wd / "results" / "office" / "viewer"
+    assert sorted(p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")) == \
+        ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "T.png", "index.html", "viewer.js",
+         "viewer.json"]
+    # copies, byte for byte, of what the workflow made
+    for s in "ABCDE":
+        assert (folder / f"{s}.hdr").read_bytes() == (wd / "results/office" / f"{s}.hdr").read_bytes()
+    assert (folder / "T.png").read_bytes() == (wd / "results/office/E_quest2.png").read_bytes()
+    server, url = viewer.make_server(folder, 0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        page = open_page(browser, url)
+        img = canvas_rgb(page)
+        assert page.errors == [], page.errors
+        assert img.std() > 5, "the canvas is blank"
+        page.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
 # ---------------------------------------------------------------- the server
 def _free_port() -> int:
     with socket.socket() as s:
@@ -323,6 +352,7 @@ def test_serve_binds_localhost_by_default(site):
     try:
         head = p.stdout.readline() + p.stdout.readline()
         assert f"http://localhost:{port}/" in head
+        assert f"adb reverse tcp:{port} tcp:{port}" in head, head
         deadline = time.time() + 10
         while True:
             try:
@@ -342,7 +372,7 @@ def test_serve_binds_localhost_by_default(site):
         p.wait(10)
 
 
-def test_serve_help_and_adb_recipe():
+def test_serve_help():
     out = subprocess.run([sys.executable, str(ROOT / "bin" / "serve"), "--help"],
                          capture_output=True, text=True)
     assert out.returncode == 0 and "--lan" in out.stdout and "127.0.0.1" in out.stdout
@@ -354,3 +384,25 @@ def test_make_server_binds_loopback_unless_lan(site):
         assert server.server_address[0] == "127.0.0.1" and url.startswith("http://localhost:")
     finally:
         server.server_close()
+
+
+def test_lan_certificate_names_the_address(tmp_path):
+    if not shutil.which("openssl"):
+        pytest.skip("openssl is missing")
+    cert, key = viewer.self_signed(tmp_path / "cert", "192.0.2.7")
+    text = subprocess.run(["openssl", "x509", "-in", str(cert), "-noout", "-text"],
+                          capture_output=True, text=True, check=True).stdout
+    assert "IP Address:192.0.2.7" in text
+    assert key.stat().st_mode & 0o077 == 0
+    # made once, then kept
+    assert viewer.self_signed(tmp_path / "cert", "192.0.2.7") == (cert, key)
+
+
+def test_npm_missing_is_one_clear_line(tmp_path, monkeypatch):
+    for f in ("package.json", "package-lock.json"):
+        shutil.copyfile(ROOT / "viewer" / f, tmp_path / f)
+    monkeypatch.setenv("PATH", str(tmp_path / "nowhere"))
+    with pytest.raises(viewer.NpmMissing) as exc:
+        viewer.ensure_node_modules(tmp_path)
+    msg = str(exc.value)
+    assert "\n" not in msg and "npm" in msg and "install" in msg

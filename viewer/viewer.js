@@ -316,7 +316,7 @@ function drawLegend() {
   for (let e = Math.round(fcLog[0]); e <= Math.round(fcLog[1]); e++) {
     const x = x0 + (e - fcLog[0]) / (fcLog[1] - fcLog[0]) * (w - 1);
     g.fillRect(x, 26, 1, 4);
-    g.fillText(e >= 0 && e < 5 ? String(10 ** e) : `1e${e}`, Math.min(c.width - 14, Math.max(14, x)), 41);
+    g.fillText(e >= 0 && e < 4 ? String(10 ** e) : `1e${e}`, Math.min(c.width - 16, Math.max(14, x)), 41);
   }
   g.textAlign = 'left';
   g.fillText('cd/m², log scale', 4, c.height - 2);
