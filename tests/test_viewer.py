@@ -99,6 +99,10 @@ def open_page(browser, url: str, init_script: str | None = None, size=(640, 400)
     page.errors = []
     page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: page.errors.append(str(e)))
+    # nothing but the served folder: every request the page makes goes to the server
+    origin = url.split("?")[0]
+    page.on("request", lambda r: None if r.url.startswith(origin) or r.url.startswith("data:")
+            else page.errors.append(f"request outside the folder: {r.url}"))
     if init_script:
         page.add_init_script(script=init_script)
     page.goto(url)

@@ -13,9 +13,10 @@ const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 
 // ------------------------------------------------------------------ Radiance pictures
-/** Decode a Radiance RGBE picture (flat, new-style or old-style run length) into
- *  RGBA float32, top row first, values as Radiance decodes them: (m + ½)·2^(e−136). */
-export function decodeRGBE(buffer) {
+/** Read a Radiance RGBE picture (flat, new-style or old-style run length): its size,
+ *  EXPOSURE product and its pixels as RGBE bytes, top row first (4 bytes a pixel: the
+ *  page keeps these, a quarter of float RGBA, and decodes on demand). */
+export function readRGBE(buffer) {
   const bytes = new Uint8Array(buffer);
   let pos = 0;
   const line = () => {
@@ -35,9 +36,9 @@ export function decodeRGBE(buffer) {
   const res = line().trim().match(/^-Y\s+(\d+)\s+\+X\s+(\d+)$/);
   if (!res) throw new Error('unsupported picture orientation (want -Y H +X W)');
   const h = +res[1], w = +res[2];
-  const rgbe = new Uint8Array(w * 4);
-  const out = new Float32Array(w * h * 4);
+  const rgbe = new Uint8Array(w * h * 4);
   for (let y = 0; y < h; y++) {
+    const row = rgbe.subarray(4 * w * y, 4 * w * (y + 1));
     if (w >= 8 && w < 32768 && bytes[pos] === 2 && bytes[pos + 1] === 2 && !(bytes[pos + 2] & 128)) {
       if (((bytes[pos + 2] << 8) | bytes[pos + 3]) !== w) throw new Error('bad scanline width');
       pos += 4;
@@ -47,9 +48,9 @@ export function decodeRGBE(buffer) {
           if (n > 128) {
             n -= 128;
             const v = bytes[pos++];
-            for (; n > 0; n--) rgbe[4 * x++ + c] = v;
+            for (; n > 0; n--) row[4 * x++ + c] = v;
           } else {
-            for (; n > 0; n--) rgbe[4 * x++ + c] = bytes[pos++];
+            for (; n > 0; n--) row[4 * x++ + c] = bytes[pos++];
           }
         }
       }
@@ -60,24 +61,40 @@ export function decodeRGBE(buffer) {
         pos += 4;
         if (p[0] === 1 && p[1] === 1 && p[2] === 1 && x > 0) {    // old-style run
           const n = p[3] << shift;
-          for (let k = 0; k < n; k++, x++) rgbe.copyWithin(4 * x, 4 * (x - 1), 4 * x);
+          for (let k = 0; k < n; k++, x++) row.copyWithin(4 * x, 4 * (x - 1), 4 * x);
           shift += 8;
         } else {
-          rgbe.set(p, 4 * x++);
+          row.set(p, 4 * x++);
           shift = 0;
         }
       }
     }
-    for (let x = 0; x < w; x++) {
-      const e = rgbe[4 * x + 3], o = 4 * (y * w + x);
-      const f = e ? Math.pow(2, e - 136) : 0;
-      out[o] = e ? (rgbe[4 * x] + 0.5) * f : 0;
-      out[o + 1] = e ? (rgbe[4 * x + 1] + 0.5) * f : 0;
-      out[o + 2] = e ? (rgbe[4 * x + 2] + 0.5) * f : 0;
-      out[o + 3] = 1;
-    }
+    if (pos > bytes.length) throw new Error('picture is truncated');
   }
-  return { width: w, height: h, data: out, exposure };
+  return { width: w, height: h, exposure, rgbe };
+}
+
+/** One pixel's RGB as Radiance decodes it: (m + ½)·2^(e−136), 0 when e = 0. */
+export function pixelRGB(pic, col, row) {
+  const o = 4 * (row * pic.width + col), b = pic.rgbe, e = b[o + 3];
+  if (!e) return [0, 0, 0];
+  const f = Math.pow(2, e - 136);
+  return [(b[o] + 0.5) * f, (b[o + 1] + 0.5) * f, (b[o + 2] + 0.5) * f];
+}
+
+/** The whole picture as float RGBA (for the texture; dropped once uploaded). */
+function toFloatRGBA(pic) {
+  const n = pic.width * pic.height, out = new Float32Array(4 * n), b = pic.rgbe;
+  const scale = new Float32Array(256);
+  for (let e = 1; e < 256; e++) scale[e] = Math.pow(2, e - 136);
+  for (let i = 0; i < 4 * n; i += 4) {
+    const f = scale[b[i + 3]];
+    out[i] = f ? (b[i] + 0.5) * f : 0;
+    out[i + 1] = f ? (b[i + 1] + 0.5) * f : 0;
+    out[i + 2] = f ? (b[i + 2] + 0.5) * f : 0;
+    out[i + 3] = 1;
+  }
+  return out;
 }
 
 // ------------------------------------------------------------------ geometry
@@ -158,7 +175,6 @@ renderer.outputColorSpace = THREE.LinearSRGBColorSpace;   // the shader writes d
 renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
 renderer.xr.enabled = true;
 renderer.xr.setReferenceSpaceType('local');
-const floatLinear = renderer.extensions.has('OES_texture_float_linear');
 
 const scene = new THREE.Scene();
 const camera = new THREE.PerspectiveCamera(75, 1, 0.05, 200);
@@ -197,10 +213,14 @@ async function loadStage(name) {
     tex.userData.bitmap = bitmap;
   } else {
     const buf = await (await fetch(entry.file)).arrayBuffer();
-    pic = decodeRGBE(buf);
+    pic = readRGBE(buf);
     pic.exposure = entry.exposure;       // the manifest's (getinfo's product)
-    tex = new THREE.DataTexture(pic.data, pic.width, pic.height, THREE.RGBAFormat, THREE.FloatType);
-    tex.magFilter = floatLinear ? THREE.LinearFilter : THREE.NearestFilter;
+    // half floats on the GPU (filterable everywhere, half the memory), uploaded from
+    // float32, which is then let go: the luminance reading decodes pic.rgbe itself
+    tex = new THREE.DataTexture(toFloatRGBA(pic), pic.width, pic.height, THREE.RGBAFormat, THREE.FloatType);
+    tex.internalFormat = 'RGBA16F';
+    tex.magFilter = THREE.LinearFilter;
+    tex.onUpdate = () => { tex.image = { data: null, width: pic.width, height: pic.height }; };
   }
   tex.flipY = false;                      // row 0 (the top) at v = 0, as the shader samples
   tex.generateMipmaps = false;
@@ -210,6 +230,17 @@ async function loadStage(name) {
   tex.needsUpdate = true;
   state.loaded[name] = { entry, tex, pic };
   return state.loaded[name];
+}
+
+/** Let go of the stages neither shown nor read (a paper-size stage is ~270 MB of GPU
+ *  memory): T, the picture T maps, and the stage shown stay. */
+function release() {
+  const keep = new Set([manifest.default, linearOf(manifest.default), state.stage]);
+  for (const name of Object.keys(state.loaded)) {
+    if (keep.has(name)) continue;
+    state.loaded[name].tex.dispose();
+    delete state.loaded[name];
+  }
 }
 
 /** The linear picture luminance is read from for the stage shown (T: the one it maps). */
@@ -225,7 +256,7 @@ function applyUniforms() {
     u.map.value = shown.tex;
     u.linearMap.value = shown.entry.kind === 'linear';
     u.scale.value = manifest.exposure * 179 / (shown.entry.exposure || 1) * Math.pow(2, state.ev);
-    u.lumMap.value = lum.tex;
+    u.lumMap.value = state.fc ? lum.tex : shown.tex;   // bound (and uploaded) when used
     u.lumScale.value = 179 / lum.entry.exposure;
     u.falseColour.value = state.fc;
   }
@@ -242,6 +273,7 @@ async function showStage(name) {
   await loadStage(linearOf(name));
   state.stage = name;
   applyUniforms();
+  release();
   $('status').textContent = `${manifest.title} · stage ${name}`;
   readout();
 }
@@ -250,8 +282,8 @@ async function showStage(name) {
 function luminanceAt(d, eye) {
   const lum = state.loaded[linearOf(state.stage)];
   const p = pixelOf(d, lum.pic.width, lum.pic.height, eye);
-  const o = 4 * (p.row * lum.pic.width + p.col), px = lum.pic.data;
-  const L = manifest.luminance.efficacy * (W[0] * px[o] + W[1] * px[o + 1] + W[2] * px[o + 2]) / lum.pic.exposure;
+  const [r, g, b] = pixelRGB(lum.pic, p.col, p.row);
+  const L = manifest.luminance.efficacy * (W[0] * r + W[1] * g + W[2] * b) / lum.pic.exposure;
   return { ...p, L };
 }
 
