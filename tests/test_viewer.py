@@ -159,6 +159,12 @@ def upright(img: np.ndarray, colour) -> bool:
         not any(rows[-1] < y < rows[-1] + 40 for y in white)
 
 
+def not_mirrored(img: np.ndarray) -> bool:
+    """The background's luminance rises with the column, i.e. to the viewer's right."""
+    q = img.shape[1] // 5
+    return img[:, :q].mean() + 20 < img[:, -q:].mean()
+
+
 def expected_lum(site, stage: str, row: int, col: int) -> float:
     """The linear picture's luminance at a pixel, as Radiance's pvalue decodes it."""
     pic = site["stages"][stage]
@@ -185,7 +191,7 @@ def test_desktop_view_renders_without_errors(site, browser):
     # straight ahead at start, left eye: the top half's red fiducial, through stage T
     r, g, b = centre_patch(img)
     assert red(r, g, b), (r, g, b)
-    assert upright(img, red)
+    assert upright(img, red) and not_mirrored(img)
     page.close()
 
 
@@ -306,6 +312,7 @@ def test_emulated_headset_eyes_and_forward(site, browser, layers):
     assert red(lr, lg, lb), ("left eye", lr, lg, lb)
     assert blue(rr, rg, rb), ("right eye", rr, rg, rb)
     assert upright(left, red) and upright(right, blue)
+    assert not_mirrored(left) and not_mirrored(right)
     # the reticle (on the emulated controller's ray, which points ahead) reads the forward
     # pixel's luminance from the left eye's half
     xr = page.evaluate("window.radpano.xrReadout")
