@@ -169,7 +169,7 @@ def lan_address() -> str:
             return "127.0.0.1"
 
 
-class QuietHandler(http.server.SimpleHTTPRequestHandler):
+class StaticHandler(http.server.SimpleHTTPRequestHandler):
     """Static files, with the MIME types the page needs and one log line per request."""
 
     extensions_map = {**http.server.SimpleHTTPRequestHandler.extensions_map,
@@ -185,7 +185,7 @@ def make_server(folder: Path, port: int, lan: bool = False,
                 cert_dir: Path | None = None) -> tuple[http.server.ThreadingHTTPServer, str]:
     """The server (not yet serving) and its URL: 127.0.0.1, or every interface over HTTPS
     with a self-signed certificate when lan is set."""
-    handler = functools.partial(QuietHandler, directory=str(folder))
+    handler = functools.partial(StaticHandler, directory=str(folder))
     host = "0.0.0.0" if lan else "127.0.0.1"
     server = http.server.ThreadingHTTPServer((host, port), handler)
     port = server.server_address[1]
