@@ -20,27 +20,23 @@ int cli_is_help(const char *arg)
     return arg && (!strcmp(arg, "-help") || !strcmp(arg, "--help"));
 }
 
-int cli_wants_help(int argc, char *const argv[])
-{
-    for (int i = 1; i < argc; i++)
-        if (cli_is_help(argv[i])) return 1;
-    return 0;
-}
-
-int cli_help(const cli_tool *t)
+/* The usage on stdout: CLI_OK (CLI_FAIL if stdout cannot take it). */
+static int print_help(const cli_tool *t)
 {
     fputs(t->usage, stdout);
     return fflush(stdout) == 0 ? CLI_OK : CLI_FAIL;
 }
 
-int cli_usage(const cli_tool *t, const char *msg)
+/* msg (when there is one) and the usage on stderr: CLI_USAGE. */
+static int print_usage(const cli_tool *t, const char *msg)
 {
     if (msg && *msg) fprintf(stderr, "%s: %s\n", t->prog, msg);
     fputs(t->usage, stderr);
     return CLI_USAGE;
 }
 
-int cli_fail(const cli_tool *t, const char *msg)
+/* "tool: msg" on stderr: CLI_FAIL. */
+static int print_failure(const cli_tool *t, const char *msg)
 {
     fprintf(stderr, "%s: %s\n", t->prog, msg && *msg ? msg : "failed");
     return CLI_FAIL;
@@ -50,11 +46,11 @@ int cli_main(const cli_command *c, void *opts, int argc, char **argv)
 {
     char err[CLI_ERRLEN] = "";
     int rc = c->parse(argc, argv, opts, err);
-    if (rc > 0) return cli_help(&c->tool);
-    if (rc < 0) return cli_usage(&c->tool, err);
+    if (rc > 0) return print_help(&c->tool);
+    if (rc < 0) return print_usage(&c->tool, err);
     rc = c->run(opts, argc, argv, err);
-    if (rc == CLI_RUN_USAGE) return cli_usage(&c->tool, err);
-    return rc < 0 ? cli_fail(&c->tool, err) : CLI_OK;
+    if (rc == CLI_RUN_USAGE) return print_usage(&c->tool, err);
+    return rc < 0 ? print_failure(&c->tool, err) : CLI_OK;
 }
 
 int cli_parse_double(const char *opt, const char *s, double *out, char err[CLI_ERRLEN])

@@ -7,10 +7,10 @@
  *   a runtime error     "tool: message" on stderr, exit 1 (CLI_FAIL)
  *   no input file, "-"  the picture is read from stdin (tools that read one picture)
  *
- * A tool's main is the only place that exits: it returns cli_main(), which parses, runs
- * and turns the outcome into the exit status (or, for a tool with no options to parse,
- * cli_help(), cli_usage() or cli_fail()). The parsers below only fill a message (naming the option and the
- * bad value) and return −1; they never print or exit. Nothing here keeps state.
+ * A tool's main is the only place that exits: it returns cli_main(), which calls the
+ * tool's option parser and run and turns their outcome into the output and exit status
+ * above. The number parsers below only fill a message (naming the option and the bad
+ * value) and return −1; they never print or exit. Nothing here keeps state.
  */
 #ifndef RADPANO_CLI_H
 #define RADPANO_CLI_H
@@ -27,16 +27,8 @@ typedef struct {
     const char *usage;   /* the whole usage text, '\n'-terminated */
 } cli_tool;
 
-/* 1 when arg is "-help" or "--help". */
+/* 1 when arg is "-help" or "--help" (for the tools' option parsers). */
 int cli_is_help(const char *arg);
-/* 1 when any of argv[1..argc-1] is -help/--help (a tool that has no option taking a
- * value spelt like that may look for it before parsing anything else). */
-int cli_wants_help(int argc, char *const argv[]);
-
-/* Print and return the exit status for main to return. */
-int cli_help(const cli_tool *t);                    /* usage → stdout; CLI_OK */
-int cli_usage(const cli_tool *t, const char *msg);  /* msg + usage → stderr; CLI_USAGE */
-int cli_fail(const cli_tool *t, const char *msg);   /* msg → stderr; CLI_FAIL */
 
 /* A command: its name and usage, its option parser and its run. parse fills opts and
  * returns 0, 1 (help asked) or −1 (a usage error, the message in err); run returns 0,
