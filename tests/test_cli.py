@@ -9,7 +9,6 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 import pytest
 
 from conftest import run, tool, write_hdr
@@ -80,7 +79,8 @@ def picture(tmp_path, rad_env) -> Path:
     return path
 
 
-# the same work with the picture named, as "-" and as no file at all (stdin)
+# the same work with the picture named, as "-" and as no file at all (stdin); devtone's:
+# tests/test_devtone.py::test_no_input_file_reads_stdin (its pixels and TIFF tags)
 STDIN = {
     "gaussfilt": (["-x", "/2", "-y", "/2", "-r", "0.6"], True),
     "rgbecat": ([], True),
@@ -111,13 +111,3 @@ def test_stdin_is_the_missing_or_dash_input(name, picture, rad_env):
     if bare:
         none = run([tool(name), *args], env=rad_env, input=data).stdout
         assert without_command_line(name, none) == without_command_line(name, named)
-
-
-def test_devtone_reads_stdin_as_dash(picture, tmp_path, rad_env):
-    named, dash = tmp_path / "named.tif", tmp_path / "dash.tif"
-    run([tool("devtone"), str(picture), str(named)], env=rad_env)
-    run([tool("devtone"), "-", str(dash)], env=rad_env, input=picture.read_bytes())
-    # the TIFF's tags record the names it was given; its pixels are the same
-    a, b = (oiio.ImageBuf(str(t)) for t in (named, dash))
-    assert a.spec().format == b.spec().format == "uint8"
-    assert np.array_equal(a.get_pixels(oiio.UINT8), b.get_pixels(oiio.UINT8))

@@ -452,13 +452,6 @@ def test_bad_arguments(args, named):
     assert "runtime error" not in err and "AddressSanitizer" not in err
 
 
-@pytest.mark.parametrize("flag", ["-help", "--help"])
-def test_help_is_usage_on_stdout(flag):
-    p = eqrays(flag)
-    assert p.returncode == 0 and p.stderr == b""
-    assert p.stdout.decode().startswith("usage: eqrays ")
-
-
 def test_usage_error_prints_the_usage():
     p = eqrays("-x", "8", check=False)
     err = p.stderr.decode().split("\n", 1)

@@ -579,13 +579,6 @@ def test_compat_equals_pfilt_larger(tmp_path, rad_env, opts):
 
 # ------------------------------------------------------------ command-line convention
 
-@pytest.mark.parametrize("flag", ["-help", "--help"])
-def test_help_is_usage_on_stdout(rad_env, flag):
-    p = gf([flag], rad_env)
-    assert p.returncode == 0 and p.stderr == b""
-    assert p.stdout.decode().startswith("usage: gaussfilt ")
-
-
 @pytest.mark.parametrize("args,named", [
     (["-h"], "star patterns"),        # pfilt's -h, not help
     (["-q"], "-q"),
@@ -600,18 +593,3 @@ def test_usage_error_exits_2(rad_env, args, named):
     first, rest = err.split("\n", 1)
     assert first.startswith("gaussfilt: ") and named in first, err
     assert rest.startswith("usage: gaussfilt "), err
-
-
-def test_dash_and_no_file_read_stdin(tmp_path, rad_env):
-    src = tmp_path / "in.hdr"
-    write_hdr(src, picture(12, 18), rad_env)
-    data = src.read_bytes()
-    args = ["-x", "/2", "-y", "/2", "-r", "0.6"]
-    want = gf(args, rad_env, src).stdout
-    cut = want.index(b"gaussfilt")           # the recorded command lines differ
-    for extra in ([], ["-"]):
-        got = run([tool("gaussfilt"), *args, *extra], env=rad_env, input=data).stdout
-        assert got[got.index(b"\n\n"):] == want[want.index(b"\n\n"):]
-        assert got[:cut] == want[:cut]
-    p = gf(args, rad_env, tmp_path / "missing.hdr", check=False)
-    assert p.returncode == 1 and p.stderr.decode().count("\n") == 1

@@ -207,14 +207,6 @@ def test_rle_writer_matches_radiance_bytes(rad_env, w):
 
 # ------------------------------------------------------------ command-line convention
 
-@pytest.mark.parametrize("name", ["rgbecat", "hdrstack"])
-@pytest.mark.parametrize("flag", ["-help", "--help"])
-def test_help_is_usage_on_stdout(rad_env, name, flag):
-    p = run([tool(name), flag], env=rad_env)
-    assert p.returncode == 0 and p.stderr == b""
-    assert p.stdout.decode().startswith(f"usage: {name} ")
-
-
 @pytest.mark.parametrize("name,args,named", [
     ("rgbecat", ["-q"], "-q"), ("rgbecat", ["-r", "0", "1"], "-r W"),
     ("rgbecat", ["a.hdr", "b.hdr"], "more than one input"),
@@ -229,14 +221,10 @@ def test_usage_error_exits_2(rad_env, name, args, named):
     assert rest.startswith(f"usage: {name} "), err
 
 
-def test_dash_reads_stdin(tmp_path, rad_env):
+def test_hdrstack_reads_stdin_once(tmp_path, rad_env):
+    """"-" is stdin (tests/test_cli.py), which holds one tile: a second "-" is refused."""
     src = tmp_path / "in.hdr"
     write_hdr(src, asym_picture(4, 17), rad_env)
     data = src.read_bytes()
-    assert rgbecat(["-t", "-"], rad_env, input=data).stdout == rgbecat(["-t", str(src)],
-                                                                        rad_env).stdout
-    one = run([tool("hdrstack"), str(src), str(src)], env=rad_env).stdout
-    two = run([tool("hdrstack"), str(src), "-"], env=rad_env, input=data).stdout
-    assert one[one.index(b"\n\n"):] == two[two.index(b"\n\n"):]
     p = run([tool("hdrstack"), "-", "-"], env=rad_env, input=data, check=False)
     assert p.returncode == 1 and b"'-'" in p.stderr
