@@ -69,6 +69,16 @@ def gf(args, env, src=None, **kw):
     return run([tool("gaussfilt"), *args] + ([str(src)] if src else []), env=env, **kw)
 
 
+def compat_and_pfilt(tmp_path: Path, src: Path, opts: list[str], env) -> tuple[Path, Path]:
+    """gaussfilt -compat and pfilt with the same options on src, written beside it:
+    (ours, theirs), their pixels checked equal."""
+    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
+    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=env).stdout)
+    ours.write_bytes(gf(["-compat", *opts], env, src).stdout)
+    assert np.array_equal(read_hdr(ours, env), read_hdr(theirs, env))
+    return ours, theirs
+
+
 def filt(tmp_path: Path, env, args, rgb, header=None, name="in.hdr"):
     """Write rgb, run gaussfilt args on it, return (output path, decoded output)."""
     src = tmp_path / name
@@ -146,11 +156,8 @@ def test_compat_equals_pfilt(tmp_path, rad_env, hw, factor, radius, passes):
     assert scanline_kind(src) == ("flat" if w < 17 else "rle")
     opts = ["-x", factor, "-y", factor] + (["-r", radius] if radius else [])
     opts += ["-1"] if passes == "-1" else []
-    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
-    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
-    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
     assert resolution(ours) == resolution(theirs)
-    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
     for key in ("EXPOSURE", "PIXASPECT"):
         assert values(ours, key) == values(theirs, key), key
     # the input's EXPOSURE is kept; two-pass adds its own
@@ -170,10 +177,7 @@ def test_compat_equals_pfilt(tmp_path, rad_env, hw, factor, radius, passes):
 def test_compat_equals_pfilt_more(tmp_path, rad_env, opts):
     src = tmp_path / "in.hdr"
     write_hdr(src, picture(19, 23, seed=5), rad_env)
-    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
-    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
-    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
-    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
     for key in ("EXPOSURE", "PIXASPECT"):
         assert values(ours, key) == values(theirs, key), key
 
@@ -207,10 +211,7 @@ def test_compat_view_wrap(tmp_path, rad_env, view, opts):
     rgb[:, 0] = [10.0, 20.0, 30.0]  # a bright column at the seam shows any wrap
     src = tmp_path / "in.hdr"
     write_hdr(src, rgb, rad_env, [view])
-    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
-    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
-    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
-    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+    compat_and_pfilt(tmp_path, src, opts, rad_env)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -225,10 +226,7 @@ def test_compat_equals_pfilt_random(tmp_path, rad_env, h, w, nx, ny, rad, one, s
     src = tmp_path / "in.hdr"
     write_hdr(src, picture(h, w, seed=seed), rad_env)
     opts = ["-x", nx, "-y", ny] + (["-r", rad] if rad else []) + (["-1"] if one else [])
-    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
-    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
-    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
-    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
     assert values(ours, "EXPOSURE") == values(theirs, "EXPOSURE")
 
 
@@ -570,10 +568,7 @@ def test_compat_equals_pfilt_larger(tmp_path, rad_env, opts):
     case and 1 of the /3 case when this test was written."""
     src = tmp_path / "in.hdr"
     write_hdr(src, picture(480, 640, seed=21, hot=True), rad_env)
-    theirs, ours = tmp_path / "pfilt.hdr", tmp_path / "ours.hdr"
-    theirs.write_bytes(run(["pfilt", *opts, str(src)], env=rad_env).stdout)
-    ours.write_bytes(gf(["-compat", *opts], rad_env, src).stdout)
-    assert np.array_equal(read_hdr(ours, rad_env), read_hdr(theirs, rad_env))
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
     assert values(ours, "EXPOSURE") == values(theirs, "EXPOSURE")
 
 
