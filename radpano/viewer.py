@@ -118,12 +118,10 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
         shutil.copyfile(node_modules / src, out_dir / dst)
     entries = [{"name": "T", "kind": "device", "file": "T.png", "linear": source_stage}]
     shutil.copyfile(device_png, out_dir / "T.png")
-    exposures = {}
     for name, pic in stages.items():
         shutil.copyfile(pic, out_dir / f"{name}.hdr")
-        exposures[name] = float(hdrio.header_info(Path(pic), env)["exposure"])
         entries.append({"name": name, "kind": "linear", "file": f"{name}.hdr",
-                        "exposure": exposures[name]})
+                        "exposure": float(hdrio.header_info(Path(pic), env)["exposure"])})
     src_cd = hdrio.read_cd(stages[source_stage], env)
     with Image.open(device_png) as im:
         dev = np.asarray(im.convert("RGB"))
