@@ -1,5 +1,10 @@
 /* cli.c — the shared command-line convention (cli.h). */
 #include "cli.h"
+#include "rgbe.h"
+
+/* The library's functions fill buffers of RGBE_ERRLEN (or their modules' aliases of it);
+ * cli_main hands them its CLI_ERRLEN buffer: one length. */
+_Static_assert(CLI_ERRLEN == RGBE_ERRLEN, "cli.h's and rgbe.h's message lengths differ");
 
 #include <errno.h>
 #include <math.h>
