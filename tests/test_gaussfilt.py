@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
 from conftest import BIN, read_hdr, run, tool, write_hdr
 from fixtures import peak_rss_mib
@@ -220,6 +220,9 @@ def test_compat_view_wrap(tmp_path, rad_env, view, opts):
        ny=st.sampled_from(["/1", "/1.3", "/2", "/3"]),
        rad=st.sampled_from([None, "0.3", "0.5", "0.6", "1", "2"]), one=st.booleans(),
        seed=st.integers(0, 1000))
+# found by this test: an exposure of 0.26769499708 that pfilt writes as its float
+# (2.6770e-01), not as the double (2.6769e-01)
+@example(h=9, w=26, nx="/1", ny="/1", rad=None, one=False, seed=732)
 def test_compat_equals_pfilt_random(tmp_path, rad_env, h, w, nx, ny, rad, one, seed):
     # pfilt itself crashes (division by zero) on an empty output
     assume(int(w / float(nx[1:]) + .5) >= 1 and int(h / float(ny[1:]) + .5) >= 1)

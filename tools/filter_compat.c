@@ -307,6 +307,10 @@ static int compat_run(const gf_options *o, compat *c, gf_source *s, FILE *out, i
         if (compat_pass1(s, c, &mean, err) < 0) return -1;
         c->E *= 0.5 / mean;
     }
+    /* pfilt holds the exposure in single precision: its EXPOSURE= line and the
+     * [0.98, 1.02] test see the float (measured: an exposure of 0.26769499708 is written
+     * 2.6770e-01, the float's 0.26769500971, not the double's 2.6769e-01) */
+    c->E = (double)(float)c->E;
     c->R = o->rad;
     c->gauss = c->R > 0;
     if (compat_setup(c, err) < 0) return -1;
