@@ -35,11 +35,39 @@ def tool(name: str) -> str:
 @pytest.fixture(scope="session")
 def rad_env() -> dict[str, str]:
     env = radenv.radiance_env("pyradiance")
-    # sanitizer builds: fail loudly on the first error, no leak noise from Radiance
+    env["RADPANO_RADIANCE"] = "pyradiance"
+    radenv.check_radiance(env)
+    return _sanitizer_env(env)
+
+
+def _sanitizer_env(env: dict[str, str]) -> dict[str, str]:
     env.setdefault("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=1")
     env.setdefault("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1")
-    radenv.check_radiance(env)
     return env
+
+
+# normtiff's mesopic weight at brightness code 442, which overflows its byte (undefined in
+# C; docs/DESIGN.md §C): what each Radiance's build gives (test_devtone checks it), so
+# that devtone -compat -mes442 equals that normtiff everywhere
+MES442 = {"pyradiance": 255, "source": 0}
+
+
+@pytest.fixture(scope="session", params=["pyradiance", "source"], ids=["wheel", "source"])
+def rad_both(request) -> dict[str, str]:
+    """Radiance's environment, once for the pinned wheel's Radiance (6.0a) and once for
+    the one `make radiance` built from source (6.0.2): the compatibility suites run
+    against both. The source build's runs skip, saying why, when it was not built (no
+    source was reachable); RADPANO_REQUIRE_SOURCE_RADIANCE=1 (CI after a build) fails
+    them instead."""
+    try:
+        env = radenv.radiance_env(request.param)
+    except radenv.RadianceNotFound as exc:
+        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    radenv.check_radiance(env)
+    env["RADPANO_RADIANCE"] = request.param
+    return _sanitizer_env(env)
 
 
 def run(cmd, env=None, input=None, check=True, **kw) -> subprocess.CompletedProcess:

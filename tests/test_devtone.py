@@ -19,7 +19,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import run, tool
+from conftest import MES442, run, tool
+from radpano import radenv
 from radpano.hdrio import to_rgbe
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
@@ -113,8 +114,12 @@ def normtiff(tmp: Path, px, flags, env, header=(), name="n") -> np.ndarray:
 
 
 def devtone(tmp: Path, px, flags, env, header=(), name="d", fmt="uint8") -> np.ndarray:
+    """devtone on px; with -compat, -mes442 as the normtiff of env's Radiance needs it
+    (conftest.MES442: the one value normtiff's builds disagree on)."""
     src = write_rgbe(tmp / f"{name}.hdr", px, header)
     out = tmp / f"{name}.tif"
+    if "-compat" in flags and "-mes442" not in flags:
+        flags = [*flags, "-mes442", str(MES442[env["RADPANO_RADIANCE"]])]
     run([tool("devtone"), *flags, str(src), str(out)], env=env)
     return read_tif(out, fmt)
 
@@ -145,48 +150,48 @@ FLAGS = {
 
 @pytest.mark.parametrize("pic", sorted(PICTURES))
 @pytest.mark.parametrize("flags", sorted(FLAGS))
-def test_compat_equals_normtiff(tmp_path, rad_env, pic, flags):
+def test_compat_equals_normtiff(tmp_path, rad_both, pic, flags):
     px = PICTURES[pic]()
     fl = FLAGS[flags]
-    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
-    theirs = normtiff(tmp_path, px, fl, rad_env)
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_both)
+    theirs = normtiff(tmp_path, px, fl, rad_both)
     assert ours.shape == theirs.shape
     diff = np.abs(ours.astype(int) - theirs.astype(int))
     assert diff.max() == 0, f"{(diff > 0).sum()} of {diff.size} samples differ"
 
 
 @pytest.mark.parametrize("flags", [["-h"], ["-h", "-s"], ["-h", "-b"]])
-def test_compat_mesopic_range(tmp_path, rad_env, flags):
+def test_compat_mesopic_range(tmp_path, rad_both, flags):
     """Every brightness of the mesopic range (e^-6.5 … e^2.5 cd/m², 40000 saturated pixels:
     the blend weight of each brightness is seen many times) gives normtiff's pixels."""
     rng = np.random.default_rng(7)
     lum = np.exp(rng.uniform(-6.5, 2.5, (200, 200))) / 179
     px = to_rgbe(lum[..., None] * np.exp(rng.normal(0, 0.8, (200, 200, 3))))
-    ours = devtone(tmp_path, px, ["-compat", *flags], rad_env)
-    theirs = normtiff(tmp_path, px, flags, rad_env)
+    ours = devtone(tmp_path, px, ["-compat", *flags], rad_both)
+    theirs = normtiff(tmp_path, px, flags, rad_both)
     np.testing.assert_array_equal(ours, theirs)
 
 
-def test_compat_exposure_header(tmp_path, rad_env):
+def test_compat_exposure_header(tmp_path, rad_both):
     """EXPOSURE= lines (several multiply) move the picture in absolute luminance."""
     px = lognormal(5, sigma=1.5)
     for header in (["EXPOSURE=0.37"], ["EXPOSURE=2.5", "EXPOSURE=4e-3"]):
         for fl in (["-h", "-s"], ["-h"], ["-l"]):
-            ours = devtone(tmp_path, px, ["-compat", *fl], rad_env, header)
-            theirs = normtiff(tmp_path, px, fl, rad_env, header)
+            ours = devtone(tmp_path, px, ["-compat", *fl], rad_both, header)
+            theirs = normtiff(tmp_path, px, fl, rad_both, header)
             np.testing.assert_array_equal(ours, theirs)
     # and the header matters: the same bytes without it map differently under -h
-    plain = devtone(tmp_path, px, ["-compat", "-h"], rad_env)
-    exposed = devtone(tmp_path, px, ["-compat", "-h"], rad_env, ["EXPOSURE=4e-3"])
+    plain = devtone(tmp_path, px, ["-compat", "-h"], rad_both)
+    exposed = devtone(tmp_path, px, ["-compat", "-h"], rad_both, ["EXPOSURE=4e-3"])
     assert not np.array_equal(plain, exposed)
 
 
-def test_compat_input_primaries(tmp_path, rad_env):
+def test_compat_input_primaries(tmp_path, rad_both):
     """A PRIMARIES= header is honoured (colour matrix from the input's primaries)."""
     px = lognormal(6, sigma=1.5)
     header = ["PRIMARIES=0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290"]
-    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env, header)
-    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_env, header)
+    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_both, header)
+    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_both, header)
     np.testing.assert_array_equal(ours, theirs)
 
 
@@ -200,14 +205,14 @@ PRIMARY_SETS = {
 
 @pytest.mark.parametrize("prims", sorted(PRIMARY_SETS))
 @pytest.mark.parametrize("flags", [[], ["-h", "-s"]])
-def test_compat_colour_matrix(tmp_path, rad_env, prims, flags):
+def test_compat_colour_matrix(tmp_path, rad_both, prims, flags):
     """The colour matrix in normtiff's 16.16 fixed point: on 49152 samples some hundred
     matrix products fall within 1e-5 of an integer (a double-precision matrix truncated
     ~0.1 % of them the other way); every one must floor as normtiff's does."""
     px = lognormal(11, h=128, w=128, sigma=1.5)
     fl = [*flags, "-p", *PRIMARY_SETS[prims]]
-    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
-    theirs = normtiff(tmp_path, px, fl, rad_env)
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_both)
+    theirs = normtiff(tmp_path, px, fl, rad_both)
     np.testing.assert_array_equal(ours, theirs)
 
 
@@ -228,20 +233,20 @@ def raw_mantissas(seed: int, h=32, w=32) -> np.ndarray:
                                    ["-p", *QUEST2], ["-h", "-s", "-p", *QUEST2],
                                    ["-b", "-p", *QUEST2]], ids=" ".join)
 @pytest.mark.parametrize("pic", ["lognormal", "raw", "exposed"])
-def test_compat_xyze_input(tmp_path, rad_env, flags, pic):
+def test_compat_xyze_input(tmp_path, rad_both, flags, pic):
     """XYZE input as normtiff reads it: Y/EXPOSURE is luminance in cd/m² (no 179), the
     matrix from XYZ (equal-energy white) is signed (out-of-gamut channels count in the
     luminance and the mesopic grey), -b takes Y itself whatever -p says."""
     px = raw_mantissas(21) if pic == "raw" else lognormal(22, h=32, w=32, sigma=1.5)
     header = [XYZE] + (["EXPOSURE=0.01"] if pic == "exposed" else [])
-    ours = devtone(tmp_path, px, ["-compat", *flags], rad_env, header)
-    theirs = normtiff(tmp_path, px, flags, rad_env, header)
+    ours = devtone(tmp_path, px, ["-compat", *flags], rad_both, header)
+    theirs = normtiff(tmp_path, px, flags, rad_both, header)
     np.testing.assert_array_equal(ours, theirs)
 
 
 @pytest.mark.parametrize("flags", [[], ["-h"], ["-h", "-s"], ["-b"]], ids=" ".join)
 @pytest.mark.parametrize("source", ["-p narrow", "-b -p", "PRIMARIES= -p narrow"])
-def test_compat_out_of_gamut_and_grey(tmp_path, rad_env, flags, source):
+def test_compat_out_of_gamut_and_grey(tmp_path, rad_both, flags, source):
     """A display gamut narrower than the input's (negative channels after the matrix),
     and -b with a colour matrix (normtiff converts no colour for grey output)."""
     px = raw_mantissas(23)
@@ -249,27 +254,102 @@ def test_compat_out_of_gamut_and_grey(tmp_path, rad_env, flags, source):
         if source.startswith("PRIMARIES") else []
     fl = [*flags, *(["-b"] if source == "-b -p" else []), "-p",
           *(QUEST2 if source == "-b -p" else NARROW)]
-    ours = devtone(tmp_path, px, ["-compat", *fl], rad_env, header)
-    theirs = normtiff(tmp_path, px, fl, rad_env, header)
+    ours = devtone(tmp_path, px, ["-compat", *fl], rad_both, header)
+    theirs = normtiff(tmp_path, px, fl, rad_both, header)
     np.testing.assert_array_equal(ours, theirs)
 
 
-def test_compat_linear_top_entry_residual(tmp_path, rad_env):
-    """The one known -compat residual (tools/normtiff_fixed.h): in some linear mappings
-    normtiff's display luminance for the brightest brightness lands 1–3 ulps below Ld_max
-    (its rounding follows the EXPOSURE's, not the brightness alone), so its top lumap
-    entry is 4095 where the exact value is 4096. Bound: one level, on the brightest
-    pixels only. This picture (found by the random test) shows it on one sample."""
-    px = lognormal(6568, h=9, w=13, mu=-5.367920920535037, sigma=0.3154258256534387)
-    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_env)
-    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_env)
-    diff = np.abs(ours.astype(int) - theirs.astype(int))
-    assert 0 < diff.max() <= 1 and (diff > 0).sum() <= 3
+# A picture whose linear mapping's top entry the wheel's normtiff rounds off (found by the
+# random test); the brightness of its brightest pixel is 189
+RESIDUAL_PICTURE = dict(seed=6568, h=9, w=13, mu=-5.367920920535037, sigma=0.3154258256534387)
+
+
+def top_pixels_only(diff: np.ndarray, px: np.ndarray) -> bool:
+    """Whether the differing samples all lie on the picture's brightest pixels (within
+    two brightness codes of its maximum)."""
     m = px[..., :3].astype(float) + 0.5
     lum = (0.265 * m[..., 0] + 0.670 * m[..., 1] + 0.065 * m[..., 2]) * \
         np.exp2(px[..., 3].astype(float) - 136)
     off = (diff > 0).any(-1)
-    assert (lum[off] >= lum.max() * np.exp(-2 / 256)).all(), "a residual below the top"
+    return bool((lum[off] >= lum.max() * np.exp(-2 / 256)).all())
+
+
+def test_compat_linear_top_entry(tmp_path, rad_both):
+    """A linear mapping's top lumap entry, in normtiff's order of operations
+    (normtiff_fixed.h): exact against the normtiff built from source. The wheel's normtiff
+    (fast math: libmvec's exp and pow, chosen at run time by the CPU) rounds it either
+    way in about 1 % of linear mappings: bound one level, on the brightest pixels only
+    (this picture shows it on the machines measured; another CPU may not)."""
+    px = lognormal(**RESIDUAL_PICTURE)
+    ours = devtone(tmp_path, px, ["-compat", "-h", "-s"], rad_both)
+    theirs = normtiff(tmp_path, px, ["-h", "-s"], rad_both)
+    diff = np.abs(ours.astype(int) - theirs.astype(int))
+    if rad_both["RADPANO_RADIANCE"] == "source":
+        assert diff.max() == 0
+    else:
+        assert diff.max() <= 1 and (diff > 0).sum() <= 3 and top_pixels_only(diff, px)
+
+
+def source_env() -> dict[str, str]:
+    """The Radiance built from source, or a skip saying why it is not there."""
+    try:
+        env = radenv.radiance_env("source")
+    except radenv.RadianceNotFound as exc:
+        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    env["RADPANO_RADIANCE"] = "source"
+    return env
+
+
+def mesopic_442_picture() -> np.ndarray:
+    """Two green pixels at brightness code 442 (5.62 cd/m², the mesopic table's
+    overflowing entry) between a darker and a brighter one (a linear mapping). Their
+    8-bit luminance (1086·60 + 2745·160 + 265·90) >> 12 is 128: round(256 ln(128.5/256))
+    + round(256 ln2 (124 − 128)) + round(256 ln 179) = −176 − 710 + 1328 = 442."""
+    return np.array([[[27, 128, 45, 124], [60, 160, 90, 124], [60, 160, 90, 124],
+                      [27, 128, 45, 125]]], np.uint8)
+
+
+def test_the_two_normtiffs_differ_at_mesopic_code_442(tmp_path, rad_env):
+    """Where the two Radiances differ (docs/DESIGN.md §C): normtiff's mesopic weight at
+    brightness code 442 is 256.06, undefined as a byte. The wheel's normtiff gives it
+    255 (the pixel keeps its colour), the gcc build of 6.0.2 0 (the pixel turns to
+    scotopic grey); devtone -compat -mes442 follows either (conftest.MES442)."""
+    src_env = source_env()
+    px = mesopic_442_picture()
+    wheel = normtiff(tmp_path, px, ["-h"], rad_env, name="w")
+    built = normtiff(tmp_path, px, ["-h"], src_env, name="s")
+    differ = (wheel != built).any(-1)
+    assert differ[0, 1] and differ[0, 2] and not differ[0, 0] and not differ[0, 3]
+    assert np.ptp(built[0, 1].astype(int)) == 0, "the built normtiff's pixel is grey"
+    assert np.ptp(wheel[0, 1].astype(int)) > 20, "the wheel's pixel keeps its colour"
+    for env, theirs, value in ((rad_env, wheel, 255), (src_env, built, 0)):
+        assert MES442[env["RADPANO_RADIANCE"]] == value
+        np.testing.assert_array_equal(
+            devtone(tmp_path, px, ["-compat", "-h", "-mes442", str(value)], env), theirs)
+
+
+def test_the_two_normtiffs_differ_at_a_linear_top_entry(tmp_path, rad_env):
+    """The other difference between the two Radiances: on RESIDUAL_PICTURE the wheel's
+    normtiff and the built one differ by at most one level, on the brightest pixels
+    only — the wheel's fast-math rounding, not normtiff's arithmetic."""
+    src_env = source_env()
+    px = lognormal(**RESIDUAL_PICTURE)
+    wheel = normtiff(tmp_path, px, ["-h", "-s"], rad_env, name="w")
+    built = normtiff(tmp_path, px, ["-h", "-s"], src_env, name="s")
+    diff = np.abs(wheel.astype(int) - built.astype(int))
+    assert diff.max() <= 1 and top_pixels_only(diff, px)
+
+
+def test_mes442_is_a_compat_option(tmp_path, rad_env):
+    px = mesopic_442_picture()
+    src = write_rgbe(tmp_path / "p.hdr", px)
+    for args, what in ((["-mes442", "0"], "a -compat option"),
+                       (["-compat", "-mes442", "256"], "256"),
+                       (["-compat", "-mes442", "x"], "'x'")):
+        rc, err = devtone_fail(tmp_path, [*args, str(src), str(tmp_path / "o.tif")], rad_env)
+        assert rc == 2 and what in err and not (tmp_path / "o.tif").exists()
 
 
 @pytest.mark.parametrize("mode", [["-compat"], []], ids=["compat", "default"])
@@ -288,22 +368,22 @@ def test_xyze_luminance_is_y_over_exposure(tmp_path, rad_env, mode):
 
 @given(seed=st.integers(0, 10_000), sigma=st.floats(0.2, 3.5), mu=st.floats(-6, 3))
 @settings(HSETTINGS, derandomize=True)    # the same examples every run: CI is repeatable
-def test_compat_equals_normtiff_random(tmp_path, rad_env, seed, sigma, mu):
+def test_compat_equals_normtiff_random(tmp_path, rad_both, seed, sigma, mu):
     """Pictures the implementation was not tuned on (no matrix: exact)."""
     px = lognormal(seed, h=9, w=13, mu=mu, sigma=sigma)
     for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"], ["-h"], ["-h", "-s"]):
-        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
-        theirs = normtiff(tmp_path, px, fl, rad_env)
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_both)
+        theirs = normtiff(tmp_path, px, fl, rad_both)
         np.testing.assert_array_equal(ours, theirs)
 
 
-def test_compat_dark_picture_found_by_hypothesis(tmp_path, rad_env):
+def test_compat_dark_picture_found_by_hypothesis(tmp_path, rad_both):
     """Found by the random test: one lumap entry 2405.0000016 in double precision that
     normtiff's single-precision cumulative fractions put below 2405 (fixed)."""
     px = lognormal(1401, h=9, w=13, mu=-3.84765625, sigma=2.32421875)
     for fl in ([], ["-h", "-s", "-c"], ["-h", "-c"]):
-        ours = devtone(tmp_path, px, ["-compat", *fl], rad_env)
-        theirs = normtiff(tmp_path, px, fl, rad_env)
+        ours = devtone(tmp_path, px, ["-compat", *fl], rad_both)
+        theirs = normtiff(tmp_path, px, fl, rad_both)
         np.testing.assert_array_equal(ours, theirs)
 
 
@@ -608,17 +688,17 @@ def test_bad_input_primaries_header(tmp_path, rad_env):
 
 @pytest.mark.parametrize("opt,value,default", [("-g", "0.5", "2.2"), ("-d", "1.5", "100"),
                                                ("-u", "0.5", "100"), ("-g", "-3", "2.2")])
-def test_out_of_range_values_fall_back_like_normtiff(tmp_path, rad_env, opt, value, default):
+def test_out_of_range_values_fall_back_like_normtiff(tmp_path, rad_both, opt, value, default):
     px = PICTURES["ordinary"]()
     src = write_rgbe(tmp_path / "r.hdr", px)
     p = run([tool("devtone"), "-compat", opt, value, str(src), str(tmp_path / "r.tif")],
-            env=rad_env)
+            env=rad_both)
     assert "as normtiff does" in p.stderr.decode()
     fallback = read_tif(tmp_path / "r.tif")
     np.testing.assert_array_equal(fallback, devtone(tmp_path, px, ["-compat", opt, default],
-                                                    rad_env))
-    np.testing.assert_array_equal(fallback, normtiff(tmp_path, px, [opt, value], rad_env))
-    help_text = run([tool("devtone"), "-help"], env=rad_env).stdout.decode()
+                                                    rad_both))
+    np.testing.assert_array_equal(fallback, normtiff(tmp_path, px, [opt, value], rad_both))
+    help_text = run([tool("devtone"), "-help"], env=rad_both).stdout.decode()
     assert "as normtiff does" in help_text
 
 
@@ -730,11 +810,11 @@ def test_tiff_tags(tmp_path, rad_env):
 
 
 @pytest.mark.parametrize("res", ["+Y 5 +X 7", "-Y 5 -X 7", "+X 5 -Y 7", "-X 5 +Y 7"])
-def test_orientation_like_normtiff(tmp_path, rad_env, res):
+def test_orientation_like_normtiff(tmp_path, rad_both, res):
     px = lognormal(41, h=5, w=7, sigma=1)
     src = write_rgbe(tmp_path / "o.hdr", px, res=res)
-    run(["normtiff", str(src), str(tmp_path / "n.tif")], env=rad_env)
-    run([tool("devtone"), "-compat", str(src), str(tmp_path / "d.tif")], env=rad_env)
+    run(["normtiff", str(src), str(tmp_path / "n.tif")], env=rad_both)
+    run([tool("devtone"), "-compat", str(src), str(tmp_path / "d.tif")], env=rad_both)
     ours, theirs = tif_spec(tmp_path / "d.tif"), tif_spec(tmp_path / "n.tif")
     assert ours.get_int_attribute("Orientation") == theirs.get_int_attribute("Orientation")
     assert ours.get_int_attribute("Orientation") != 1

@@ -92,20 +92,20 @@ def compat_defs(vp, ipd, ex, ez):
 
 
 @pytest.mark.parametrize("W,H,vp,ipd,ex,ez", COMPAT_CASES)
-def test_compat_equals_stock_view360stereo(rad_env, W, H, vp, ipd, ex, ez):
-    ref = rcalc("view360stereo.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_env)
+def test_compat_equals_stock_view360stereo(rad_both, W, H, vp, ipd, ex, ez):
+    ref = rcalc("view360stereo.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_both)
     ours = eqrays(*compat_args(W, H, vp, ipd, ex, ez), "-compat", "-fa").stdout.decode()
     assert ours.count("\n") == W * H
     assert ours == ref
 
 
 @pytest.mark.parametrize("W,H,vp,ipd,ex,ez", COMPAT_CASES)
-def test_compat_jitter_equals_paper_cal(rad_env, W, H, vp, ipd, ex, ez):
-    ref = rcalc("view360stereo_jitter.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_env)
+def test_compat_jitter_equals_paper_cal(rad_both, W, H, vp, ipd, ex, ez):
+    ref = rcalc("view360stereo_jitter.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_both)
     ours = eqrays(*compat_args(W, H, vp, ipd, ex, ez), "-compat", "-j", "1.2", "-fa")
     assert ours.stdout.decode() == ref
     # and the jitter is really there: not the stock cal's rays
-    assert ref != rcalc("view360stereo.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_env)
+    assert ref != rcalc("view360stereo.cal", W, H, compat_defs(vp, ipd, ex, ez), rad_both)
 
 
 def test_jitter_cal_is_the_papers_equation(rad_env, tmp_path):
@@ -142,9 +142,9 @@ def test_paper_jitter_first_values(rad_env):
     (16, 8, ("0", "0", "0"), "0", "0"),
     (30, 15, ("0.5", "-1", "1.6"), "0.06", "0.1"),
 ])
-def test_mono_compat_equals_mono_cal(rad_env, W, H, vp, ex, ez, j, J):
+def test_mono_compat_equals_mono_cal(rad_both, W, H, vp, ex, ez, j, J):
     defs = f"X:{vp[0]};Y:{vp[1]};Z:{vp[2]};EX:{ex};EZ:{ez};J:{J}"
-    ref = rcalc("view360mono.cal", W, H, defs, rad_env)
+    ref = rcalc("view360mono.cal", W, H, defs, rad_both)
     ours = eqrays("-m", "-x", W, "-y", H, "-vp", *vp, "-ex", ex, "-ez", ez, "-compat",
                   "-j", j, "-fa").stdout.decode()
     assert ours == ref
@@ -160,12 +160,12 @@ def test_mono_compat_equals_mono_cal(rad_env, W, H, vp, ex, ez, j, J):
     ez=st.integers(-150, 150),
     jitter=st.booleans(),
 )
-def test_compat_property_against_rcalc(rad_env, W, h, vp, ipd, ex, ez, jitter):
+def test_compat_property_against_rcalc(rad_both, W, h, vp, ipd, ex, ez, jitter):
     H = 2 * h
     vps = tuple(f"{v / 1000:g}" for v in vp)
     ipds, exs, ezs = f"{ipd / 1000:g}", f"{ex / 1000:g}", f"{ez / 1000:g}"
     cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
-    ref = rcalc(cal, W, H, compat_defs(vps, ipds, exs, ezs), rad_env)
+    ref = rcalc(cal, W, H, compat_defs(vps, ipds, exs, ezs), rad_both)
     args = compat_args(W, H, vps, ipds, exs, ezs) + ["-compat", "-fa"]
     if jitter:
         args += ["-j", "1.2"]

@@ -149,14 +149,14 @@ COMPAT_SIZES = [(7, 9), (13, 20), (16, 33)]  # flat (W < 17) and RLE inputs, odd
 @pytest.mark.parametrize("factor", ["/2", "/3", "/2.5"])
 @pytest.mark.parametrize("radius", [None, ".5", ".55", ".6"], ids=lambda r: f"r{r or 'box'}")
 @pytest.mark.parametrize("passes", ["-1", "two-pass"])
-def test_compat_equals_pfilt(tmp_path, rad_env, hw, factor, radius, passes):
+def test_compat_equals_pfilt(tmp_path, rad_both, hw, factor, radius, passes):
     h, w = hw
     src = tmp_path / "in.hdr"
-    write_hdr(src, picture(h, w, seed=h * w, hot=True), rad_env, ["EXPOSURE=2.5000e+00"])
+    write_hdr(src, picture(h, w, seed=h * w, hot=True), rad_both, ["EXPOSURE=2.5000e+00"])
     assert scanline_kind(src) == ("flat" if w < 17 else "rle")
     opts = ["-x", factor, "-y", factor] + (["-r", radius] if radius else [])
     opts += ["-1"] if passes == "-1" else []
-    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_both)
     assert resolution(ours) == resolution(theirs)
     for key in ("EXPOSURE", "PIXASPECT"):
         assert values(ours, key) == values(theirs, key), key
@@ -174,26 +174,26 @@ def test_compat_equals_pfilt(tmp_path, rad_env, hw, factor, radius, passes):
     ["-x", "/0.5", "-y", "/0.7", "-1"],         # box enlargement
     ["-x", "/1", "-y", "/1", "-r", ".5"],
 ])
-def test_compat_equals_pfilt_more(tmp_path, rad_env, opts):
+def test_compat_equals_pfilt_more(tmp_path, rad_both, opts):
     src = tmp_path / "in.hdr"
-    write_hdr(src, picture(19, 23, seed=5), rad_env)
-    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
+    write_hdr(src, picture(19, 23, seed=5), rad_both)
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_both)
     for key in ("EXPOSURE", "PIXASPECT"):
         assert values(ours, key) == values(theirs, key), key
 
 
-def test_compat_two_pass_from_pipe_spools(tmp_path, rad_env):
+def test_compat_two_pass_from_pipe_spools(tmp_path, rad_both):
     """Two passes over a pipe (spooled to a temporary file) equal pfilt on the file."""
     src = tmp_path / "in.hdr"
-    write_hdr(src, picture(21, 40, seed=9, hot=True), rad_env)
+    write_hdr(src, picture(21, 40, seed=9, hot=True), rad_both)
     opts = ["-x", "/3", "-y", "/3", "-r", ".6"]
-    theirs = run(["pfilt", *opts, str(src)], env=rad_env).stdout
+    theirs = run(["pfilt", *opts, str(src)], env=rad_both).stdout
     piped = run(["sh", "-c", f'cat "{src}" | "{tool("gaussfilt")}" -compat {" ".join(opts)}'],
-                env=rad_env).stdout
+                env=rad_both).stdout
     (tmp_path / "p.hdr").write_bytes(theirs)
     (tmp_path / "g.hdr").write_bytes(piped)
-    assert np.array_equal(read_hdr(tmp_path / "g.hdr", rad_env),
-                          read_hdr(tmp_path / "p.hdr", rad_env))
+    assert np.array_equal(read_hdr(tmp_path / "g.hdr", rad_both),
+                          read_hdr(tmp_path / "p.hdr", rad_both))
     assert values(tmp_path / "g.hdr", "EXPOSURE") == values(tmp_path / "p.hdr", "EXPOSURE")
 
 
@@ -205,13 +205,13 @@ def test_compat_two_pass_from_pipe_spools(tmp_path, rad_env):
 @pytest.mark.parametrize("opts", [["-1", "-x", "/2", "-y", "/2", "-r", ".6"],
                                   ["-x", "/3", "-y", "/3", "-r", "1"],
                                   ["-x", "/2.5", "-y", "/2"]])
-def test_compat_view_wrap(tmp_path, rad_env, view, opts):
+def test_compat_view_wrap(tmp_path, rad_both, view, opts):
     """pfilt filters across the left/right seam only for a >= 360° -vtc VIEW; so do we."""
     rgb = picture(12, 30, seed=4)
     rgb[:, 0] = [10.0, 20.0, 30.0]  # a bright column at the seam shows any wrap
     src = tmp_path / "in.hdr"
-    write_hdr(src, rgb, rad_env, [view])
-    compat_and_pfilt(tmp_path, src, opts, rad_env)
+    write_hdr(src, rgb, rad_both, [view])
+    compat_and_pfilt(tmp_path, src, opts, rad_both)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -223,13 +223,13 @@ def test_compat_view_wrap(tmp_path, rad_env, view, opts):
 # found by this test: an exposure of 0.26769499708 that pfilt writes as its float
 # (2.6770e-01), not as the double (2.6769e-01)
 @example(h=9, w=26, nx="/1", ny="/1", rad=None, one=False, seed=732)
-def test_compat_equals_pfilt_random(tmp_path, rad_env, h, w, nx, ny, rad, one, seed):
+def test_compat_equals_pfilt_random(tmp_path, rad_both, h, w, nx, ny, rad, one, seed):
     # pfilt itself crashes (division by zero) on an empty output
     assume(int(w / float(nx[1:]) + .5) >= 1 and int(h / float(ny[1:]) + .5) >= 1)
     src = tmp_path / "in.hdr"
-    write_hdr(src, picture(h, w, seed=seed), rad_env)
+    write_hdr(src, picture(h, w, seed=seed), rad_both)
     opts = ["-x", nx, "-y", ny] + (["-r", rad] if rad else []) + (["-1"] if one else [])
-    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_both)
     assert values(ours, "EXPOSURE") == values(theirs, "EXPOSURE")
 
 
@@ -565,13 +565,13 @@ def test_memory_20000x10000_from_pipe(tmp_path, rad_env):
 
 @pytest.mark.parametrize("opts", [["-x", "/2", "-y", "/2", "-r", ".55"],
                                   ["-x", "/3", "-y", "/3", "-r", ".6"]])
-def test_compat_equals_pfilt_larger(tmp_path, rad_env, opts):
+def test_compat_equals_pfilt_larger(tmp_path, rad_both, opts):
     """A 640×480 two-pass case. Rounding is rare at this size but does show: scaling the
     pixels by the exposure in double instead of pfilt's float changed 2 values of the /2
     case and 1 of the /3 case when this test was written."""
     src = tmp_path / "in.hdr"
-    write_hdr(src, picture(480, 640, seed=21, hot=True), rad_env)
-    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_env)
+    write_hdr(src, picture(480, 640, seed=21, hot=True), rad_both)
+    ours, theirs = compat_and_pfilt(tmp_path, src, opts, rad_both)
     assert values(ours, "EXPOSURE") == values(theirs, "EXPOSURE")
 
 

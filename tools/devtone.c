@@ -1,7 +1,7 @@
 /* devtone — tone-map a Radiance picture to a display device's gamut, writing TIFF.
  *
  *   devtone [-h] [-s] [-c] [-l] [-b] [-g γ] [-d Ld] [-u Lm] [-z]
- *           [-p xr yr xg yg xb yb xw yw] [-compat] [-w] [-stack K] [-16] [-threads N]
+ *           [-p xr yr xg yg xb yb xw yw] [-compat [-mes442 V]] [-w] [-stack K] [-16] [-threads N]
  *           [in.hdr|-] out.tif
  *
  * The operator is normtiff's (docs/DESIGN.md §C): histogram adjustment after Ward
@@ -16,7 +16,8 @@
  *             the CPU has it, the same bits in portable C otherwise: tonekernel.h); -b and
  *             -16 through double precision (fasttab.h).
  *   -compat   normtiff's fixed-point arithmetic, so the 8-bit pixels equal normtiff's
- *             (normtiff_fixed.h says what was measured and where it still differs).
+ *             (normtiff_fixed.h says what was measured); -mes442 V: the one pixel
+ *             value normtiff's own builds disagree on (its mesopic table at code 442).
  * Internal switches, for the tests: -exact (double precision and libm for every pixel:
  * the reference the kernel is checked against), -portable (the kernel without AVX2).
  *
@@ -41,7 +42,7 @@
 static const cli_tool TOOL = {
     "devtone",
     "usage: devtone [-h] [-s] [-c] [-l] [-b] [-g gamma] [-d Ld] [-u Lm] [-z]\n"
-    "               [-p xr yr xg yg xb yb xw yw] [-compat] [-w] [-stack K] [-16]\n"
+    "               [-p xr yr xg yg xb yb xw yw] [-compat [-mes442 V]] [-w] [-stack K] [-16]\n"
     "               [-threads N]\n"
     "               [in.hdr|-] out.tif\n"
     "  -h        human visual response: contrast sensitivity and mesopic colour\n"
@@ -57,6 +58,9 @@ static const cli_tool TOOL = {
     "  -z        LZW compression\n"
     "  -p ...    display primaries and white (CIE x y); also written as TIFF tags\n"
     "  -compat   normtiff's fixed-point arithmetic: 8-bit pixels equal normtiff's\n"
+    "  -mes442 V with -compat: the mesopic weight normtiff's build gives brightness\n"
+    "            code 442 (undefined in C there): 255 as the pinned wheel's (default),\n"
+    "            0 as Radiance 6.0.2 built by gcc on x86-64 (make radiance)\n"
     "  -w        weight the histogram by solid angle (cos latitude) of an equirect\n"
     "  -stack K  with -w: the picture is K equirect panels stacked vertically (1;\n"
     "            2 for an over-under stereo panorama)\n"

@@ -76,6 +76,20 @@ static int int_arg(int argc, char *const argv[], int *i, long hi, int *out,
     return 0;
 }
 
+/* -mes442: a byte value 0…255. */
+static int byte_arg(int argc, char *const argv[], int *i, int *out, char err[CLI_ERRLEN])
+{
+    const char *opt = argv[*i];
+    long k;
+    if (*i + 1 >= argc) {
+        snprintf(err, CLI_ERRLEN, "%s: missing value", opt);
+        return -1;
+    }
+    if (cli_parse_int(opt, argv[++*i], 0, 255, &k, err) < 0) return -1;
+    *out = (int)k;
+    return 0;
+}
+
 /* 1 when path ends in a Radiance picture's suffix (.hdr, .pic, .rgbe, .xyze; any case). */
 static int looks_like_picture(const char *path)
 {
@@ -135,6 +149,7 @@ static int one_option(int argc, char *const argv[], int *i, dt_options *o, int *
     if (!strcmp(a, "-p")) return prims_arg(argc, argv, i, o, err);
     if (!strcmp(a, "-stack")) return int_arg(argc, argv, i, 64, &o->stack, err);
     if (!strcmp(a, "-threads")) return int_arg(argc, argv, i, DT_MAX_THREADS, &o->threads, err);
+    if (!strcmp(a, "-mes442")) return byte_arg(argc, argv, i, &o->mes442, err);
     if (cli_is_help(a)) return FLAG_HELP;
     snprintf(err, CLI_ERRLEN, "unknown option '%s' (devtone -help lists them)", a);
     return -1;
@@ -147,6 +162,7 @@ static void defaults(dt_options *o)
     o->ldyn = DT_DEF_LDYN;
     o->lmax = DT_DEF_LMAX;
     o->stack = 1;
+    o->mes442 = -1;  /* not given */
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     o->threads = ncpu < 1 ? 1 : ncpu > DT_MAX_THREADS ? DT_MAX_THREADS : (int)ncpu;
 }
@@ -175,6 +191,12 @@ int devtone_parse_options(int argc, char *const argv[], dt_options *o, char err[
                  "writes a TIFF (devtone [options] in.hdr out.tif)", o->out);
         return -1;
     }
+    if (o->mes442 >= 0 && !o->compat) {
+        snprintf(err, CLI_ERRLEN, "-mes442 %d: a -compat option (normtiff's mesopic table)",
+                 o->mes442);
+        return -1;
+    }
+    if (o->mes442 < 0) o->mes442 = 255;  /* as the pinned wheel's normtiff */
     if (o->compat && (o->weight || o->bits16)) {
         snprintf(err, CLI_ERRLEN, "-compat reproduces normtiff: it takes neither -w nor -16");
         return -1;

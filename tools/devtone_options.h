@@ -35,6 +35,7 @@ typedef struct {
     int has_prims;                    /* -p */
     double prims[8];
     int compat, weight, stack, bits16;
+    int mes442;                       /* -mes442: -compat's mesopic weight at code 442 */
     int exact, portable;              /* internal, for tests: libm per pixel; no AVX2 */
     int threads;                      /* -threads */
     const char *in, *out;             /* in: NULL or "-" for stdin */

@@ -5,14 +5,13 @@
 #include <stdlib.h>
 
 #define MESBLENDHI 5.62         /* the blend weight runs linearly in luminance from */
-#define MESBLENDLO 5.62e-3      /* 0 at MESBLENDLO to 256 at MESBLENDHI, at most 255 below
-                                   MESUPPER: inferred from normtiff's output on 4e4 mesopic
-                                   pixels (each one's output admits a range of weights) */
+#define MESBLENDLO 5.62e-3      /* 0 at MESBLENDLO to 256 at MESBLENDHI (normtiff_fixed.h) */
+#define LUMAPMAX   65535        /* normtiff's luminance map holds 16-bit entries */
 
 static int brt_round(double v) { return (int)(v >= 0 ? v + 0.5 : v - 0.5); }
 
 void compat_setup(compat_tables *t, const colour_space *cs, const dt_options *o,
-                  double exposure)
+                  double exposure, int std_input)
 {
     for (int c = 0; c < 3; c++) {
         t->clfb[c] = (int)(4096 * cs->clf[c] + 0.5);
@@ -34,27 +33,41 @@ void compat_setup(compat_tables *t, const colour_space *cs, const dt_options *o,
         t->logi[i] = brt_round(BRTSCALE * log((i + 0.5) / 256));
         t->brte[i] = brt_round(BRTSCALE * LN2 * (i - 128));
     }
-    t->inpsfb = brt_round(BRTSCALE * log(cs->efficacy / exposure));
+    t->inpsf = cs->efficacy / exposure;
+    if (std_input && t->inpsf < 179 + 1e-5 && 179 < t->inpsf + 1e-5) t->inpsf = 179;
+    t->inpsfb = brt_round(BRTSCALE * log(t->inpsf));
     t->mesup = brt_round(BRTSCALE * log(MESUPPER));
     t->meslow = brt_round(BRTSCALE * log(MESLOWER));
     for (int i = 0; i < t->mesup - t->meslow && i < 2048; i++) {
-        int pf = (int)(256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESBLENDLO) /
-                       (MESBLENDHI - MESBLENDLO));
-        t->photofact[i] = pf < 0 ? 0 : pf > 255 ? 255 : pf;
+        double pf = 256 * (exp((t->meslow + i) / (double)BRTSCALE) - MESBLENDLO) /
+                    (MESBLENDHI - MESBLENDLO);
+        /* above 255 (only code 442): undefined in normtiff, the build decides */
+        t->photofact[i] = pf >= 256 ? o->mes442 : pf > 0 ? (int)pf : 0;
     }
 }
 
-int compat_lumap(const mapping *mp, const histogram *hg, const dt_options *o, double bmin,
-                 double bmax, int **lumap)
+/* A linear mapping's display fraction of brightness b, in normtiff's order of
+ * operations (normtiff_fixed.h); em = (inpsf·t)/Ld_max. */
+static double linear_fraction(double em, double inpsf, const dt_options *o, double b)
+{
+    double d = (em / inpsf) * exp(b / BRTSCALE);
+    double mind = 1.0 / o->ldyn;
+    d = d >= 2 * mind ? d - mind : d * d / (4 * mind);
+    return d / (1 - mind);
+}
+
+int compat_lumap(const compat_tables *t, const mapping *mp, const histogram *hg,
+                 const dt_options *o, double bmin, double bmax, int **lumap)
 {
     int32_t lbmin = (int32_t)bmin, lbmax = (int32_t)bmax;
     size_t nl = (size_t)(lbmax - lbmin) + 1;
     int *lm = malloc(nl * sizeof *lm);
     if (!lm) return -1;
+    double em = (t->inpsf * mp->scale) / o->lmax;
     for (size_t i = 0; i < nl; i++) {
         double d;
         if (mp->linear) {
-            d = tone_display_fraction(mp, hg, o, bmin + (double)i);
+            d = linear_fraction(em, t->inpsf, o, bmin + (double)i);
         } else {  /* normtiff's interpolation of the cumulative histogram */
             double x = bmax > bmin ? (double)i / (bmax - bmin) * hg->len : 0;
             int j = (int)x;
@@ -65,7 +78,7 @@ int compat_lumap(const mapping *mp, const histogram *hg, const dt_options *o, do
             d = (ld - ldmin) / (o->lmax - ldmin);
         }
         double v = d > 0 ? LUMAPRES * pow(d, 1.0 / o->gamma) : 0;
-        lm[i] = v < 1 << 22 ? (int)v : 1 << 22;
+        lm[i] = v < LUMAPMAX ? (int)v : LUMAPMAX;
     }
     *lumap = lm;
     return 0;

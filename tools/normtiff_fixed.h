@@ -9,17 +9,31 @@
  *     2^-16, products summed exactly, the sum floored; its results are signed, truncated
  *     toward zero: an out-of-gamut colour's negative channels count in ls and in the
  *     mesopic grey and clip to 0 only for the chroma;
- *   - the mesopic blend weight is linear in luminance, 0 at 5.62e-3 and 256 at 5.62 cd/m²,
- *     capped at 255 up to the mesopic limit (inferred: see MESBLENDHI);
+ *   - the mesopic blend weight of brightness code b in [meslow, mesup) (the range of
+ *     MESLOWER…MESUPPER, 5.63e-3…5.64 cd/m²) is 256 (L(b) − 5.62e-3)/(5.62 − 5.62e-3),
+ *     truncated, L(b) = exp(b/256) (the blend's own limits: Radiance 6.0.2's tone-mapping
+ *     header names 5.62e-3 and 5.62, and 4e4 mesopic pixels of the wheel's normtiff
+ *     agree); at b = 442 it is 256.06, whose conversion to normtiff's byte is undefined
+ *     in C: the pinned wheel's normtiff behaves as 255, a gcc x86-64 build of 6.0.2 as 0
+ *     (o->mes442 says which; default 255);
+ *   - the input scale factor inpsf is 179/EXPOSURE (1/EXPOSURE for XYZE), except that
+ *     for standard-primaries RGBE input without -p it stays exactly 179 when within 1e-5
+ *     of it;
  *   - the mapping is a 12-bit luminance map (lumap), colours divide by integer divisors
- *     and go through an 8-bit gamma table.
- * Where -compat still differs (measured: tests/test_devtone.py states the bounds): a
- * linear mapping's brightest brightness. normtiff's display luminance there lands 1–3
- * ulps below Ld_max in 4–11 % of linear mappings (measured on 17000 probe pictures; its
- * rounding follows the EXPOSURE's at the ulp level, not the brightness alone, and no
- * formula of ours reproduces it), so its top lumap entry is 4095 where the exact value,
- * ours, is 4096: at most one level, on the brightest pixels only (about 1 in 300 random
- * low-dynamic-range pictures shows it). Every other lumap entry agreed on all 17000.
+ *     and go through an 8-bit gamma table. A linear mapping's entries follow normtiff's
+ *     order of operations in double (its top entry's rounding depends on it): L = exp(
+ *     Bmax/256), t = Ld_max/L (or the contrast-sensitivity scale), em = (inpsf·t)/Ld_max,
+ *     then per brightness b d = (em/inpsf)·exp(b/256), the black crush with minD = 1/Ld
+ *     (d − minD from 2·minD up, else d²/(4·minD)), d /= 1 − minD, entry =
+ *     min(65535, (int)(4096·d^(1/γ))).
+ *
+ * Measured: equal to the normtiff of Radiance 6.0.2 built from source (make radiance)
+ * on the compatibility suite and on 2100 random low-dynamic-range probe pictures. The
+ * pinned wheel's normtiff (6.0a) was compiled with fast math: its exp and pow are glibc's
+ * vector routines (libmvec), picked at run time by the CPU's instruction set, so its top
+ * lumap entry lands one rounding either side of the exact one in about 1 % of linear
+ * mappings (4095 or 4096): one level on the brightest pixels, which no fixed arithmetic
+ * reproduces across machines (tests/test_devtone.py states it).
  *
  * Contract: compat_setup fills the tables (it cannot fail); compat_lumap allocates the
  * luminance map over brightnesses bmin…bmax and returns 0, or −1 when out of memory.
@@ -47,18 +61,20 @@ typedef struct {
     int logi[256];        /* round(256 ln((i + .5)/256)) */
     int brte[256];        /* round(256 ln2 (E − 128)) */
     int photofact[2048];  /* mesopic blend weight (0…255) per brightness above meslow */
+    double inpsf;         /* the input scale factor (cd/m² per unit) */
     int inpsfb;           /* brightness of the input scale factor */
     int mesup, meslow;    /* mesopic limits in brightness */
     uint64_t rls[256];    /* ceil(2^32 / ls): exact division of x < 2^24 by ls */
     uint64_t rcdiv[3];    /* ceil(2^40 / cdiv): exact division of x < 2^21 by cdiv */
 } compat_tables;
 
+/* std_input: RGBE input with standard primaries and no -p (see inpsf above). */
 void compat_setup(compat_tables *t, const colour_space *cs, const dt_options *o,
-                  double exposure);
+                  double exposure, int std_input);
 
 /* lumap[b − bmin] for integer brightnesses bmin…bmax, from the mapping. */
-int compat_lumap(const mapping *mp, const histogram *hg, const dt_options *o, double bmin,
-                 double bmax, int **lumap);
+int compat_lumap(const compat_tables *t, const mapping *mp, const histogram *hg,
+                 const dt_options *o, double bmin, double bmax, int **lumap);
 
 /* The pixel's mantissas after the colour matrix in 16.16 fixed point, floored, and
  * halved with the exponent raised while one exceeds 255 (as normtiff; negative channels

@@ -47,7 +47,12 @@ static int setup_arithmetic(engine *en, const colour_space *cs, double *bhi)
     if (o->compat) {
         compat_tables *ct = malloc(sizeof *ct);
         if (!ct) return -1;
-        compat_setup(ct, cs, o, en->p->exposure);
+        int std_input = !en->p->xyze && !o->has_prims;
+        for (int k = 0; k < 8; k++)  /* normtiff's equality of primaries: within 1e-5 */
+            if (!(en->p->prims[k] < COLOUR_STD_PRIMS[k] + 1e-5 &&
+                  COLOUR_STD_PRIMS[k] < en->p->prims[k] + 1e-5))
+                std_input = 0;
+        compat_setup(ct, cs, o, en->p->exposure, std_input);
         en->ct = ct;
         *bhi = ct->logi[255] + ct->brte[255] + ct->inpsfb;
         return 0;
@@ -227,7 +232,7 @@ static int mapping_tables(tone_state *st, char err[CLI_ERRLEN])
     if (o->compat) {
         en->lbmin = (int32_t)st->bmin;
         en->lbmax = (int32_t)st->bmax;
-        if (compat_lumap(mp, hg, o, st->bmin, st->bmax, &en->lumap) < 0)
+        if (compat_lumap(en->ct, mp, hg, o, st->bmin, st->bmax, &en->lumap) < 0)
             return nomem(en->p, err);
         return 0;
     }
