@@ -13,7 +13,7 @@ NPM_STAMP := viewer/node_modules/.installed
 PORT    ?= 8017
 VIEWDIR ?= results/office/viewer
 
-.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium
+.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium radiance radiance-if-available
 
 help:
 	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
@@ -22,6 +22,7 @@ help:
 	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
 	@echo "make hard   the workflow on the hard-case scenes (scenes/hard/) at a small size"
 	@echo "make view   the headset viewer (snakemake viewer), served on localhost:$(PORT) (LAN=1: HTTPS on the LAN)"
+	@echo "make radiance  Radiance built from source into build/radiance/ (RADIANCE_SRC=dir|tarball; config radiance: source)"
 	@echo "make clean  remove build/, results/ and .snakemake/ (keeps .venv/)"
 
 $(STAMP): requirements.txt
@@ -54,8 +55,18 @@ asan: libtiff
 run: setup tools
 	$(SMK) --cores $(CORES) all
 
-test: setup tools asan chromium
+test: setup tools asan chromium radiance-if-available
 	$(VPY) -m pytest -q tests
+
+# Radiance from source (radpano/radbuild.py): RADIANCE_SRC, else ../shared/radiance's
+# rad6R0P2 tarball, else GitHub's; libtiff from source, static, with LogLuv exported.
+# A stamp: nothing is rebuilt when nothing changed. make test builds it when a source is
+# reachable (the tests of the built Radiance skip, saying so, when none is).
+radiance: $(STAMP)
+	$(VPY) bin/build-radiance --jobs $(CORES)
+
+radiance-if-available: $(STAMP)
+	@$(VPY) bin/build-radiance --jobs $(CORES) --if-available
 
 view: setup tools
 	$(SMK) --cores $(CORES) viewer

@@ -4,7 +4,8 @@
 
 scene: office                 # scenes/<scene>/scene.yaml
 device: quest2                # config/devices/<device>.yaml: panorama size, gamut, Lmax, gamma
-radiance: pyradiance          # pyradiance (the pinned wheel) | system (rtrace on your PATH)
+radiance: pyradiance          # pyradiance (the pinned wheel) | source (make radiance's
+                              # build/radiance/) | system (rtrace on your PATH)
 
 # The toolchain. The second choice of each is the paper's exact Radiance path.
 raygen: eqrays                # eqrays (exact eye split, pole-safe jitter) | cal (cnt | rcalc)

@@ -1,5 +1,6 @@
 """provenance.json: how a workflow's results were made — Radiance, the tools' hashes, the
-project's commit, the compiler, Python and packages, the machine, the work directory,
+project's commit, the compiler, the Radiance build's source and checksums (when
+Radiance was built from source), Python and packages, the machine, the work directory,
 SOURCE_DATE_EPOCH, the panorama size, the device and the config.
 
 Contract: `provenance` gathers the facts as a JSON-ready dict (values json.dumps can
@@ -16,6 +17,8 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from radpano import radenv
 
 PACKAGES = ("snakemake", "pyradiance", "OpenImageIO", "numpy")
 
@@ -36,12 +39,18 @@ def provenance(tools: str, radiance: str, base: str, size: Any, device: Any,
     """The facts: every file of the `tools` folder hashed, the project at `base`, the
     Radiance version string, the panorama size, the device and the config as given."""
     hashes = {p.name: sha256(p) for p in sorted(Path(tools).iterdir()) if p.is_file()}
+    rtrace = subprocess.run(["which", "rtrace"], capture_output=True, text=True).stdout.strip()
+    in_source_build = bool(rtrace) and Path(rtrace).resolve().is_relative_to(
+        radenv.SOURCE_PREFIX.resolve())
     cc = subprocess.run([os.environ.get("CC", "cc"), "--version"], capture_output=True,
                         text=True).stdout.splitlines()
     return {
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "radiance": radiance,
-        "rtrace": subprocess.run(["which", "rtrace"], capture_output=True, text=True).stdout.strip(),
+        "rtrace": rtrace,
+        # Radiance built from source (make radiance): the source, its checksums, the
+        # libtiff it linked, the compiler (build/radiance/build.json); null otherwise
+        "radiance_build": radenv.source_build() if in_source_build else None,
         "project_commit": git(base, "rev-parse", "HEAD"),
         "project_dirty": git(base, "status", "--porcelain", "--untracked-files=no") != "",
         "tools_sha256": hashes,

@@ -1,11 +1,13 @@
 """Find Radiance and build the environment every rule and test runs it in.
 
-Radiance comes from the pinned `pyradiance` wheel (its bin/ and lib/), or from the
-user's PATH when the config says `radiance: system`. RAYPATH always starts with the
+Radiance comes from the pinned `pyradiance` wheel (its bin/ and lib/), from the build of
+`make radiance` (build/radiance/, radpano.radbuild) when the config says `radiance:
+source`, or from the user's PATH when it says `radiance: system`. RAYPATH always starts with the
 project's own cal/ so our cal files are found first.
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -14,6 +16,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 CAL_DIR = ROOT / "cal"
+SOURCE_PREFIX = ROOT / "build" / "radiance"   # make radiance's install (radbuild.PREFIX)
+SOURCES = ("pyradiance", "source", "system")
 
 
 class RadianceNotFound(RuntimeError):
@@ -33,15 +37,34 @@ def pyradiance_dirs() -> tuple[Path, Path]:
     return base / "bin", base / "lib"
 
 
+def source_dirs(prefix: Path = SOURCE_PREFIX) -> tuple[Path, Path]:
+    """bin/ and lib/ of the Radiance `make radiance` built; RadianceNotFound if none."""
+    if not (prefix / "bin" / "rtrace").is_file() or not (prefix / "build.json").is_file():
+        raise RadianceNotFound(
+            f"radiance: config says `radiance: source` but {prefix} holds no built "
+            "Radiance; run `make radiance` (RADIANCE_SRC=<directory or tarball> for "
+            "another source than the pinned rad6R0P2)")
+    return prefix / "bin", prefix / "lib"
+
+
+def source_build(prefix: Path = SOURCE_PREFIX) -> dict[str, object] | None:
+    """What `make radiance` recorded of its build (build.json), or None."""
+    try:
+        return json.loads((prefix / "build.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
 def radiance_env(source: str = "pyradiance", base: dict[str, str] | None = None) -> dict[str, str]:
     """Environment with Radiance's bin/ on PATH and cal/ + Radiance's lib/ on RAYPATH.
 
-    source: "pyradiance" (the wheel) or "system" (whatever `rtrace` is on PATH; its
-    lib/ is taken from RAYPATH if set, else from ../lib/ray beside the binary).
+    source: "pyradiance" (the wheel), "source" (make radiance's build/radiance/) or
+    "system" (whatever `rtrace` is on PATH; its lib/ is taken from RAYPATH if set, else
+    from ../lib/ray beside the binary).
     """
     env = dict(os.environ if base is None else base)
-    if source == "pyradiance":
-        bindir, libdir = pyradiance_dirs()
+    if source in ("pyradiance", "source"):
+        bindir, libdir = pyradiance_dirs() if source == "pyradiance" else source_dirs()
         env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"
     elif source == "system":
         rtrace = shutil.which("rtrace", path=env.get("PATH"))
@@ -53,7 +76,7 @@ def radiance_env(source: str = "pyradiance", base: dict[str, str] | None = None)
         bindir = Path(rtrace).resolve().parent
         libdir = bindir.parent / "lib" / "ray"
     else:
-        raise RadianceNotFound(f"radiance: unknown source '{source}' (pyradiance | system)")
+        raise RadianceNotFound(f"radiance: unknown source '{source}' ({' | '.join(SOURCES)})")
     user = env.get("RAYPATH", "") if source == "system" else ""
     parts = [".", str(CAL_DIR), *(p for p in user.split(os.pathsep) if p), str(libdir)]
     env["RAYPATH"] = os.pathsep.join(dict.fromkeys(parts))

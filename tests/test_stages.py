@@ -3,6 +3,7 @@ tiles, eye order, reproducibility, the device-derived size and the paper's toolc
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -297,3 +298,53 @@ def test_bad_device_profile_is_named(tmp_path):
     (bad / "x.yaml").write_text("name: X\nper_eye_px: [10]\n")
     with pytest.raises(wc.DeviceError, match="x.yaml"):
         wc.load_device("x", tmp_path)
+
+
+@pytest.fixture(scope="module")
+def source_built(tmp_path_factory):
+    """The tiny office's stage-A render with the Radiance built from source (radiance:
+    source), or a skip saying why there is none."""
+    from radpano import radenv
+    try:
+        radenv.source_dirs()
+    except radenv.RadianceNotFound as exc:
+        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    return run_ok(tmp_path_factory.mktemp("source"), merged(radiance="source"),
+                  f"{RES}/render_A.hdr", f"{RES}/plan.json")
+
+
+def test_stage_a_render_with_both_radiances(staged, source_built, rad_env):
+    """The same tiny stage-A render (plan, photon maps, overture, tiles) with the wheel's
+    Radiance 6.0a and the one built from source (6.0.2): the same plan, and pixels equal
+    to the last bit (rtrace, mkpmap and oconv compute the same on this scene), with each
+    header naming the rtrace that made it."""
+    ours, theirs = staged / RES, source_built / RES
+    assert json.loads((ours / "plan.json").read_text()) == \
+        json.loads((theirs / "plan.json").read_text())
+    def software(path: Path) -> str:
+        head = path.read_bytes().split(b"\n\n", 1)[0].decode(errors="replace")
+        return re.search(r"^SOFTWARE= (.*)$", head, re.M).group(1)
+    assert software(ours / "render_A.hdr").startswith("RADIANCE 6.0a")
+    assert software(theirs / "render_A.hdr").startswith("RADIANCE 6.0.2")
+    a, b = pixels(ours / "render_A.hdr", rad_env), pixels(theirs / "render_A.hdr", rad_env)
+    assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def test_provenance_names_the_source_build(tmp_path, monkeypatch):
+    """With Radiance from source on PATH, provenance.json records the build: its
+    version line, the source's digest and tarball checksum, libtiff's origin."""
+    from radpano import provenance, radenv
+    try:
+        bindir, _ = radenv.source_dirs()
+    except radenv.RadianceNotFound as exc:
+        pytest.skip(str(exc))
+    monkeypatch.setenv("PATH", f"{bindir}{os.pathsep}{os.environ['PATH']}")
+    tools = tmp_path / "tools"
+    tools.mkdir()
+    doc = provenance.provenance(str(tools), "RADIANCE 6.0.2", str(ROOT), [4, 4], {}, {})
+    build = doc["radiance_build"]
+    assert doc["rtrace"] == str(bindir / "rtrace")
+    assert build["version"].startswith("RADIANCE 6.0.2") and len(build["radiance_digest"]) == 64
+    assert build["libtiff_source"] and "rtrace" in build["programs"]
