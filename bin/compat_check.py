@@ -2,13 +2,15 @@
 """How far `devtone -compat` is from `normtiff`: mismatching 8-bit samples over random
 pictures, per picture kind and flag set (or on your own pictures).
 
-    .venv/bin/python bin/compat_check.py [--pictures 18] [--size 64]
-                                             [--xyze] [PICTURE.hdr ...]
+    .venv/bin/python bin/compat_check.py [--pictures 18] [--size 64] [--xyze]
+                                             [--radiance pyradiance|source] [PICTURE.hdr ...]
 
 Random pictures are log-normal in luminance with random chroma (kinds: ordinary, dark =
 mesopic, hdr = histogram with heavy clipping); given pictures are checked as they are.
 Prints one line per (kind, flags): mismatching samples / samples and the largest
-difference in levels. Exit status 1 when any sample differs.
+difference in levels. Exit status 1 when any sample differs. --radiance source compares
+with the normtiff `make radiance` built (and -mes442 0, the weight its build gives the
+one undefined byte, docs/DESIGN.md §C).
 """
 from __future__ import annotations
 
@@ -57,8 +59,13 @@ def tone_map(cmd: list[str], src: Path, out: Path, env: dict[str, str]) -> np.nd
     return img
 
 
-def compare(src: Path, flags: list[str], tmp: Path, env: dict[str, str]) -> tuple[int, int, int]:
-    ours = tone_map([str(ROOT / "build/bin/devtone"), "-compat", *flags], src, tmp / "d.tif", env)
+MES442 = {"pyradiance": "255", "source": "0"}   # as tests/conftest.py measures it
+
+
+def compare(src: Path, flags: list[str], tmp: Path, env: dict[str, str],
+            mes442: str) -> tuple[int, int, int]:
+    ours = tone_map([str(ROOT / "build/bin/devtone"), "-compat", "-mes442", mes442, *flags],
+                    src, tmp / "d.tif", env)
     theirs = tone_map(["normtiff", *flags], src, tmp / "n.tif", env)
     diff = np.abs(ours - theirs)
     return int((diff > 0).sum()), diff.size, int(diff.max())
@@ -69,9 +76,15 @@ def main() -> int:
     ap.add_argument("--pictures", type=int, default=18, help="random pictures per kind")
     ap.add_argument("--size", type=int, default=64, help="side of a random picture")
     ap.add_argument("--xyze", action="store_true", help="write the random pictures as XYZE")
+    ap.add_argument("--radiance", choices=sorted(MES442), default="pyradiance",
+                    help="whose normtiff: the pinned wheel's or make radiance's")
     ap.add_argument("files", nargs="*", type=Path, help="check these pictures instead")
     a = ap.parse_args()
-    env = radenv.radiance_env("pyradiance")
+    try:
+        env = radenv.radiance_env(a.radiance)
+    except radenv.RadianceNotFound as exc:
+        print(f"compat_check: {exc}", file=sys.stderr)
+        return 2
     bad = False
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -85,7 +98,7 @@ def main() -> int:
             for name, flags in FLAGS.items():
                 n = size = worst = 0
                 for f in files:
-                    dn, ds, dw = compare(f, flags, tmp, env)
+                    dn, ds, dw = compare(f, flags, tmp, env, MES442[a.radiance])
                     n, size, worst = n + dn, size + ds, max(worst, dw)
                 bad |= n > 0
                 print(f"{kind:10s} {name:14s} {n:7d} / {size:8d} samples differ, "
