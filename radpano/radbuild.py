@@ -106,6 +106,25 @@ def tree_digest(root: Path, skip_top: tuple[str, ...] = ("doc", "test")) -> str:
     return h.hexdigest()
 
 
+def _safe_member(m: tarfile.TarInfo, archive: Path) -> None:
+    """What tarfile's "data" filter refuses, for Pythons without it: absolute or
+    upward paths, links leading out of the tree, devices."""
+    parts = Path(m.name).parts
+    bad = m.name.startswith("/") or ".." in parts or not (m.isfile() or m.isdir()
+                                                         or m.issym() or m.islnk())
+    if m.issym() or m.islnk():
+        target = Path(m.linkname)
+        base = Path(*parts[:-1]) if m.issym() else Path()
+        bad |= target.is_absolute()
+        depth = 0
+        for part in (base / target).parts:
+            depth += -1 if part == ".." else 1
+            bad |= depth < 0
+    if bad:
+        raise BuildError(f"{archive}: unsafe member {m.name!r} (absolute, upward, a link "
+                         "out of the tree or a device): not unpacked")
+
+
 def unpack(archive: Path, dest: Path) -> Path:
     """Unpack a tarball with one top-level folder into dest (emptied first); that folder."""
     if dest.exists():
@@ -117,7 +136,12 @@ def unpack(archive: Path, dest: Path) -> Path:
             if len(tops) != 1:
                 raise BuildError(f"{archive}: expected one top-level folder, found "
                                  f"{len(tops)} ({', '.join(sorted(tops)[:5])})")
-            tf.extractall(dest, filter="data")
+            if hasattr(tarfile, "data_filter"):   # Python ≥ 3.11.4, 3.12
+                tf.extractall(dest, filter="data")
+            else:
+                for m in tf.getmembers():
+                    _safe_member(m, archive)
+                tf.extractall(dest)
     except (tarfile.TarError, OSError) as exc:
         raise BuildError(f"{archive}: not a readable tarball ({exc})") from exc
     return dest / tops.pop()
@@ -277,9 +301,13 @@ def find_cmake(python: Path) -> str:
             m = re.search(r"version (\d+)\.(\d+)", out)
             if m and (3, 16) <= (int(m.group(1)), int(m.group(2))) < (4, 0):
                 return cand
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet",
-                    "--disable-pip-version-check", "-r", str(ROOT / "requirements-build.txt")],
-                   check=True)
+    req = ROOT / "requirements-build.txt"
+    r = subprocess.run([str(python), "-m", "pip", "install", "--quiet",
+                        "--disable-pip-version-check", "-r", str(req)],
+                       capture_output=True, text=True)
+    if r.returncode != 0 or not (python.parent / "cmake").is_file():
+        raise BuildError(f"cmake: none 3.16–3.x on PATH, and `pip install -r {req}` failed "
+                         f"({r.returncode}): {r.stderr.strip()[-300:]}")
     return str(python.parent / "cmake")
 
 

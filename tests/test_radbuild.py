@@ -157,6 +157,9 @@ def test_normtiff_links_a_static_libtiff(built):
 
 
 def test_a_second_build_is_up_to_date(built, capsys):
+    key = radbuild.stamp_key(radbuild.radiance_source(dict(os.environ)), radbuild.PROGRAMS)
+    assert {k: built.get(k) for k in key} == key, \
+        "build/radiance is older than its source or radbuild.py: run make radiance"
     before = (radbuild.PREFIX / "bin" / "rtrace").stat().st_mtime_ns
     stamp = radbuild.build(dict(os.environ), Path(os.sys.executable))
     assert "up to date" in capsys.readouterr().out
@@ -166,11 +169,42 @@ def test_a_second_build_is_up_to_date(built, capsys):
 
 def test_the_stamp_follows_the_source_and_the_program_list(built):
     src = radbuild.Source(Path("."), "x", built["radiance_digest"], "", True)
-    assert {k: built[k] for k in radbuild.stamp_key(src, radbuild.PROGRAMS)} == \
-        radbuild.stamp_key(src, radbuild.PROGRAMS)
     assert radbuild.stamp_key(src, radbuild.PROGRAMS[:-1]) != \
         radbuild.stamp_key(src, radbuild.PROGRAMS)
     other = radbuild.Source(Path("."), "x", "0" * 64, "", False)
     assert radbuild.stamp_key(other, radbuild.PROGRAMS) != \
         radbuild.stamp_key(src, radbuild.PROGRAMS)
     assert ROOT / "build" / "radiance" == radbuild.PREFIX == radenv.SOURCE_PREFIX
+
+
+def test_no_cmake_and_no_pip_is_one_clear_error(tmp_path, monkeypatch):
+    fake = tmp_path / "python"
+    fake.write_text("#!/bin/sh\necho 'no network' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(radbuild.shutil, "which", lambda name: None)
+    with pytest.raises(radbuild.BuildError, match=r"cmake: none .* failed \(1\): no network"):
+        radbuild.find_cmake(fake)
+
+
+@pytest.mark.parametrize("name,kind,link", [
+    ("top/../../evil", tarfile.REGTYPE, ""), ("/abs/evil", tarfile.REGTYPE, ""),
+    ("top/l", tarfile.SYMTYPE, "../../etc/passwd"), ("top/l", tarfile.SYMTYPE, "/etc"),
+    ("top/dev", tarfile.CHRTYPE, ""),
+])
+def test_unsafe_members_are_refused(tmp_path, name, kind, link):
+    """The checks for Pythons whose tarfile has no "data" filter (Debian 12's 3.11.2)."""
+    m = tarfile.TarInfo(name)
+    m.type, m.linkname = kind, link
+    with pytest.raises(radbuild.BuildError, match="unsafe member"):
+        radbuild._safe_member(m, tmp_path / "x.tar")
+    ok = tarfile.TarInfo("top/sub/l")
+    ok.type, ok.linkname = tarfile.SYMTYPE, "../file"
+    radbuild._safe_member(ok, tmp_path / "x.tar")
+
+
+def test_unpack_without_the_data_filter(tmp_path, monkeypatch):
+    monkeypatch.delattr(tarfile, "data_filter", raising=False)
+    src = tree(tmp_path / "t", {"src/a.c": "a\n"})
+    (src / "src" / "l").symlink_to("a.c")
+    top = radbuild.unpack(tarball(tmp_path / "r.tgz", src, "r-1"), tmp_path / "u")
+    assert (top / "src" / "l").read_text() == "a\n"
