@@ -35,6 +35,13 @@ FLAGS = {"none": [], "-h": ["-h"], "-h -s": ["-h", "-s"], "-h -c": ["-h", "-c"],
 KINDS = {"ordinary": dict(mu=0.0, sigma=1.5, col=0.3),
          "dark": dict(mu=-5.8, sigma=1.5, col=0.4),
          "hdr": dict(mu=0.0, sigma=3.0, col=0.3)}
+# --linear: low-dynamic-range pictures (normtiff's linear mapping), each its own level and
+# spread, where a linear mapping's top entry shows how normtiff's build rounds it
+
+
+def linear_params(i: int) -> dict[str, float]:
+    rng = np.random.default_rng(7000 + i)
+    return dict(mu=float(rng.uniform(-6, 3)), sigma=float(rng.uniform(0.05, 0.4)), col=0.3)
 
 
 def lognormal(seed: int, size: int, mu: float, sigma: float, col: float) -> np.ndarray:
@@ -76,6 +83,8 @@ def main() -> int:
     ap.add_argument("--pictures", type=int, default=18, help="random pictures per kind")
     ap.add_argument("--size", type=int, default=64, help="side of a random picture")
     ap.add_argument("--xyze", action="store_true", help="write the random pictures as XYZE")
+    ap.add_argument("--linear", type=int, default=0, metavar="N",
+                    help="N low-dynamic-range pictures (9 x 13, linear mappings) as well")
     ap.add_argument("--radiance", choices=sorted(MES442), default="pyradiance",
                     help="whose normtiff: the pinned wheel's or make radiance's")
     ap.add_argument("files", nargs="*", type=Path, help="check these pictures instead")
@@ -94,6 +103,9 @@ def main() -> int:
             sources = {kind: [write_flat(tmp / f"{kind}{i}.hdr",
                                          lognormal(100 + i, a.size, **kw), a.xyze)
                               for i in range(a.pictures)] for kind, kw in KINDS.items()}
+            if a.linear:
+                sources["linear"] = [write_flat(tmp / f"linear{i}.hdr", lognormal(
+                    200 + i, 13, **linear_params(i))[:9], a.xyze) for i in range(a.linear)]
         for kind, files in sources.items():
             for name, flags in FLAGS.items():
                 n = size = worst = 0
