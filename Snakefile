@@ -49,14 +49,23 @@ try:
 except radenv.RadianceNotFound as exc:
     raise WorkflowError(str(exc))
 
+# The scene: a bundled name (scenes/<name>/), or a path from the working directory to a
+# folder with a scene.yaml, a scene.yaml, or a Radiance .rif (radpano/rif.py); every file
+# it names is checked. Its results go to results/<its name>/ (a .rif's: its file name's stem).
 SCENE = config["scene"]
 try:
-    SC = wc.load_scene(SCENE, BASE)  # scenes/<scene>/scene.yaml, every file it names checked
+    SC = wc.load_scene(SCENE, BASE, Path.cwd(), config["view"].get("name"))
+    # where the panorama's centre column looks: config view.forward, else the scene's own
+    # (a .rif view's -vd), else +X
+    FORWARD = wc.parse_forward(config["view"].get("forward"), "config view.forward") \
+        or SC["forward"]
 except wc.SceneError as exc:
     raise WorkflowError(str(exc))
+AZIMUTH = wc.forward_azimuth(FORWARD)    # degrees from +X; 0 = today's +X
+MODEL = wc.plan_model(SC)                # what a .rif gives the plan ({} for a scene.yaml)
 # the scene's own folder is on RAYPATH too (its cal files, data files)
 os.environ.update(radenv.with_scene_dir(os.environ, SC["dir"]))
-RES = f"results/{SCENE}"
+RES = f"results/{SC['name']}"
 TOOLS = str(BASE / "build" / "bin")
 DEVICE = config["device"]
 try:

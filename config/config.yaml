@@ -2,7 +2,9 @@
 # Every default lives here (or in paper.yaml); rules never hard-code one.
 # Validated against config/schema.json at start: a wrong key or value fails, naming it.
 
-scene: office                 # scenes/<scene>/scene.yaml
+scene: office                 # a bundled scene (scenes/<scene>/scene.yaml), or a path from
+                              # the working directory: a folder with a scene.yaml, a
+                              # scene.yaml, or a Radiance .rif (results/<scene name>/)
 device: quest2                # config/devices/<device>.yaml: panorama size, gamut, Lmax, gamma
 radiance: pyradiance          # pyradiance (the pinned wheel) | system (rtrace on your PATH)
 
@@ -43,6 +45,10 @@ view:
   ipd: 0.06                   # inter-pupillary distance, m
   ex: 0.0                     # neck centre to bridge of the nose, m
   ez: 0.0                     # neck centre to eye height, m
+  forward: null               # the centre column's direction: azimuth in degrees from +X
+                              # (counter-clockwise seen from above) or [x, y, z]; null:
+                              # the scene's (a .rif view's -vd, scene.yaml forward), else +X
+  name: null                  # a .rif's view= by name (null: its first view)
 
 # rtrace options you pin: they always win over the plan (and are reported as yours).
 # Keys are rtrace option names without the dash; true/false give -x+ / -x-.
@@ -104,6 +110,12 @@ calibration:
 validation:
   max_rmse: 25.0              # cd/m²; the paper reached 15.65
   stage_spread: 0.15          # each point's luminance in A-E within this fraction of its mean
+  # points without a measured luminance (a scene without points gets sample directions:
+  # sample_grid azimuths x altitudes, kept where the spot's luminance varies by at most
+  # sample_flatness): each stage against their direct traces, relative RMS at most this
+  max_relative: 0.25
+  sample_grid: [12, 5]
+  sample_flatness: 0.1
 
 # What accuracy costs in time (rules/sweep.smk, rules/accuracy.smk; targets sweep, accuracy,
 # lighting, report_inputs — none is part of `all`).

@@ -22,13 +22,17 @@ from radpano import validation
 SPOT_HALF_ANGLE_DEG = 0.5
 
 
-def calibrate(octree: str, points_csv: str, viewpoint, rtrace_opts: list[str], samples: int,
+def calibrate(octree: str, points_csv: str | None, viewpoint, rtrace_opts: list[str], samples: int,
               enabled: bool, out_json: str, out_csv: str, reason: str | None = None,
               lighting: dict | None = None) -> dict[str, Any]:
     """The calibration, written to out_json (all of it: k, the lighting method, nominal,
     calibrated and measured luminances by point, the RMSE before the fit (k = 1) and
     after it) and out_csv (point, measured, nominal, calibrated, in the points' order);
     returned."""
+    if points_csv is None or any(p.measured is None
+                                 for p in pts.load_points(Path(points_csv))):
+        return _uncalibrated(points_csv, out_json, out_csv, rtrace_opts, samples, reason,
+                             lighting)
     plist = pts.load_points(Path(points_csv))
     nominal = pts.trace_luminance(Path(octree), viewpoint, plist, rtrace_opts, dict(os.environ),
                                   spot_deg=SPOT_HALF_ANGLE_DEG, samples=samples)
@@ -59,8 +63,26 @@ def calibrate(octree: str, points_csv: str, viewpoint, rtrace_opts: list[str], s
     return result
 
 
+def _uncalibrated(points_csv: str | None, out_json: str, out_csv: str, rtrace_opts: list[str],
+                  samples: int, reason: str | None, lighting: dict | None) -> dict[str, Any]:
+    """No measured luminance to fit: k = 1, said so (the points are traced in stage V)."""
+    why = (reason if points_csv is None and reason else
+           "the scene has no reference points: nothing calibrated, k = 1" if points_csv is None
+           else "the points have no measured_cd_m2: traced and reported, not fitted; k = 1")
+    result = {"method": why, "enabled": False, "k": 1.0,
+              "spot_half_angle_deg": SPOT_HALF_ANGLE_DEG, "samples_per_point": samples,
+              "rtrace": " ".join(rtrace_opts), "lighting": lighting or {}, "nominal": {},
+              "calibrated": {}, "measured": {}, "rmse_nominal": None, "rmse_fit": None}
+    Path(out_json).write_text(json.dumps(result, indent=2) + "\n")
+    with open(out_csv, "w", newline="") as f:
+        csv.writer(f).writerow(["point", "measured", "nominal", "calibrated"])
+    return result
+
+
 def summary(result: dict[str, Any]) -> str:
     """One line for the log: k, the RMSE before and after, the interreflection method."""
+    if result["rmse_nominal"] is None:
+        return f"flux factor k = 1 ({result['method']})"
     return (f"flux factor k = {result['k']:.6g}; RMSE nominal {result['rmse_nominal']:.2f}, "
             f"fitted {result['rmse_fit']:.2f} cd/m2; interreflection: "
             f"{result['lighting'].get('method', '?')}")

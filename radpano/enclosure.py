@@ -12,7 +12,7 @@ never fails on an unknown type (a note says so); a bad surface raises `PlanError
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from radpano.geometry import SURFACES, Shape, Vec, seen_from, shape_of
@@ -43,6 +43,9 @@ class Analysis:
     specular_surfaces: int
     sky: bool
     notes: list[str]
+    media: list[dict[str, Any]] = field(default_factory=list)     # mist regions
+    windows: list[dict[str, Any]] = field(default_factory=list)   # transmitting surfaces
+    bbox: list[list[float]] = field(default_factory=list)         # [lo, hi] of every surface
 
 
 Modifiers = dict[str, "Material | Primitive"]   # latest definition of each name
@@ -109,7 +112,8 @@ def _source(p: Primitive, s: Shape, m: Material, viewpoint: Vec) -> dict[str, An
             "distance_m": None if s.distant else sig6(d),
             "solid_angle_sr": sig6(omega), "angular_size_rad": sig6(ang),
             "distant": s.distant, "radiance": sig6(m.radiance),
-            "glow_radius": m.glow_radius}
+            "glow_radius": m.glow_radius,
+            **({"direction": [sig6(x) for x in s.normal]} if s.distant and s.normal else {})}
 
 
 def _summary(m: Material) -> dict[str, Any]:
@@ -144,6 +148,8 @@ def analyse(prims: list[Primitive], viewpoint: Vec) -> Analysis:
     virtual, rough, pure = set(), set(), set()
     nspec = 0
     sky = False
+    regions: dict[str, dict[str, Any]] = {}
+    windows: list[dict[str, Any]] = []
     for p in prims:
         t = p.type
         group = group_of(t)
@@ -181,8 +187,17 @@ def analyse(prims: list[Primitive], viewpoint: Vec) -> Analysis:
             if m.light in ("glow", "sky (glow)") and m.glow_radius == 0:
                 sky = True          # lights surfaces only through interreflection
             continue
-        if m.type == "antimatter" or m.type == "mist" or s.distant:
+        if m.type == "mist":
+            region = regions.setdefault(m.name, {"material": m.name, "surfaces": 0,
+                                                 "points": [], **m.medium})
+            region["surfaces"] += 1
+            region["points"].extend(s.points)
             continue
+        if m.type == "antimatter" or s.distant:
+            continue
+        if m.tau > 0:
+            windows.append({"surface": f"{t} {p.name}", "material": m.name,
+                            "area_m2": sig6(s.area), "tau": round(m.tau, 4)})
         area += s.area
         rho_a += s.area * min(m.rho_d, 1.0)
         rho_t += s.area * min(m.rho_d + m.rho_s, 1.0)
@@ -197,6 +212,23 @@ def analyse(prims: list[Primitive], viewpoint: Vec) -> Analysis:
     volume = _bbox_volume(pts)
     mfp = 4 * volume / area if area > 0 else 0.0
     mats = {n: _summary(m) for n, m in sorted(used.items())}
+    bbox = ([[min(q[k] for q in pts) for k in range(3)],
+             [max(q[k] for q in pts) for k in range(3)]] if pts else [])
+    names = {s["surface"].split(" ", 1)[1] for s in sources}
+    media = [_medium(r, viewpoint, names) for r in regions.values()]
     return Analysis(counts, mats, area, rho_a / area if area else 0.0,
                     rho_t / area if area else 0.0, volume, mfp, sources, sorted(virtual),
-                    sorted(rough), sorted(pure), nspec, sky, notes)
+                    sorted(rough), sorted(pure), nspec, sky, notes, media, windows, bbox)
+
+
+def _medium(r: dict[str, Any], viewpoint: Vec, source_names: set[str]) -> dict[str, Any]:
+    """A mist region's entry: its box and extent, extinction, and whether the viewpoint is
+    inside it (rtrace starts every ray in the global medium, -me, not in a mist)."""
+    pts = r.pop("points")
+    lo = [min(q[k] for q in pts) for k in range(3)]
+    hi = [max(q[k] for q in pts) for k in range(3)]
+    r["box"] = [sig6(x) for x in (*lo, *hi)]
+    r["extent_m"] = sig6(max(hi[k] - lo[k] for k in range(3)))
+    r["viewpoint_inside"] = all(lo[k] < viewpoint[k] < hi[k] for k in range(3))
+    r["missing_sources"] = [n for n in r["sources"] if n not in source_names]
+    return r

@@ -56,6 +56,7 @@ class Material:
     patterns: list[str] = field(default_factory=list)
     textures: list[str] = field(default_factory=list)
     note: str = ""
+    medium: dict = field(default_factory=dict)   # mist: extinction, albedo, g, sources
 
     @property
     def specular(self) -> bool:
@@ -145,7 +146,16 @@ def material_of(p: Primitive) -> Material:
         m.radiance = lum(p.fargs) if len(p.fargs) >= 3 else 0.0
         if t == "glow":
             m.glow_radius = p.fargs[3] if len(p.fargs) > 3 else 0.0
-    elif t in ("antimatter", "mist"):
+    elif t == "mist":
+        a = p.fargs
+        ext = a[0:3] if len(a) >= 3 else [0.0, 0.0, 0.0]
+        m.medium = {"extinction": [float(x) for x in ext],
+                    "extinction_mean": sum(ext) / 3,
+                    "albedo": [float(x) for x in a[3:6]] if len(a) >= 6 else None,
+                    "eccentricity": float(a[6]) if len(a) >= 7 else None,
+                    "sources": list(p.sargs)}
+        m.note = "mist: participating medium"
+    elif t == "antimatter":
         m.note = t
     return m
 

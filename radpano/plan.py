@@ -19,8 +19,9 @@ from typing import IO, Any, Iterable
 
 from radpano.enclosure import analyse
 from radpano.geometry import Vec
-from radpano.policy import ORDER, PMAP_TOKEN, fmt_value, make_plan, rtrace_defaults
-from radpano.radscene import expand, parse
+from radpano.policy import (MEDIUM_OPTIONS, ORDER, PMAP_TOKEN, QUALITY_TARGET, fmt_value,
+                            make_plan, rtrace_defaults)
+from radpano.radscene import expand, inline_commands, parse
 
 
 def table(options: dict[str, dict[str, Any]]) -> str:
@@ -68,29 +69,57 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
                env: dict[str, str], base: dict[str, Any] | None = None,
                user: dict[str, Any] | None = None, target_accuracy: float = 0.05,
                max_bounces: int = 8, extra: Iterable[Path | str] = (),
-               mode: str = "auto", photon_map: dict[str, Any] | None = None) -> dict[str, Any]:
+               mode: str = "auto", photon_map: dict[str, Any] | None = None,
+               model: dict[str, Any] | None = None) -> dict[str, Any]:
     """Expand, analyse and plan; the dict written to plan.json.
 
     files: scene files (relative to scene_dir or absolute); extra: generated files (the
     luminaires) added after them. base: values for options the scene does not decide or
     calls for (default: rtrace's own defaults); user: the config's rtrace block.
     mode "off": the plan is base + user, every option reported as such.
-    photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks)."""
+    photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks).
+    model: what a .rif gives the plan (policy.make_plan's `model`: name, render, quality,
+    zone, notes); its QUALITY sets the target accuracy (QUALITY_TARGET)."""
     base = {**rtrace_defaults(env), **(base or {})}
     user = dict(user or {})
+    model = dict(model or {})
+    quality = model.get("quality", {})
+    target_reason = None
+    if quality.get("QUALITY"):
+        target_accuracy = QUALITY_TARGET[quality["QUALITY"]]
+        target_reason = (f"the .rif's QUALITY={quality['QUALITY']}: interreflected light "
+                         f"left out at most {target_accuracy:g}")
+    commands = inline_commands(files, scene_dir)
     text = expand([*(str(Path(e).resolve()) for e in extra), *files], scene_dir, env)
     prims = parse(text, "xform output")
     a = analyse(prims, tuple(float(x) for x in viewpoint))
+    extras: dict[str, Any] = {}
+    pinned = dict(model.get("render", {}))
     if mode == "off":
+        given = {**pinned, **user}
         options = {k: ({"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
                        if k in user else
+                       {"value": pinned[k], "source": "rif",
+                        "reason": f"{model.get('name', '.rif')} render= -{k}"}
+                       if k in pinned else
                        {"value": base[k], "source": "default", "reason": "plan: off"})
-                   for k in [*ORDER, *(k for k in user if k not in ORDER)]
-                   if k in user or k in base}
+                   for k in [*ORDER, *(k for k in given if k not in ORDER)]
+                   if k in given or (k in base and k not in MEDIUM_OPTIONS)}
         lighting = {"method": "ambient", "reason": "plan: off (the base -ab)"}
     else:
         lighting = {}
-        options = make_plan(a, base, user, target_accuracy, max_bounces, photon_map, lighting)
+        options = make_plan(a, base, user, target_accuracy, max_bounces, photon_map, lighting,
+                            model, extras)
+    doc: dict[str, Any] = {
+        "inline_commands": commands,
+    }
+    if model:
+        doc["model"] = {"rif": model.get("path"), "view": model.get("view"),
+                        "zone": model.get("zone"), "render": pinned, "quality": quality,
+                        "notes": model.get("notes", [])}
+        if target_reason:
+            doc["model"]["target_accuracy"] = target_reason
+    doc.update(extras)
     return {
         "mode": mode,
         "target_accuracy": target_accuracy,
@@ -114,6 +143,7 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
             "materials": a.materials,
             "notes": a.notes,
         },
+        **doc,
     }
 
 
@@ -125,7 +155,12 @@ def write_plan(plan: dict[str, Any], out: Path | str, log: IO[str] | None = None
     tmp.write_text(json.dumps(plan, indent=2) + "\n")
     os.replace(tmp, out)
     e = plan["analysis"]["enclosure"]
-    head = (f"radpano plan ({plan['mode']}): rho {e['rho_diffuse']:.3f} over "
+    cmds = plan.get("inline_commands", [])
+    top = ""
+    if cmds:
+        top = f"the scene runs {len(cmds)} inline command(s) (from its folder):\n" + "".join(
+            f"  {c['file']}:{c['line']}: {c['command']}\n" for c in cmds)
+    head = top + (f"radpano plan ({plan['mode']}): rho {e['rho_diffuse']:.3f} over "
             f"{e['area_m2']:.1f} m2, {len(plan['analysis']['sources'])} source surface(s), "
             f"target accuracy {plan['target_accuracy']:g}")
     lt = plan.get("lighting", {})
@@ -139,6 +174,20 @@ def write_plan(plan: dict[str, Any], out: Path | str, log: IO[str] | None = None
     text = head + "\n" + table(plan["options"]) + "\n"
     for n in plan["analysis"]["notes"]:
         text += f"note: {n}\n"
+    model = plan.get("model")
+    if model:
+        text += f"model: {model['rif']} (view {model['view'] or 1})\n"
+        if model.get("target_accuracy"):
+            text += f"note: {model['target_accuracy']}\n"
+        for n in model["notes"]:
+            text += f"note: {n}\n"
+    for m in plan.get("media", []):
+        text += (f"medium: {m['material']}: extinction {m['extinction_mean']:g}/m over "
+                 f"{m['extent_m']:g} m\n")
+    for r in plan.get("daylight", {}).get("reasons", []):
+        text += f"daylight: {r}\n"
+    for w in plan.get("warnings", []):
+        text += f"WARNING: {w}\n"
     print(text, file=sys.stderr, end="")
     if log is not None:
         print(text, file=log, end="")

@@ -23,7 +23,7 @@ FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
 class Point:
     name: str
     pos: tuple[float, float, float]
-    measured: float
+    measured: float | None      # None: traced and reported, not fitted
     surface: str
 
 
@@ -32,7 +32,8 @@ class PointsError(ValueError):
 
 
 def load_points(path: Path) -> list[Point]:
-    """The reference points of a scene, each with its measured luminance (cd/m²)."""
+    """The reference points of a scene, each with its measured luminance (cd/m²), or None
+    where the measured_cd_m2 cell is empty (the point is traced and reported, not fitted)."""
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows:
@@ -44,10 +45,12 @@ def load_points(path: Path) -> list[Point]:
     for i, r in enumerate(rows, start=2):
         try:
             pos = (float(r["x"]), float(r["y"]), float(r["z"]))
-            measured = float(r["measured_cd_m2"])
+            cell = (r["measured_cd_m2"] or "").strip()
+            measured = float(cell) if cell else None
         except ValueError as exc:
             raise PointsError(f"{path}: line {i}: {exc}") from exc
-        if not all(map(math.isfinite, (*pos, measured))) or measured < 0:
+        if (not all(map(math.isfinite, pos))
+                or measured is not None and not (math.isfinite(measured) and measured >= 0)):
             raise PointsError(f"{path}: line {i}: bad value in {dict(r)}")
         pts.append(Point(r["point"], pos, measured, r["surface"]))
     return pts
@@ -106,8 +109,9 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
 
 def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, float],
               width: int, height: int, ipd: float, ex: float = 0.0, ez: float = 0.0,
-              eye: str = "left") -> tuple[int, int]:
-    """(row, column) of the over-under picture whose ray passes closest to the point.
+              eye: str = "left", azimuth_deg: float = 0.0) -> tuple[int, int]:
+    """(row, column) of the over-under picture whose ray passes closest to the point, in a
+    panorama whose centre column faces azimuth_deg (0: +X).
 
     The eye position depends on the ray's direction (it sits on a circle round the neck),
     so the direction is found by fixed-point iteration from the neck's.
@@ -128,7 +132,9 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
     az = math.atan2(d[1], d[0])
     alt = math.asin(max(-1.0, min(1.0, d[2])))
     half = height // 2
-    # az = 2π((W−1)/2 − c)/W  →  c = (W−1)/2 − az·W/2π   (wraps at the −X seam)
+    # az = 2π((W−1)/2 − c)/W + A  →  c = (W−1)/2 − (az − A)·W/2π   (wraps at the seam)
+    if azimuth_deg:
+        az -= math.radians(azimuth_deg)
     col = round((width - 1) / 2 - az * width / (2 * math.pi)) % width
     # within a half: alt = ((half − 0.5 − r_in)/half − 0.5)·π  →  r_in = half − 0.5 − (alt/π + .5)·half
     r_in = round(half - 0.5 - (alt / math.pi + 0.5) * half)
@@ -137,13 +143,89 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
 
 
 def image_luminance(picture: Path, points: list[Point], viewpoint, ipd: float, ex: float,
-                    ez: float, env: dict[str, str], eye: str = "left") -> dict[str, float]:
-    """Luminance (cd/m²) of each point's pixel in a stage picture (EXPOSURE undone)."""
+                    ez: float, env: dict[str, str], eye: str = "left",
+                    azimuth_deg: float = 0.0) -> dict[str, float]:
+    """Luminance (cd/m²) of each point's pixel in a stage picture (EXPOSURE undone) whose
+    centre column faces azimuth_deg."""
     info = hdrio.header_info(picture, env)
     rgb = hdrio.read_with_pvalue(picture, env)
     h, w, _ = rgb.shape
     out = {}
     for p in points:
-        r, c = eye_pixel(p.pos, viewpoint, w, h, ipd, ex, ez, eye)
+        r, c = eye_pixel(p.pos, viewpoint, w, h, ipd, ex, ez, eye, azimuth_deg)
         out[p.name] = float(hdrio.luminance(rgb[r, c], info["exposure"]))
     return out
+
+
+def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_opts: list[str],
+                  env: dict[str, str], grid: tuple[int, int], flatness: float,
+                  size: tuple[int, int], azimuth_deg: float = 0.0,
+                  samples: int = 16) -> tuple[list[Point], list[str]]:
+    """Reference points for a scene that has none: n_az x n_alt directions from the
+    viewpoint (altitudes -60..60 deg), each moved to the nearest pixel centre of the left
+    eye of a `size` panorama facing azimuth_deg, and placed where its ray hits; kept where
+    the luminance over a spot of one pixel's half width round it varies by at most
+    `flatness` (max - min over the mean), so the stages' pixel and a direct trace read the
+    same thing. Returns the points (nothing measured) and one line per direction left out."""
+    n_az, n_alt = grid
+    w, h = size
+    half = h // 2
+    vp = np.asarray(viewpoint, dtype=float)
+    alts = np.linspace(-60, 60, n_alt) if n_alt > 1 else np.zeros(1)
+    spot_deg = 360.0 / w                         # one pixel's width round the centre
+    dirs, names = [], []
+    for i in range(n_az):
+        col = round(i * w / n_az) % w
+        a = 2 * math.pi * ((w - 1) / 2 - col) / w + math.radians(azimuth_deg)
+        for alt in alts:
+            # the row whose centre is nearest: alt = ((half - 0.5 - r)/half - 0.5) * pi
+            r = min(max(round(half - 0.5 - (float(alt) / 180 + 0.5) * half), 0), half - 1)
+            e = ((half - 0.5 - r) / half - 0.5) * math.pi
+            dirs.append(np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e),
+                                  math.sin(e)]))
+            names.append(f"c{col}_r{r}")
+    rays = []
+    for d in dirs:
+        for s in [d[None, :], spot_directions(d, spot_deg, samples)]:  # noqa: B020
+            for q in s:
+                rays.append(f"{vp[0]:.9g} {vp[1]:.9g} {vp[2]:.9g} {q[0]:.9g} {q[1]:.9g} "
+                            f"{q[2]:.9g}")
+    out = subprocess.run(["rtrace", "-h", "-ovl", "-faa", *rtrace_opts, str(octree)],
+                         input="\n".join(rays) + "\n", env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {out.stderr.strip()}")
+    vals = np.array([[float(t) for t in line.split()] for line in out.stdout.splitlines()
+                     if line.strip()])
+    per = 1 + samples
+    if vals.shape != (len(rays), 4):
+        raise RuntimeError(f"rtrace returned {vals.shape} values for {len(rays)} rays")
+    pts_, skipped = [], []
+    for k, (d, name) in enumerate(zip(dirs, names)):
+        block = vals[k * per:(k + 1) * per]
+        dist = float(block[0, 3])
+        lum = hdrio.luminance(block[1:, :3])
+        mean = float(lum.mean())
+        if not (math.isfinite(dist) and 0 < dist < 1e10):
+            skipped.append(f"{name}: no surface hit (distance {dist:g})")
+            continue
+        if not mean > 0:
+            skipped.append(f"{name}: black ({mean:g} cd/m2)")
+            continue
+        spread = float(lum.max() - lum.min()) / mean
+        if spread > flatness:
+            skipped.append(f"{name}: not flat (spot varies {spread:.1%} > {flatness:.0%})")
+            continue
+        pos = vp + d * dist
+        pts_.append(Point(name, (float(pos[0]), float(pos[1]), float(pos[2])), None,
+                          "sample direction"))
+    return pts_, skipped
+
+
+def write_points(path: Path, plist: list[Point]) -> None:
+    """A points.csv (FIELDS; an empty measured_cd_m2 where nothing was measured)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(FIELDS)
+        for p in plist:
+            w.writerow([p.name, f"{p.pos[0]:.6g}", f"{p.pos[1]:.6g}", f"{p.pos[2]:.6g}",
+                        "" if p.measured is None else f"{p.measured:g}", p.surface])

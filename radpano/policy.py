@@ -70,8 +70,10 @@ from radpano.radscene import PlanError
 
 # the order of the table and of the command line
 ORDER = ["dt", "dc", "dj", "ds", "dr", "dp", "ss", "st", "ab", "aa", "ar", "ad", "as", "av",
-         "lr", "lw", "ap"]
-SCENE_DECIDED = {"dj", "ds", "dr", "dp", "ss", "st", "ab", "lr", "lw", "ap"}
+         "lr", "lw", "me", "ma", "mg", "ms", "ap"]
+MEDIUM_OPTIONS = ("me", "ma", "mg", "ms")
+SCENE_DECIDED = {"dj", "ds", "dr", "dp", "ss", "st", "ab", "lr", "lw", "ap", "me", "ma", "mg",
+                 "ms"}
 
 
 def rtrace_defaults(env: dict[str, str]) -> dict[str, Any]:
@@ -140,7 +142,8 @@ def choose_lighting(a: Analysis, needed: int, user: dict[str, Any],
     other = [s for s in a.sources if s not in local]
     spec = (a.rho_total - a.rho) / a.rho_total if a.rho_total > 0 else 0.0
     if "ab" in user:
-        return "ambient", f"config rtrace.ab pins -ab {user['ab']}: no photon map"
+        who = user.get("_ab_from", "config rtrace.ab")
+        return "ambient", f"{who} pins -ab {user['ab']}: no photon map"
     if pm["use"] == "off":
         return "ambient", "plan.photon_map.use: off"
     if needed <= int(pm["min_bounces"]):
@@ -171,8 +174,10 @@ Put = Callable[[str, Any, str, str], None]      # put(option, value, reason, sou
 
 
 def _interreflection(a: Analysis, put: Put, user: dict[str, Any], target_accuracy: float,
-                     max_bounces: int, pm: dict[str, Any], lighting: dict[str, Any]) -> None:
-    """-ab and -ap: deep -ab or a global photon map; `lighting` says which and why."""
+                     max_bounces: int, pm: dict[str, Any], lighting: dict[str, Any],
+                     indirect: int | None = None) -> None:
+    """-ab and -ap: deep -ab or a global photon map; `lighting` says which and why.
+    `indirect` (a .rif's INDIRECT) is the least -ab a deep -ab plan traces."""
     n, left, capped = bounces(a.rho, target_accuracy, max_bounces)
     why = (f"enclosure rho = {a.rho:.3f} (area-weighted diffuse, {a.area:.1f} m2): "
            f"rho^(n+1) = {left:.3g}")
@@ -183,6 +188,8 @@ def _interreflection(a: Analysis, put: Put, user: dict[str, Any], target_accurac
     if a.sky and n < 1:
         n, why = 1, why + ("; a sky or glow with radius 0 lights surfaces only through "
                            "ambient rays: >= 1")
+    if indirect is not None and n < indirect:
+        n, why = indirect, why + f"; the .rif's INDIRECT={indirect} asks for at least {indirect}"
     needed = bounces(a.rho, target_accuracy, 10 ** 6)[0]
     method, method_why = choose_lighting(a, needed, user, pm)
     lighting.update({"method": method, "reason": method_why, "bounces_needed": needed})
@@ -304,25 +311,46 @@ def _limits(a: Analysis, put: Put, opts: dict[str, dict[str, Any]], base: dict[s
 def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
               target_accuracy: float, max_bounces: int,
               photon_map: dict[str, Any] | None = None,
-              lighting: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
-    """option -> {value, reason, source}; user settings win over everything.
+              lighting: dict[str, Any] | None = None,
+              model: dict[str, Any] | None = None,
+              extras: dict[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """option -> {value, reason, source}; user settings win over everything, then the
+    options a model pins (a .rif's render=, source "rif"), then the plan's.
 
     `lighting`, when given, is filled with the interreflection method (method, reason,
-    bounces needed, light left out, and the photon map's settings when there is one)."""
+    bounces needed, light left out, and the photon map's settings when there is one).
+    `model`: {"name": the .rif's file name, "render": its pinned options, "quality": its
+    QUALITY, INDIRECT, VARIABILITY, DETAIL, PENUMBRAS (see `model_inputs`)}. `extras`,
+    when given, is filled with what the plan found of media and daylight."""
     opts: dict[str, dict[str, Any]] = {}
     pm = {**PHOTON_MAP_DEFAULTS, **(photon_map or {})}
     lighting = {} if lighting is None else lighting
+    extras = {} if extras is None else extras
+    model = model or {}
+    pinned = dict(model.get("render", {}))
+    rif = model.get("name", ".rif")
+    quality = dict(model.get("quality", {}))
+    base, base_why = model_base(a, base, quality, model.get("zone"))
 
     def put(k: str, value: Any, reason: str, source: str) -> None:
         if k in user:
             opts[k] = {"value": user[k], "source": "user",
                        "reason": f"config rtrace.{k} (the plan says {fmt_value(value)}: "
                                  f"{reason})"}
+        elif k in pinned:
+            opts[k] = {"value": pinned[k], "source": "rif",
+                       "reason": f"{rif} render= -{k} (the plan says {fmt_value(value)}: "
+                                 f"{reason})"}
         else:
             opts[k] = {"value": value, "reason": reason, "source": source}
 
     # ambient bounces first: -lr depends on them
-    _interreflection(a, put, user, target_accuracy, max_bounces, pm, lighting)
+    if "ab" in pinned and "ab" not in user:
+        user_ab = {**user, "ab": pinned["ab"], "_ab_from": f"{rif} render="}  # a method
+    else:
+        user_ab = user
+    _interreflection(a, put, user_ab, target_accuracy, max_bounces, pm, lighting,
+                     quality.get("INDIRECT"))
     ab = int(opts["ab"]["value"])
     if lighting["method"] == "ambient":
         lighting["left_out"] = sig6(a.rho ** (ab + 1)) if 0 < a.rho < 1 else \
@@ -331,15 +359,206 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
     _virtual_sources(a, put, base)
     _specular_sampling(a, put, base)
     _limits(a, put, opts, base, user, ab)
+    _media(a, put, base, {**pinned, **user}, extras)
+    _daylight(a, put, base, extras, base_why)
+    if "PENUMBRAS" in quality:
+        _penumbras(opts, put, base, bool(quality["PENUMBRAS"]), rif)
     for k in ORDER:
-        if k in opts:
+        if k in opts or k in MEDIUM_OPTIONS:
             continue
         if k in user:
             opts[k] = {"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
+        elif k in pinned:
+            opts[k] = {"value": pinned[k], "source": "rif", "reason": f"{rif} render= -{k}"}
         elif k in base:
-            opts[k] = {"value": base[k], "source": "default",
-                       "reason": "base value: the scene does not decide it"}
-    for k in user:                       # user options the plan does not know: passed as is
+            why = base_why.get(k)
+            opts[k] = {"value": base[k], "source": "rif" if why else "default",
+                       "reason": why or "base value: the scene does not decide it"}
+    for k in [*user, *pinned]:           # options the plan does not know: passed as is
         if k not in opts:
-            opts[k] = {"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
+            opts[k] = ({"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
+                       if k in user else
+                       {"value": pinned[k], "source": "rif", "reason": f"{rif} render= -{k}"})
     return {k: opts[k] for k in [*ORDER, *sorted(set(opts) - set(ORDER))] if k in opts}
+
+
+# A .rif's VARIABILITY (how much the light varies over the scene): ambient samples x this
+VARIABILITY_SAMPLES = {"LOW": 1, "MEDIUM": 2, "HIGH": 4}
+# A .rif's DETAIL: -ar as rad sets it, this x (scene cube / the zone's mean size)
+DETAIL_AR = {"LOW": 8, "MEDIUM": 16, "HIGH": 32}
+# A .rif's QUALITY: the plan's target accuracy (interreflected light left out)
+QUALITY_TARGET = {"LOW": 0.1, "MEDIUM": 0.03, "HIGH": 0.01}
+PENUMBRA_JITTER = 0.65           # -dj with PENUMBRAS=True
+
+
+def model_base(a: Analysis, base: dict[str, Any], quality: dict[str, Any],
+               zone: dict[str, Any] | None) -> tuple[dict[str, Any], dict[str, str]]:
+    """The base values a .rif's VARIABILITY and DETAIL change, and why (option -> reason)."""
+    base = dict(base)
+    why: dict[str, str] = {}
+    v = quality.get("VARIABILITY")
+    if v:
+        f = VARIABILITY_SAMPLES[v]
+        for k in ("ad", "as"):
+            if k in base:
+                b = int(base[k])
+                base[k] = b * f
+                why[k] = (f"the .rif's VARIABILITY={v}: {f} x base -{k} {b} ambient samples "
+                          "(light that varies more needs more of them to find its sources)")
+    d = quality.get("DETAIL")
+    if d and a.bbox:
+        lo, hi = a.bbox
+        cube = max(hi[k] - lo[k] for k in range(3))
+        dims = ([zone["box"][2 * k + 1] - zone["box"][2 * k] for k in range(3)] if zone
+                else [hi[k] - lo[k] for k in range(3)])
+        mean = sum(dims) / 3
+        if cube > 0 and mean > 0:
+            ar = max(1, int(DETAIL_AR[d] * cube / mean))
+            base["ar"] = ar
+            why["ar"] = (f"the .rif's DETAIL={d}: -ar {DETAIL_AR[d]} x scene size {cube:.3g} m "
+                         f"/ {'zone' if zone else 'scene'} mean size {mean:.3g} m, as rad sets it "
+                         f"(ambient values {mean / DETAIL_AR[d]:.3g} m apart at the finest)")
+    return base, why
+
+
+def _penumbras(opts: dict[str, dict[str, Any]], put: Put, base: dict[str, Any], on: bool,
+               rif: str) -> None:
+    """-dj from a .rif's PENUMBRAS: soft shadow edges (jittered shadow rays) or sharp."""
+    if on:
+        put("dj", PENUMBRA_JITTER, f"the .rif's PENUMBRAS=True: shadow rays jittered over each "
+            f"source (soft shadow edges; {opts['ds']['reason']})", "rif")
+    else:
+        put("dj", 0, "the .rif's PENUMBRAS=False: sharp shadows, no source jitter", "rif")
+
+
+def _floats(v: Any) -> list[float]:
+    return [float(x) for x in str(v).split()] if v is not None else []
+
+
+def medium_step(extent: float, extinction: float) -> float:
+    """-ms for a medium: a tenth of its extent, or of its mean free path 1/sigma when that
+    is shorter (each step then loses at most ~10 % of the light to extinction)."""
+    steps = [extent / 10] if extent > 0 else []
+    if extinction > 0:
+        steps.append(0.1 / extinction)
+    return float(f"{min(steps):.3g}") if steps else 0.0
+
+
+def _media(a: Analysis, put: Put, base: dict[str, Any], given: dict[str, Any],
+           extras: dict[str, Any]) -> None:
+    """-me, -ma, -mg, -ms: participating media (mist regions, a global medium). A scene
+    without one and nothing set gets no row (rtrace's defaults: no medium)."""
+    regions = a.media
+    gext = _floats(given.get("me"))
+    glob = bool(gext) and max(gext) > 0
+    if not regions and not any(k in given for k in MEDIUM_OPTIONS):
+        return
+    size = (max(a.bbox[1][k] - a.bbox[0][k] for k in range(3)) if a.bbox else 0.0)
+    media: list[dict[str, Any]] = []
+    if glob:
+        media.append({"material": "(global, -me)", "extinction_mean": sum(gext) / 3,
+                      "extent_m": sig6(size), "albedo": None, "eccentricity": None})
+    media.extend(regions)
+    extras["media"] = media
+    if not media:
+        why = "-me 0 0 0: the medium is empty; no mist region: no participating medium"
+        put("me", None, why, "off")
+        for k in ("ma", "mg", "ms"):
+            put(k, None, why + ": not passed", "off")
+        return
+    inside = [r for r in regions if r.get("viewpoint_inside")]
+    if inside and not glob:
+        r = inside[0]
+        put("me", " ".join(f"{x:g}" for x in r["extinction"]),
+            f"the viewpoint is inside mist region {r['material']} ({r['surfaces']} "
+            "surfaces): rtrace starts every ray in the global medium, so the global "
+            "extinction is the region's", "scene")
+    elif not glob:
+        put("me", None, f"{len(regions)} mist region(s) carry their own extinction; no "
+            "global medium: not passed", "off")
+    else:
+        put("me", given.get("me"), "global medium", "user")
+    for k, field_, label in (("ma", "albedo", "albedo"), ("mg", "eccentricity", "eccentricity")):
+        lacking = [r["material"] for r in regions if r.get(field_) is None]
+        src = inside[0] if inside and not glob and inside[0].get(field_) is not None else None
+        if src is not None:
+            val = src[field_]
+            put(k, " ".join(f"{x:g}" for x in val) if isinstance(val, list) else val,
+                f"the viewpoint is inside mist region {src['material']}: its {label}",
+                "scene")
+        elif lacking or glob:
+            who = (f"mist region(s) {', '.join(lacking)} set no {label}" if lacking
+                   else "the global medium")
+            put(k, base.get(k), f"{who}: the global -{k} applies; none given, so rtrace's "
+                f"default (as rad would render it)" + ("; albedo 0: the medium only absorbs"
+                                                       if k == "ma" else ""), "default")
+        else:
+            put(k, None, f"every mist region sets its {label} and there is no global "
+                "medium: not passed", "off")
+    steps = [(medium_step(float(m["extent_m"]), float(m["extinction_mean"])), m)
+             for m in media]
+    ms, worst = min(steps, key=lambda t: t[0])
+    put("ms", ms, f"medium {worst['material']}: extent {worst['extent_m']:g} m, mean "
+        f"extinction {worst['extinction_mean']:g}/m (mean free path "
+        f"{1 / worst['extinction_mean'] if worst['extinction_mean'] > 0 else math.inf:.3g} m): "
+        "a tenth of the shorter, so single scattering is sampled at least 10 times across "
+        "it and each step loses at most ~10 % to extinction", "scene")
+    missing = sorted({n for r in regions for n in r.get("missing_sources", [])})
+    if missing:
+        extras.setdefault("warnings", []).append(
+            f"mist names light source(s) {', '.join(missing)} the scene does not have: "
+            "they scatter nothing")
+
+
+SUN_MAX_DEG = 2.0                # a distant light source at most this wide is a sun
+
+
+WINDOW_SAMPLES = 16              # ambient samples that should find a sky-lit window
+
+
+def _daylight(a: Analysis, put: Put, base: dict[str, Any], extras: dict[str, Any],
+              base_why: dict[str, str]) -> None:
+    """What the scene has of daylight: skies (glow over a hemisphere), suns (small distant
+    light sources), windows (transmitting surfaces) and illum secondary sources; -ad
+    raised so that a receiver's ambient rays find the windows a sky shines through."""
+    skies = [s for s in a.sources if s["kind"] in ("sky (glow)", "glow") and s["distant"]
+             and math.degrees(s["angular_size_rad"]) >= 90]
+    suns = [s for s in a.sources if s["distant"] and s["kind"] == "light"
+            and math.degrees(s["angular_size_rad"]) <= SUN_MAX_DEG]
+    illum = [s for s in a.sources if s["kind"] == "illum"]
+    if not (skies or suns or illum):
+        return
+    day: dict[str, Any] = {
+        "skies": [s["surface"] for s in skies], "suns": [s["surface"] for s in suns],
+        "illum": [s["surface"] for s in illum], "windows": a.windows, "reasons": []}
+    extras["daylight"] = day
+    if skies:
+        day["reasons"].append(f"sky {', '.join(day['skies'])}: a glow over a hemisphere, no "
+                              "direct source: it reaches surfaces only through ambient "
+                              "rays (-ab >= 1 even in a dark interior)")
+    if suns:
+        day["reasons"].append(f"sun {', '.join(day['suns'])}: a distant light source of "
+                              f"{math.degrees(suns[0]['angular_size_rad']):.3g} deg: one "
+                              "shadow ray each (smaller than -ds); a sun seen from the "
+                              "viewpoint is a hard case (scenes/hard/sun_window): one pixel "
+                              "per eye of its luminance, kept by the photometric filters")
+    if illum:
+        day["reasons"].append(f"illum {', '.join(day['illum'])}: secondary sources (mkillum): "
+                              "the light through them is shadow-tested, not left to -ad")
+    area = sum(w["area_m2"] for w in a.windows)
+    if skies and area > 0 and not illum and a.mean_free_path > 0:
+        omega = min(2 * math.pi, area / a.mean_free_path ** 2)
+        need = math.ceil(WINDOW_SAMPLES * math.pi / omega)
+        b = int(base.get("ad", 512))
+        why = (f"a sky lights the interior through {len(a.windows)} window(s) of "
+               f"{area:.3g} m2, about {omega:.3g} sr from a receiver {a.mean_free_path:.2f} m "
+               f"away (4V/S): {WINDOW_SAMPLES} of -ad cosine-weighted samples find them with "
+               f"-ad >= {need}")
+        if need > b:
+            put("ad", min(need, 16384), why + (f" (capped at 16384)" if need > 16384 else ""),
+                "scene")
+        else:
+            put("ad", b, why + f"; base -ad {b} does" +
+                (f" ({base_why['ad']})" if "ad" in base_why else ""),
+                "rif" if "ad" in base_why else "default")
+        day["reasons"].append(f"-ad: {why}")

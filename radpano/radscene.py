@@ -114,3 +114,38 @@ def expand(files: Iterable[Path | str], cwd: Path | str, env: dict[str, str]) ->
                         f"{p.stderr.strip()[:500]}")
     return p.stdout
 
+
+
+def inline_commands(files: Iterable[Path | str], cwd: Path | str,
+                    depth: int = 4) -> list[dict[str, object]]:
+    """Every inline `!command` a scene's files hold, in order: {"file", "line", "command"}
+    (continuation lines joined). A command `!xform ... f.rad` also lists f.rad's own (to
+    `depth` files deep), as xform runs them too."""
+    out: list[dict[str, object]] = []
+    cwd = Path(cwd)
+
+    def scan(f: Path | str, level: int) -> None:
+        path = Path(f) if Path(f).is_absolute() else cwd / f
+        try:
+            lines = path.read_text(errors="replace").splitlines()
+        except OSError:
+            return
+        i = 0
+        while i < len(lines):
+            line, start = lines[i].strip(), i + 1
+            while line.endswith("\\") and i + 1 < len(lines):
+                i += 1
+                line = line[:-1] + " " + lines[i].strip()
+            i += 1
+            if not line.startswith("!"):
+                continue
+            out.append({"file": str(f), "line": start, "command": line[1:].strip()})
+            words = line[1:].split()
+            if words and words[0] == "xform" and level < depth:
+                for w in words[1:]:
+                    if w.endswith(".rad") and (cwd / w).is_file():
+                        scan(w, level + 1)
+
+    for f in files:
+        scan(f, 0)
+    return out

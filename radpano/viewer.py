@@ -100,11 +100,13 @@ def false_colour_range(lum: np.ndarray) -> tuple[float, float]:
 
 def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage: str,
           gamma: float, title: str, env: dict[str, str],
-          node_modules: Path = PAGE_DIR / "node_modules") -> dict:
+          node_modules: Path = PAGE_DIR / "node_modules", forward_deg: float = 0.0) -> dict:
     """Write the viewer folder: page, libraries, pictures (copied) and viewer.json.
 
     stages: stage name -> its linear picture (.hdr), in the switcher's order;
-    device_png: stage T's PNG, mapped from stages[source_stage]. Returns the manifest."""
+    device_png: stage T's PNG, mapped from stages[source_stage]; forward_deg: the scene
+    azimuth (degrees from Radiance's +X) the picture's centre column faces, which the page
+    shows in front at session start. Returns the manifest."""
     from PIL import Image
 
     out_dir = Path(out_dir)
@@ -134,6 +136,7 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
         "gamma": gamma, "exposure": k,
         "false_colour": {"min_cd_m2": lo, "max_cd_m2": hi},
         "luminance": {"weights": hdrio.LUM_WEIGHTS.tolist(), "efficacy": hdrio.EFFICACY},
+        "forward_azimuth_deg": forward_deg,
     }
     (out_dir / "viewer.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest

@@ -1,26 +1,102 @@
 """Helpers the Snakefile uses to turn the config and a scene description into rule inputs."""
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENE_KEYS = {"name", "description", "files", "viewpoint", "points"}
-OPTIONAL_SCENE_KEYS = {"luminaire"}  # without it the scene's own files hold every source
+SCENE_KEYS = {"name", "description", "files", "viewpoint"}
+# luminaire: without it the scene's own files hold every source; points: without them
+# nothing is calibrated (k = 1); forward: where the panorama's centre column looks
+OPTIONAL_SCENE_KEYS = {"luminaire", "points", "forward"}
 
 
 class SceneError(ValueError):
     """A scene description that is missing, malformed or names missing files."""
 
 
-def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
-    """scenes/<name>/scene.yaml, with every file it names checked to exist."""
-    folder = root / "scenes" / name
-    path = folder / "scene.yaml"
-    if not path.is_file():
-        raise SceneError(f"scene '{name}': {path} does not exist")
+def resolve_scene(spec: str, root: Path = ROOT, cwd: Path | None = None) -> tuple[str, Path]:
+    """What a config `scene:` names: ("bundled" | "yaml" | "rif", the scene.yaml or .rif).
+
+    A bundled name (scenes/<name>/scene.yaml under the project) comes first; otherwise a
+    path, relative to `cwd` (the working directory): a .rif, a scene.yaml, or a folder
+    holding one."""
+    bundled = root / "scenes" / spec / "scene.yaml"
+    if not spec.startswith(("/", ".", "~")) and bundled.is_file():
+        return "bundled", bundled
+    p = Path(spec).expanduser()
+    p = p if p.is_absolute() else Path(cwd or Path.cwd()) / p
+    if p.suffix == ".rif":
+        if not p.is_file():
+            raise SceneError(f"scene '{spec}': the .rif {p} does not exist")
+        return "rif", p
+    if p.is_dir():
+        if not (p / "scene.yaml").is_file():
+            raise SceneError(f"scene '{spec}': the folder {p} holds no scene.yaml (nor is "
+                             f"it a bundled scene under {root / 'scenes'})")
+        return "yaml", p / "scene.yaml"
+    if p.is_file() and p.suffix in (".yaml", ".yml"):
+        return "yaml", p
+    have = sorted(str(q.parent.relative_to(root / "scenes"))
+                  for q in (root / "scenes").glob("**/scene.yaml"))
+    raise SceneError(f"scene '{spec}': neither a bundled scene ({', '.join(have)}) nor a "
+                     f".rif, scene.yaml or scene folder at {p}")
+
+
+SCENE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*(/[A-Za-z0-9_][A-Za-z0-9_.+-]*)*$")
+
+
+def _check_name(name: Any, where: str) -> str:
+    if not isinstance(name, str) or not SCENE_NAME.match(name) or ".." in name.split("/"):
+        raise SceneError(f"{where}: scene name {name!r} cannot name a results/ folder "
+                         "(letters, digits, _ . + - and / between parts)")
+    return name
+
+
+def parse_forward(value: Any, where: str) -> list[float] | None:
+    """A forward direction as [x, y, z] (an azimuth in degrees from +X, counter-clockwise
+    seen from above, or a vector); None when not given."""
+    if value is None:
+        return None
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not math.isfinite(value):
+            raise SceneError(f"{where}: forward azimuth {value} is not finite")
+        a = math.radians(float(value))
+        return [math.cos(a), math.sin(a), 0.0]
+    if (isinstance(value, list) and len(value) == 3
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+            and all(math.isfinite(x) for x in value)):
+        if math.hypot(value[0], value[1]) < 1e-9:
+            raise SceneError(f"{where}: forward {value} has no horizontal part (a panorama "
+                             "faces a direction round the vertical Z axis)")
+        return [float(x) for x in value]
+    raise SceneError(f"{where}: forward must be an azimuth in degrees or [x, y, z], got "
+                     f"{value!r}")
+
+
+def forward_azimuth(forward: list[float] | None) -> float:
+    """The azimuth (degrees from +X, counter-clockwise) of a forward direction; 0 = +X."""
+    if forward is None:
+        return 0.0
+    return math.degrees(math.atan2(forward[1], forward[0]))
+
+
+def load_scene(spec: str, root: Path = ROOT, cwd: Path | None = None,
+               view: str | None = None) -> dict[str, Any]:
+    """The scene `spec` names (resolve_scene), with every file it names checked to exist.
+
+    A scene.yaml gives name, description, files, viewpoint and optionally points,
+    luminaire and forward; a .rif (radpano.rif) gives its files, view, zone and options;
+    `view` chooses a .rif's named view."""
+    kind, path = resolve_scene(spec, root, cwd)
+    if kind == "rif":
+        return _rif_scene(spec, path, view)
+    name = spec
+    folder = path.parent
     try:
         sc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
@@ -33,7 +109,10 @@ def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
     unknown = sc.keys() - SCENE_KEYS - OPTIONAL_SCENE_KEYS
     if unknown:
         raise SceneError(f"scene '{name}': {path} has unknown key(s) {', '.join(sorted(unknown))}")
+    if kind == "yaml":
+        name = _check_name(sc["name"], f"{path}")
     lum = sc.setdefault("luminaire", None)
+    sc.setdefault("points", None)
     if lum is not None:
         if not isinstance(lum, dict) or not {"ies", "cct_k", "positions"} <= lum.keys():
             raise SceneError(f"scene '{name}': luminaire needs ies, cct_k and positions")
@@ -42,13 +121,37 @@ def load_scene(name: str, root: Path = ROOT) -> dict[str, Any]:
             raise SceneError(f"scene '{name}': luminaire.positions must be a list of [x, y, z]")
     if not isinstance(sc["viewpoint"], list) or len(sc["viewpoint"]) != 3:
         raise SceneError(f"scene '{name}': viewpoint must be [x, y, z], got {sc['viewpoint']}")
-    files = [*sc["files"], *([lum["ies"]] if lum else []), sc["points"]]
+    sc["forward"] = parse_forward(sc.get("forward"), f"scene '{name}': {path}")
+    files = [*sc["files"], *([lum["ies"]] if lum else []),
+             *([sc["points"]] if sc["points"] else [])]
     for f in files:
         if not (folder / f).is_file():
             raise SceneError(f"scene '{name}': file '{f}' named in {path} does not exist")
+    sc["name"] = name
     sc["dir"] = str(folder)
     sc["paths"] = [str(folder / f) for f in sc["files"]]
+    sc["zone"] = None
+    sc["rif"] = None
+    sc["source"] = str(path)
     return sc
+
+
+def _rif_scene(spec: str, path: Path, view: str | None) -> dict[str, Any]:
+    """A .rif as a scene description (radpano.rif): no points, no luminaire."""
+    from radpano import rif as riflib
+
+    try:
+        r = riflib.load_rif(path, view)
+    except riflib.RifError as exc:
+        raise SceneError(f"scene '{spec}': {exc}") from exc
+    name = _check_name(r.name, f"scene '{spec}'")
+    return {"name": name, "description": f"imported from {path}", "files": r.files,
+            "viewpoint": r.viewpoint, "points": None, "luminaire": None,
+            "forward": r.forward, "dir": str(path.parent),
+            "paths": [str(path.parent / f) for f in r.files], "zone": r.zone,
+            "rif": {"path": str(path), "view": r.view_name, "render": r.render,
+                    "quality": r.quality, "illum": r.illum, "notes": r.notes},
+            "source": str(path)}
 
 
 def config_error(config: dict[str, Any], schema_path: Path) -> str:
@@ -127,3 +230,30 @@ def device_flags(dev: dict[str, Any]) -> str:
     """normtiff/devtone flags for a device: primaries and white, Lmax, gamma."""
     prim = " ".join(f"{v:g}" for v in [*dev["primaries"], *dev["white"]])
     return f"-p {prim} -u {dev['lmax_cd_m2']:g} -g {dev['gamma']:g}"
+
+
+def plan_model(sc: dict[str, Any]) -> dict[str, Any]:
+    """What the plan takes from a scene imported from a .rif (policy.make_plan's `model`):
+    {} for a scene.yaml."""
+    r = sc.get("rif")
+    if not r:
+        return {}
+    return {"name": Path(r["path"]).name, "path": r["path"], "view": r["view"],
+            "render": r["render"], "quality": r["quality"], "zone": sc["zone"],
+            "notes": r["notes"]}
+
+
+def follow_forward(areas: dict[str, list[float]],
+                   azimuth_deg: float) -> dict[str, list[float]]:
+    """Study areas given for a panorama facing +X, moved to stay on the same things in one
+    whose centre column faces azimuth_deg: x shifts by azimuth/360 of the width (a thing at
+    a fixed azimuth moves right as the forward direction turns counter-clockwise), wrapped
+    round the seam; an area the seam would cut is kept whole against the right edge."""
+    out: dict[str, list[float]] = {}
+    for name, (x0, y0, x1, y1) in areas.items():
+        w = x1 - x0
+        nx0 = (x0 + azimuth_deg / 360.0) % 1.0 if azimuth_deg else x0
+        if nx0 + w > 1.0:
+            nx0 = 1.0 - w
+        out[name] = [nx0, y0, nx0 + w, y1]
+    return out

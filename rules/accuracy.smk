@@ -72,7 +72,7 @@ rule contact_sheet:
         report(f"{RES}/figure8.png", caption="../report/figure8.rst", category="Stages",
                labels={"figure": "study areas a1-a4 (Figure 8)"}),
     params:
-        areas=ACC["study_areas"],
+        areas=STUDY_AREAS,
         zoom=ACC["zoom"],
         stages=STAGES,
     log:

@@ -50,6 +50,8 @@ STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 SWEEP = config["sweep"]            # radii x factors x jitter (rules/sweep.smk)
 ACC = config["accuracy"]           # the accuracy and lighting studies
 REF_FACTOR = ACC["reference_factor"]
+# the study areas (Figure 8) are given facing +X: moved to stay on the same things
+STUDY_AREAS = wc.follow_forward(ACC["study_areas"], AZIMUTH)
 
 # ---------------------------------------------------------------- the render table
 # Which renders exist and at what factor: RENDERS[name] = (factor, jitter). "A" = pixel
@@ -59,6 +61,9 @@ REF_FACTOR = ACC["reference_factor"]
 # uses shares its render. Each render is made in row tiles (rules/render.smk).
 VIEW = config["view"]
 VP = SC["viewpoint"]
+# the reference points: the scene's points.csv, or (a scene without one) directions sampled
+# round the viewpoint where the picture is flat (rules/validate.smk sample_points)
+POINTS = f"{SC['dir']}/{SC['points']}" if SC["points"] else f"{RES}/sample_points.csv"
 JITTER = float(config["jitter"])
 RENDERS = {"A": (1, 0.0)}
 RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
@@ -77,8 +82,11 @@ def render_size(name):
 def ray_command(w, h, y0, y1, jitter):
     """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
     rtrace's -f option (f: binary float, a: text)."""
+    # the forward direction (AZIMUTH, rules only pass it when it is not +X): eqrays' -az,
+    # the cal files' azimuth redefined with AZ0 added (the same double operations)
     if config["raygen"] == "eqrays":
-        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
+        az = f" -az {AZIMUTH:.17g}" if AZIMUTH else ""
+        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]}{az} "
                f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
         jit = f" -j {jitter} -seed {config['seed']}" if jitter else ""
         return f"{cmd}{jit} -ff", "f"
@@ -89,6 +97,8 @@ def ray_command(w, h, y0, y1, jitter):
          f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
     if jitter:
         e += f";J:{jitter / 2}"
+    if AZIMUTH:
+        e += f";AZ0:{AZIMUTH:.17g}*PI/180;{'az' if jitter else 'azimut'}=2*PI/XD*px+AZ0"
     if (y0, y1) != (0, h):
         e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
     return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"

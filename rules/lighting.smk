@@ -48,7 +48,7 @@ rule lighting_point:
     input:
         plan=PLAN,
         oct=f"{RES}/scene/calibrated.oct",
-        points=f"{SC['dir']}/{SC['points']}",
+        points=POINTS,
     output:
         f"{RES}/lighting/{{setting}}.json",
     wildcard_constraints:
@@ -71,7 +71,7 @@ rule lighting_point:
 rule lighting_table:
     input:
         settings=expand(f"{RES}/lighting/{{s}}.json", s=sorted(LIGHTING)),
-        points=f"{SC['dir']}/{SC['points']}",
+        points=POINTS,
     output:
         csv=report(f"{RES}/lighting.csv", caption="../report/lighting_csv.rst",
                    category="Lighting", labels={"table": "lighting accuracy and cost"}),

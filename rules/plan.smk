@@ -22,6 +22,7 @@ rule plan:
         photon_map=config["plan"]["photon_map"],
         base=config["plan"]["base"],
         user=config["rtrace"],
+        model=MODEL,
     log:
         f"{RES}/logs/plan.log",
     priority: 100

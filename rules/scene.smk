@@ -1,7 +1,8 @@
 # Scene preparation: luminaires from the IES file (nominal, then calibrated), octrees,
 # and the in-situ calibration of the luminaire flux against the measured points.
 # A scene without a `luminaire:` (its own files hold every source) gets an empty
-# luminaire file and no flux factor (k = 1).
+# luminaire file and no flux factor (k = 1); so does a scene without `points:` (nothing to
+# fit to), and points without measured luminances are traced, not fitted.
 
 LUM = SC["luminaire"]
 
@@ -49,9 +50,10 @@ rule octree:
 
 
 rule calibrate:
+    # without the scene's own points (measured luminances) nothing is fitted: k = 1
     input:
         oct=f"{RES}/scene/nominal.oct",
-        points=f"{SC['dir']}/{SC['points']}",
+        **({"points": POINTS} if SC["points"] else {}),
         plan=PLAN,
         pmap=pmap_of("nominal"),
     output:
@@ -61,8 +63,10 @@ rule calibrate:
         viewpoint=SC["viewpoint"],
         rtrace=plan_list,
         samples=config["calibration"]["samples"],
-        enabled=config["calibration"]["enabled"] and LUM is not None,
-        reason=None if LUM else "the scene has no luminaire: no flux factor to fit",
+        enabled=config["calibration"]["enabled"] and LUM is not None and bool(SC["points"]),
+        reason=(None if LUM and SC["points"] else
+                "the scene has no reference points: nothing calibrated, k = 1"
+                if not SC["points"] else "the scene has no luminaire: no flux factor to fit"),
     log:
         f"{RES}/logs/calibrate.log",
     benchmark:

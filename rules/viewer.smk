@@ -18,7 +18,8 @@ rule viewer_page:
         stages=STAGES,
         source_stage="E",          # stage T is E tone-mapped (rules/tonemap.smk)
         gamma=DEV["gamma"],
-        title=f"{SCENE} · {DEV['name']}",
+        title=f"{SC['name']} · {DEV['name']}",
+        forward=AZIMUTH,           # the scene azimuth the centre column faces
     log:
         f"{RES}/logs/viewer.log",
     script:

@@ -16,7 +16,7 @@ if "snakemake" in globals():
     sm = snakemake  # noqa: F821
     p = sm.params
     with open(sm.log[0], "w") as log:
-        r = calibration.calibrate(sm.input.oct, sm.input.points, p.viewpoint, p.rtrace,
+        r = calibration.calibrate(sm.input.oct, sm.input.get("points"), p.viewpoint, p.rtrace,
                                   p.samples, p.enabled, sm.output.json, sm.output.csv,
                                   p.get("reason"),
                                   json.loads(Path(sm.input.plan).read_text()).get("lighting"))

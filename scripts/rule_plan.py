@@ -21,7 +21,7 @@ def main(sm) -> None:
             plan = build_plan(p.files, p.scene_dir, tuple(p.viewpoint), dict(os.environ),
                               dict(p.base), dict(p.user), float(p.target_accuracy),
                               int(p.max_bounces), [sm.input.lum], p.mode,
-                              dict(p.photon_map))
+                              dict(p.photon_map), dict(p.model))
         except PlanError as exc:
             print(f"plan: {exc}", file=log)
             raise

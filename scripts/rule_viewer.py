@@ -16,5 +16,5 @@ if "snakemake" in globals():
     stages = {s: Path(p) for s, p in zip(smk.params.stages, smk.input.stages)}
     viewer.build(Path(smk.output[0]), stages, Path(smk.input.device_png),
                  smk.params.source_stage, smk.params.gamma, smk.params.title, dict(os.environ),
-                 modules)
+                 modules, float(smk.params.forward))
     Path(smk.log[0]).write_text(f"viewer: {smk.output[0]} ({', '.join(['T', *stages])})\n")

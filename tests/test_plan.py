@@ -343,8 +343,15 @@ def test_json_table_and_options(tmp_path, rad_env, capsys):
     out = tmp_path / "res" / "plan.json"
     pl.write_plan(p, out)
     err = capsys.readouterr().err
-    assert err.splitlines()[1].startswith("interreflection: ambient (plan.photon_map.use: off)")
-    assert err.splitlines()[2].split()[:4] == ["option", "value", "source", "reason"]
+    # the scene's inline commands first (what a model runs), then the plan
+    cmds = p["inline_commands"]
+    assert cmds and cmds[0]["command"].startswith("genbox walls room")
+    lines = err.splitlines()
+    assert lines[0] == f"the scene runs {len(cmds)} inline command(s) (from its folder):"
+    assert lines[1] == f"  scene.rad:{cmds[0]['line']}: {cmds[0]['command']}"
+    k = 1 + len(cmds)
+    assert lines[k + 1].startswith("interreflection: ambient (plan.photon_map.use: off)")
+    assert lines[k + 2].split()[:4] == ["option", "value", "source", "reason"]
     assert any(line.startswith("-dr ") and "off" in line for line in err.splitlines())
     args = pl.plan_options(out)
     assert "-dp" not in args and args[args.index("-dr") + 1] == "0"

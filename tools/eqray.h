@@ -31,6 +31,7 @@ typedef struct {
     int    mono;               /* -m */
     double vp[3];              /* -vp: neck rotation origin */
     double ipd, ex, ez;        /* -ipd, -ex, -ez */
+    double az_deg;             /* -az: azimuth of the centre column, degrees (0: +X) */
     double jitter;             /* -j P, box width in pixels */
     uint64_t seed;             /* -seed */
     int    seed_set;

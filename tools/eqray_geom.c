@@ -1,7 +1,8 @@
 /*
  * eqray_geom.c — eqrays' geometry (eqray.h): the pixel's jittered position and angles,
  * the eye offset and the ray, in view360stereo.cal's conventions (docs/DESIGN.md §D):
- * Z up, the image centre faces +X, the seam at −X; az = 2π·px/W with px = (W−1)/2 − col;
+ * Z up, the image centre faces +X (or -az A degrees), the seam opposite; az = 2π·px/W
+ * (+ A·π/180) with px = (W−1)/2 − col;
  * d = (cos az·cos alt, sin az·cos alt, sin alt); origin = vp + EX·d + EY·(−sin az,
  * cos az, 0) + EZ·(−cos az·sin alt, −sin az·sin alt, cos alt).
  * -compat follows the cal files operation by operation (rcalc's rand in double); the
@@ -89,6 +90,8 @@ void eqray_pixel_angles(const eqray_options *o, long row, long col, double *az, 
             *alt = ((q - floor(q)) - 0.5) * RCALC_PI;
         }
         *az = 2 * RCALC_PI / XD * px;
+        if (o->az_deg != 0)  /* the cal path's AZ0:A*PI/180 added to its azimuth */
+            *az = *az + o->az_deg * RCALC_PI / 180;
         return;
     }
     /* default: each eye's band of h rows is its own full panorama */
@@ -104,6 +107,8 @@ void eqray_pixel_angles(const eqray_options *o, long row, long col, double *az, 
     }
     *alt = (py / h - 0.5) * RCALC_PI;
     *az = 2 * RCALC_PI / XD * px;
+    if (o->az_deg != 0)  /* the centre column faces azimuth -az (0: +X, exactly as before) */
+        *az = *az + o->az_deg * RCALC_PI / 180;
 }
 
 /* The eye's sideways offset EY of a row (stereo): +IPD/2 left eye, −IPD/2 right eye. */

@@ -30,6 +30,15 @@ static int parse_numbers(const char *a, char *const v[3], eqray_options *o, char
             return -1;
         return 4;
     }
+    if (!strcmp(a, "-az")) {
+        if (cli_parse_double(a, v[0], &o->az_deg, err) < 0) return -1;
+        if (!(o->az_deg >= -360 && o->az_deg <= 360)) {
+            snprintf(err, EQRAY_ERRLEN, "-az: azimuth %s is out of range (-360..360 "
+                     "degrees)", v[0]);
+            return -1;
+        }
+        return 2;
+    }
     if (!strcmp(a, "-ipd") || !strcmp(a, "-ex") || !strcmp(a, "-ez")) {
         double *dst = a[1] == 'i' ? &o->ipd : a[2] == 'x' ? &o->ex : &o->ez;
         return cli_parse_double(a, v[0], dst, err) < 0 ? -1 : 2;

@@ -1,6 +1,6 @@
 /* eqrays — stereo (or mono) 360° equirectangular rays for rtrace.
  *
- *   eqrays -x W -y H [-m] [-vp X Y Z] [-ipd D] [-ex D] [-ez D] [-j P] [-seed S]
+ *   eqrays -x W -y H [-m] [-vp X Y Z] [-az A] [-ipd D] [-ex D] [-ez D] [-j P] [-seed S]
  *          [-rows Y0 Y1] [-pole A0 A1] [-fa | -ff | -fd] [-compat]
  *
  * One ray per pixel, in rtrace's pixel order (rows top to bottom, columns left to
@@ -12,7 +12,10 @@
  *
  * Geometry (docs/DESIGN.md §D, view360stereo.cal's conventions): Z up, the image
  * centre faces +X, the seam is at −X; azimuth az = 2π·px/W with px = (W−1)/2 − col;
- * direction d = (cos az·cos alt, sin az·cos alt, sin alt). Stereo pictures are
+ * direction d = (cos az·cos alt, sin az·cos alt, sin alt). -az A turns the panorama
+ * about Z: the centre column faces azimuth A degrees (counter-clockwise from +X seen from
+ * above), az = 2π·px/W + A·π/180, in -compat too (the cal path's `AZ0:A*PI/180` added to
+ * its azimuth, the same double operations). Stereo pictures are
  * over-under, left eye on top; each half is a full −90…+90° panorama. The eye sits at
  * origin = vp + EX·d + EY·(−sin az, cos az, 0) + EZ·(−cos az·sin alt, −sin az·sin alt,
  * cos alt), EY = +IPD/2 for the left eye, −IPD/2 for the right one.
@@ -47,8 +50,9 @@
 #include <stdio.h>
 
 static const char usage[] =
-    "usage: eqrays -x W -y H [-m] [-vp X Y Z] [-ipd D] [-ex D] [-ez D] [-j P] [-seed S]\n"
-    "              [-rows Y0 Y1] [-pole A0 A1] [-fa|-ff|-fd] [-compat] > rays\n"
+    "usage: eqrays -x W -y H [-m] [-vp X Y Z] [-az A] [-ipd D] [-ex D] [-ez D] [-j P]\n"
+    "              [-seed S]"
+    " [-rows Y0 Y1] [-pole A0 A1] [-fa|-ff|-fd] [-compat] > rays\n"
     "       eqrays -help\n"
     "One ray per pixel of a 360-degree equirectangular picture, rows top to bottom, as\n"
     "\"xorg yorg zorg xdir ydir zdir\" for rtrace (Z up, centre facing +X, seam at -X).\n"
@@ -56,6 +60,8 @@ static const char usage[] =
     "                 H must be even unless -m\n"
     "  -m             mono: one panorama, no eye offset\n"
     "  -vp X Y Z      neck rotation origin (default 0 0 0)\n"
+    "  -az A          the centre column faces azimuth A degrees from +X, counter-\n"
+    "                 clockwise seen from above (-360..360; default 0)\n"
     "  -ipd D         interpupillary distance (default 0.06; >= 0)\n"
     "  -ex D, -ez D   eye offset forward / up from the neck origin (default 0)\n"
     "  -j P           jitter: a uniform box P pixels wide around each pixel centre (0..2)\n"
