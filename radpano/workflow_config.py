@@ -257,3 +257,33 @@ def follow_forward(areas: dict[str, list[float]],
             nx0 = 1.0 - w
         out[name] = [nx0, y0, nx0 + w, y1]
     return out
+
+
+def ray_command(raygen: str, tools: str, w: int, h: int, y0: int, y1: int, jitter: float,
+                vp: list[float], view: dict[str, Any], seed: int,
+                azimuth: float = 0.0) -> tuple[str, str]:
+    """The shell command of the rays for rows y0..y1-1 of a w x h stereo picture from vp,
+    and their format letter for rtrace's -f option (f: binary float, a: text).
+
+    raygen "eqrays": build/bin/eqrays (jittered: -j, -seed); "cal": Radiance's reference
+    path, cnt | rcalc with view360stereo.cal (jittered: the paper's equation (1), in
+    cal/view360stereo_jitter.cal), rcalc's `cond` keeping the tile's rows. A forward
+    azimuth other than 0 (+X) turns the panorama about Z on both: eqrays' -az, the cal
+    files' azimuth redefined with AZ0 added (the same double operations, so eqrays -compat
+    -az gives the cal's rays exactly); with 0 the commands are as they always were."""
+    if raygen == "eqrays":
+        az = f" -az {azimuth:.17g}" if azimuth else ""
+        cmd = (f"{tools}/eqrays -x {w} -y {h} -vp {vp[0]} {vp[1]} {vp[2]}{az} "
+               f"-ipd {view['ipd']} -ex {view['ex']} -ez {view['ez']} -rows {y0} {y1}")
+        jit = f" -j {jitter} -seed {seed}" if jitter else ""
+        return f"{cmd}{jit} -ff", "f"
+    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
+    e = (f"XD:{w};YD:{h};X:{vp[0]};Y:{vp[1]};Z:{vp[2]};"
+         f"IPD:{view['ipd']};EX:{view['ex']};EZ:{view['ez']}")
+    if jitter:
+        e += f";J:{jitter / 2}"
+    if azimuth:
+        e += f";AZ0:{azimuth:.17g}*PI/180;{'az' if jitter else 'azimut'}=2*PI/XD*px+AZ0"
+    if (y0, y1) != (0, h):
+        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
+    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"

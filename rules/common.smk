@@ -81,27 +81,9 @@ def render_size(name):
 
 def ray_command(w, h, y0, y1, jitter):
     """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
-    rtrace's -f option (f: binary float, a: text)."""
-    # the forward direction (AZIMUTH, rules only pass it when it is not +X): eqrays' -az,
-    # the cal files' azimuth redefined with AZ0 added (the same double operations)
-    if config["raygen"] == "eqrays":
-        az = f" -az {AZIMUTH:.17g}" if AZIMUTH else ""
-        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]}{az} "
-               f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
-        jit = f" -j {jitter} -seed {config['seed']}" if jitter else ""
-        return f"{cmd}{jit} -ff", "f"
-    # Radiance's reference path: cnt | rcalc with view360stereo.cal (jittered: the paper's
-    # equation (1), in cal/view360stereo_jitter.cal); rcalc's `cond` keeps the tile's rows
-    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
-    e = (f"XD:{w};YD:{h};X:{VP[0]};Y:{VP[1]};Z:{VP[2]};"
-         f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
-    if jitter:
-        e += f";J:{jitter / 2}"
-    if AZIMUTH:
-        e += f";AZ0:{AZIMUTH:.17g}*PI/180;{'az' if jitter else 'azimut'}=2*PI/XD*px+AZ0"
-    if (y0, y1) != (0, h):
-        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
-    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"
+    rtrace's -f option (f: binary float, a: text): workflow_config.ray_command."""
+    return wc.ray_command(config["raygen"], TOOLS, w, h, y0, y1, jitter, VP, VIEW,
+                          config["seed"], AZIMUTH)
 
 
 def tiles_of(name):

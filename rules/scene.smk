@@ -49,10 +49,30 @@ rule octree:
         "cd {params.scene_dir} && oconv -f - {params.files} < $lum > $out 2> $log"
 
 
+rule scene_check:
+    # the guard rails before any render (radpano/guards.py): no light source, a viewpoint
+    # inside a closed object (errors); outside a .rif's interior ZONE, a sun in view
+    # (warnings, printed and kept in scene_check.json)
+    input:
+        oct=f"{RES}/scene/nominal.oct",
+        plan=PLAN,
+    output:
+        f"{RES}/scene_check.json",
+    params:
+        viewpoint=SC["viewpoint"],
+        zone=SC["zone"],
+        rtrace=lambda w_, input: planner.plan_options(input.plan, "none"),
+    log:
+        f"{RES}/logs/scene_check.log",
+    script:
+        "../scripts/rule_scene_check.py"
+
+
 rule calibrate:
     # without the scene's own points (measured luminances) nothing is fitted: k = 1
     input:
         oct=f"{RES}/scene/nominal.oct",
+        check=f"{RES}/scene_check.json",
         **({"points": POINTS} if SC["points"] else {}),
         plan=PLAN,
         pmap=pmap_of("nominal"),
