@@ -212,14 +212,15 @@ def grid_weights(shape: Sequence[int]) -> np.ndarray:
     return np.repeat(np.cos(grid_altitudes(n_alt)), n_az)
 
 
-def errors(doc: dict, conv: dict, measured: Mapping[str, float]) -> dict[str, float]:
-    """A setting's errors against the converged solution and the measured points."""
+def errors(doc: dict, conv: dict, measured: Mapping[str, float | None]) -> dict[str, float]:
+    """A setting's errors against the converged solution and the measured points
+    (rmse_measured is NaN when a point has no measured luminance)."""
     w = grid_weights(doc["grid_shape"])
     g, gc = np.array(doc["grid"]), np.array(conv["grid"])
     names = sorted(measured)
     p = np.array([doc["points"][n] for n in names])
     pc = np.array([conv["points"][n] for n in names])
-    m = np.array([measured[n] for n in names])
+    m = np.array([np.nan if measured[n] is None else measured[n] for n in names], dtype=float)
     return {"grid_rel_rmse": math.sqrt(float((w * (g - gc) ** 2).sum() / w.sum()))
             / float((w * gc).sum() / w.sum()),
             "grid_bias": float((w * g).sum() / (w * gc).sum()) - 1,

@@ -132,7 +132,7 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
     az = math.atan2(d[1], d[0])
     alt = math.asin(max(-1.0, min(1.0, d[2])))
     half = height // 2
-    # az = 2π((W−1)/2 − c)/W + A  →  c = (W−1)/2 − (az − A)·W/2π   (wraps at the seam)
+    # az = 2π((W−1)/2 − c)/W + A  →  c = (W−1)/2 − (az − A)·W/2π  (wraps at the seam)
     if azimuth_deg:
         az -= math.radians(azimuth_deg)
     col = round((width - 1) / 2 - az * width / (2 * math.pi)) % width

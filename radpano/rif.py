@@ -185,8 +185,10 @@ def standard_view(code: str, zone: dict[str, Any] | None, path: Path,
     if i != len(code) or not any(pos):
         return None
     if zone is None:
-        raise RifError(f"{path}: line {n}: standard view '{code}' is placed in the ZONE, "
-                       "and the .rif has none: add ZONE= or give -vp and -vd")
+        where = f"line {n}: standard view" if n else "no view=, so rad's default view"
+        raise RifError(f"{path}: {where} '{code}' is placed in the ZONE, and the .rif has "
+                       "none (rad would take the octree's bounding cube): add ZONE= or a "
+                       "view= with -vp and -vd")
     b = zone["box"]
     mult = 2.0 if zone["kind"] == "exterior" else 0.45
     dim = [b[2 * k + 1] - b[2 * k] for k in range(3)]
@@ -342,6 +344,24 @@ def load_rif(path: Path | str, view: str | None = None) -> Rif:
     if "UP" in vals and vals["UP"].strip().upper().lstrip("+") != "Z":
         raise RifError(f"{path}: line {lines['UP']}: UP={vals['UP']}: radpano's panoramas "
                        "are Z up (only UP=Z)")
+    quality: dict[str, Any] = {}
+    for var in ("QUALITY", "VARIABILITY", "DETAIL"):
+        if var in vals:
+            quality[var] = _quality(path, lines[var], var, vals[var])
+    if "INDIRECT" in vals:
+        try:
+            quality["INDIRECT"] = int(vals["INDIRECT"])
+        except ValueError as exc:
+            raise RifError(f"{path}: line {lines['INDIRECT']}: INDIRECT must be an integer, "
+                           f"got '{vals['INDIRECT']}'") from exc
+        if quality["INDIRECT"] < 0:
+            raise RifError(f"{path}: line {lines['INDIRECT']}: INDIRECT must be >= 0")
+    if "PENUMBRAS" in vals:
+        b = vals["PENUMBRAS"].strip()[:1].upper()
+        if b not in "TFYN10" or not b:
+            raise RifError(f"{path}: line {lines['PENUMBRAS']}: PENUMBRAS must be True or "
+                           f"False, got '{vals['PENUMBRAS']}'")
+        quality["PENUMBRAS"] = b in "TY1"
     views = vals.get("view", []) or ["X"]
     chosen = None
     for v in views:
@@ -361,24 +381,6 @@ def load_rif(path: Path | str, view: str | None = None) -> Rif:
     render: dict[str, Any] = {}
     for v in vals.get("render", []):
         render.update(parse_render(path, lines["render"], v, notes))
-    quality: dict[str, Any] = {}
-    for var in ("QUALITY", "VARIABILITY", "DETAIL"):
-        if var in vals:
-            quality[var] = _quality(path, lines[var], var, vals[var])
-    if "INDIRECT" in vals:
-        try:
-            quality["INDIRECT"] = int(vals["INDIRECT"])
-        except ValueError as exc:
-            raise RifError(f"{path}: line {lines['INDIRECT']}: INDIRECT must be an integer, "
-                           f"got '{vals['INDIRECT']}'") from exc
-        if quality["INDIRECT"] < 0:
-            raise RifError(f"{path}: line {lines['INDIRECT']}: INDIRECT must be >= 0")
-    if "PENUMBRAS" in vals:
-        b = vals["PENUMBRAS"].strip()[:1].upper()
-        if b not in "TFYN10" or not b:
-            raise RifError(f"{path}: line {lines['PENUMBRAS']}: PENUMBRAS must be True or "
-                           f"False, got '{vals['PENUMBRAS']}'")
-        quality["PENUMBRAS"] = b in "TY1"
     for var, why in IGNORED.items():
         if var in vals:
             notes.append(f"{var}= ignored: {why}")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ def resolve_scene(spec: str, root: Path = ROOT, cwd: Path | None = None) -> tupl
     if not spec.startswith(("/", ".", "~")) and bundled.is_file():
         return "bundled", bundled
     p = Path(spec).expanduser()
-    p = p if p.is_absolute() else Path(cwd or Path.cwd()) / p
+    p = Path(os.path.abspath(p if p.is_absolute() else Path(cwd or Path.cwd()) / p))
     if p.suffix == ".rif":
         if not p.is_file():
             raise SceneError(f"scene '{spec}': the .rif {p} does not exist")

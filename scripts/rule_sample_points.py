@@ -2,8 +2,8 @@
 viewpoint where the scene is flat, at the distance their rays hit (radpano/points.py
 sample_points); nothing measured, so stage V checks the stages against direct traces.
 
-input: oct, plan; params: viewpoint, rtrace, grid, flat, size, azimuth; output: sample_points.csv; log:
-the directions kept and left out.
+input: oct, plan; params: viewpoint, rtrace, grid, flat, size, azimuth; output:
+sample_points.csv; log: the directions kept and left out.
 """
 import os
 import sys

@@ -219,7 +219,8 @@ def resolve(prog: str) -> Path:
 def link_named_paths(words: list[str], scratch: Path) -> None:
     """Link into the scratch directory the project's top-level entries the words name."""
     for word in words:
-        value = word.split("=", 1)[1] if word.startswith("-") and "=" in word else word
+        # --option=value and snakemake's --config key=value both name value
+        value = word.split("=", 1)[1] if "=" in word else word
         if value.startswith("-") or not value or not (ROOT / value).exists():
             continue
         top = Path(value).parts[0]
