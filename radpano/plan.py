@@ -93,6 +93,7 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
     text = expand([*(str(Path(e).resolve()) for e in extra), *files], scene_dir, env)
     prims = parse(text, "xform output")
     a = analyse(prims, tuple(float(x) for x in viewpoint))
+    zone_enclosure(a, model.get("zone"))
     extras: dict[str, Any] = {}
     pinned = dict(model.get("render", {}))
     if mode == "off":
@@ -146,6 +147,23 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
         },
         **doc,
     }
+
+
+def zone_enclosure(a: Any, zone: dict[str, Any] | None) -> None:
+    """A .rif's ZONE as the enclosure the plan reasons about: an interior zone's box is its
+    volume (the mean free path 4V/S follows); an exterior zone is said to be open."""
+    if not zone:
+        return
+    b = zone["box"]
+    if zone["kind"] == "interior":
+        v = (b[1] - b[0]) * (b[3] - b[2]) * (b[5] - b[4])
+        a.notes.append(f"interior ZONE {b}: the enclosure's volume is the zone's, {v:.4g} m3 "
+                       f"(the surfaces' box: {a.volume:.4g} m3)")
+        a.volume = v
+        a.mean_free_path = 4 * v / a.area if a.area > 0 else 0.0
+    else:
+        a.notes.append(f"exterior ZONE {b}: an open scene, light escapes to the sky: the "
+                       "bounces rho^(n+1) counts are an upper bound of what is left out")
 
 
 def write_plan(plan: dict[str, Any], out: Path | str, log: IO[str] | None = None) -> None:

@@ -198,6 +198,11 @@ def test_plan_of_the_mist_room(rad_env, tmp_path):
     assert (o["dj"]["value"], o["dj"]["source"]) == (0, "rif")
     assert o["ar"]["source"] == "rif" and o["ar"]["value"] == int(16 * 4 / (10 / 3))
     assert p["target_accuracy"] == 0.03 and "QUALITY=MEDIUM" in p["model"]["target_accuracy"]
+    # the interior ZONE is the enclosure: its 36 m3 and 4V/S
+    e = p["analysis"]["enclosure"]
+    assert e["bbox_volume_m3"] == 36 and e["mean_free_path_m"] == pytest.approx(
+        4 * 36 / e["area_m2"], abs=1e-4)
+    assert any(n.startswith("interior ZONE") for n in p["analysis"]["notes"])
     assert o["ab"]["value"] >= 1
     pl.write_plan(p, tmp_path / "plan.json")
     args = pl.plan_options(tmp_path / "plan.json")
@@ -236,6 +241,7 @@ def test_plan_of_the_daylit_room_and_courtyard(rad_env):
     assert any("sun source sun" in r for r in d["reasons"])
     y = plan_of(YARD, rad_env)
     assert y["daylight"]["illum"] == ["polygon door"]
+    assert any(n.startswith("exterior ZONE") for n in y["analysis"]["notes"])
     assert y["options"]["ab"]["source"] == "rif" and y["options"]["ab"]["value"] == 2
     assert y["lighting"]["reason"].startswith("model.rif render= pins -ab 2")
     # config rtrace wins over the .rif's render= -u+
