@@ -151,6 +151,10 @@ def choose_lighting(a: Analysis, needed: int, user: dict[str, Any],
                            f"(<= plan.photon_map.min_bounces {pm['min_bounces']})")
     if not local:
         return "ambient", "no local light source to emit photons from"
+    if a.media:
+        return "ambient", (f"participating medium ({', '.join(m['material'] for m in a.media)})"
+                           ": a global photon map holds no in-medium scattering; deep -ab "
+                           "instead")
     if other:
         kinds = sorted({s["kind"] + (" (distant)" if s["distant"] else "") for s in other})
         return "ambient", (f"source(s) of kind {', '.join(kinds)}: mkpmap would need photon "
@@ -165,6 +169,8 @@ def choose_lighting(a: Analysis, needed: int, user: dict[str, Any],
 
 def fmt_value(v: Any) -> str:
     """An option value as the table shows it: switches + or -, reals %g."""
+    if v is None:
+        return "-"
     if isinstance(v, bool):
         return "+" if v else "-"
     return f"{v:g}" if isinstance(v, float) else str(v)
@@ -379,6 +385,10 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
             opts[k] = ({"value": user[k], "source": "user", "reason": f"config rtrace.{k}"}
                        if k in user else
                        {"value": pinned[k], "source": "rif", "reason": f"{rif} render= -{k}"})
+    for k in user:                       # config rtrace over a .rif's render=: said so
+        if k in pinned and k in opts and opts[k]["source"] == "user":
+            opts[k]["reason"] += (f" (over the {rif}'s render= -{k} "
+                                  f"{fmt_value(pinned[k])})")
     return {k: opts[k] for k in [*ORDER, *sorted(set(opts) - set(ORDER))] if k in opts}
 
 

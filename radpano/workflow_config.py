@@ -44,8 +44,8 @@ def resolve_scene(spec: str, root: Path = ROOT, cwd: Path | None = None) -> tupl
         return "yaml", p
     have = sorted(str(q.parent.relative_to(root / "scenes"))
                   for q in (root / "scenes").glob("**/scene.yaml"))
-    raise SceneError(f"scene '{spec}': neither a bundled scene ({', '.join(have)}) nor a "
-                     f".rif, scene.yaml or scene folder at {p}")
+    raise SceneError(f"scene '{spec}' does not exist: neither a bundled scene "
+                     f"({', '.join(have)}) nor a .rif, scene.yaml or scene folder at {p}")
 
 
 SCENE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*(/[A-Za-z0-9_][A-Za-z0-9_.+-]*)*$")

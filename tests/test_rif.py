@@ -224,6 +224,10 @@ def test_plan_media_rules(tmp_path, rad_env):
     assert (oi["me"]["value"], oi["ma"]["value"], oi["mg"]["value"]) == \
         ("0.25 0.25 0.25", "0.9 0.9 0.9", 0.3)
     assert "inside mist region fogmat" in oi["me"]["reason"]
+    # more bounces than -ab cheaply gives, local sources: still no photon map in a medium
+    deep = plan_of(MIST, rad_env, photon_map={"min_bounces": 2})
+    assert deep["lighting"]["method"] == "ambient"
+    assert deep["lighting"]["reason"].startswith("participating medium (fogmat)")
     oy = plan_of(YARD, rad_env)["options"]
     assert oy["me"]["source"] == "rif" and oy["me"]["value"] == "0 0 0"
     assert all(oy[k]["value"] is None for k in ("ma", "mg", "ms"))
@@ -246,6 +250,7 @@ def test_plan_of_the_daylit_room_and_courtyard(rad_env):
     assert y["lighting"]["reason"].startswith("model.rif render= pins -ab 2")
     # config rtrace wins over the .rif's render= -u+
     assert y["options"]["u"]["value"] is False and y["options"]["u"]["source"] == "user"
+    assert "over the model.rif's render= -u +" in y["options"]["u"]["reason"]
 
 
 def test_plan_table_lists_inline_commands_first(tmp_path, rad_env, capsys):
@@ -379,3 +384,27 @@ def test_workflow_renders_a_rif_where_it_lies(tmp_path, rad_env):
     seam = np.concatenate([left[:, :w // 8], left[:, -w // 8:]], axis=1).mean()
     assert centre > 2 * seam, (centre, seam)
     assert "scene check" not in p.out or "ERROR" not in p.out
+
+
+def test_points_without_measured_luminances_are_traced_not_fitted(tmp_path):
+    """An empty measured_cd_m2 cell: the point is read (measured None), nothing is fitted
+    (k = 1, said so) and a stage is checked against the direct traces."""
+    from radpano import calibration, validation
+
+    csv_path = write(tmp_path, "points.csv", "point,x,y,z,measured_cd_m2,surface\n"
+                                             "p1,1,0,1,,wall\np2,0,1,1,,floor\n")
+    plist = points.load_points(csv_path)
+    assert [p.measured for p in plist] == [None, None]
+    r = calibration.calibrate("unused.oct", str(csv_path), (0, 0, 1), ["-ab", "1"], 4, True,
+                              str(tmp_path / "c.json"), str(tmp_path / "c.csv"))
+    assert r["k"] == 1.0 and not r["enabled"] and "not fitted" in r["method"]
+    measured = {p.name: p.measured for p in plist}
+    ok = validation.write_table(tmp_path / "v.csv", tmp_path / "v.json", "E", measured,
+                                {"p1": 10.5, "p2": 19.0}, {"p1": 10.0, "p2": 20.0}, 25.0, 0.25)
+    assert ok["passed"] and ok["rmse"] is None
+    assert ok["relative_rms"] == pytest.approx(((0.05 ** 2 + 0.05 ** 2) / 2) ** 0.5)
+    assert (tmp_path / "v.csv").read_text().splitlines()[1] == "p1,,10.50,10.00,0.50"
+    bad = validation.write_table(tmp_path / "v.csv", tmp_path / "v.json", "E", measured,
+                                 {"p1": 20.0, "p2": 20.0}, {"p1": 10.0, "p2": 20.0}, 25.0, 0.25)
+    with pytest.raises(validation.ValidationFailed, match="relative RMS 70.7% against direct"):
+        validation.check(bad)

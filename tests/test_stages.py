@@ -38,7 +38,7 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
     tiles = TINY.get("tiles", 4)
     # renders: A (pixel centres), os1 (B), os2 (C), os3 (D and E share it)
     assert counts == {
-        "luminaires": 2, "octree": 2, "plan": 1, "photon_map": 2, "calibrate": 1,
+        "luminaires": 2, "octree": 2, "plan": 1, "photon_map": 2, "scene_check": 1, "calibrate": 1,
         "overture": 1, "trace_points": 1,
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
         "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 5,

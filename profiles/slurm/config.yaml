@@ -49,6 +49,7 @@ groups:
   octree: scene
   plan: scene          # between the nominal luminaire and the calibration: same group
   photon_map: scene    # likewise (rules/pmap.smk: the calibration reads the photon map)
+  scene_check: scene   # the guard rails: between the octree and the calibration
   calibrate: scene
   assemble: picture
   stage_unfiltered: picture
