@@ -6,7 +6,9 @@ definition of its modifier (as Radiance does), and measures what the plan decide
 the area-weighted diffuse (and total) reflectance of the surfaces that are not lights,
 their bounding box's volume and mean free path 4V/S, the light sources as seen from the
 viewpoint, the surfaces with virtual sources, rough or pure specular materials, whether a
-sky lights the scene only through interreflection, and notes on what it left out. It
+sky lights the scene only through interreflection, the mist regions (box, extent,
+extinction, albedo, eccentricity, whether the viewpoint is inside), the transmitting
+surfaces (windows), the surfaces' bounding box, and notes on what it left out. It
 never fails on an unknown type (a note says so); a bad surface raises `PlanError`.
 """
 from __future__ import annotations

@@ -58,6 +58,19 @@ Rules (rtrace semantics as in its manual):
   0.5^n and -lw must stay below it or that bounce is never traced: -lw = min(base,
   0.5^n / 10).
 - Other options (-dt, -dc, -aa, -ar, -ad, -as, -lw, -av, ...) keep the base value.
+- Media (-me, -ma, -mg, -ms; rows only when the scene has a mist region or the options set
+  a medium): -ms is a tenth of the shorter of a medium's extent and its mean free path
+  1/sigma (`medium_step`); -ma/-mg are passed only where a mist sets none or a global
+  medium exists; a viewpoint inside a mist region gives the global medium its values
+  (rtrace starts every ray in the global medium); -me 0 0 0 and no mist: all off. No global
+  photon map in a medium.
+- Daylight (`_daylight`, plan.json "daylight"): skies (glow over >= 90 deg), suns (distant
+  light sources <= 2 deg), illum secondary sources and windows are named with what they
+  change; a sky shining through windows (no illum over them) raises -ad until about 16
+  cosine-weighted samples of a receiver 4V/S away find them.
+- A .rif (`model`): render= options are pinned (source "rif"; config rtrace wins over
+  them); VARIABILITY scales -ad/-as, DETAIL sets -ar as rad does, PENUMBRAS sets -dj,
+  INDIRECT is the least -ab (`model_base`, `_penumbras`; QUALITY is plan.py's target).
 """
 from __future__ import annotations
 
