@@ -50,6 +50,8 @@ STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 SWEEP = config["sweep"]            # radii x factors x jitter (rules/sweep.smk)
 ACC = config["accuracy"]           # the accuracy and lighting studies
 REF_FACTOR = ACC["reference_factor"]
+# the study areas (Figure 8) are given facing +X: moved to stay on the same things
+STUDY_AREAS = wc.follow_forward(ACC["study_areas"], AZIMUTH)
 
 # ---------------------------------------------------------------- the render table
 # Which renders exist and at what factor: RENDERS[name] = (factor, jitter). "A" = pixel
@@ -59,6 +61,9 @@ REF_FACTOR = ACC["reference_factor"]
 # uses shares its render. Each render is made in row tiles (rules/render.smk).
 VIEW = config["view"]
 VP = SC["viewpoint"]
+# the reference points: the scene's points.csv, or (a scene without one) directions sampled
+# round the viewpoint where the picture is flat (rules/validate.smk sample_points)
+POINTS = f"{SC['dir']}/{SC['points']}" if SC["points"] else f"{RES}/sample_points.csv"
 JITTER = float(config["jitter"])
 RENDERS = {"A": (1, 0.0)}
 RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
@@ -76,22 +81,9 @@ def render_size(name):
 
 def ray_command(w, h, y0, y1, jitter):
     """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
-    rtrace's -f option (f: binary float, a: text)."""
-    if config["raygen"] == "eqrays":
-        cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
-               f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1}")
-        jit = f" -j {jitter} -seed {config['seed']}" if jitter else ""
-        return f"{cmd}{jit} -ff", "f"
-    # Radiance's reference path: cnt | rcalc with view360stereo.cal (jittered: the paper's
-    # equation (1), in cal/view360stereo_jitter.cal); rcalc's `cond` keeps the tile's rows
-    cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
-    e = (f"XD:{w};YD:{h};X:{VP[0]};Y:{VP[1]};Z:{VP[2]};"
-         f"IPD:{VIEW['ipd']};EX:{VIEW['ex']};EZ:{VIEW['ez']}")
-    if jitter:
-        e += f";J:{jitter / 2}"
-    if (y0, y1) != (0, h):
-        e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
-    return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"
+    rtrace's -f option (f: binary float, a: text): workflow_config.ray_command."""
+    return wc.ray_command(config["raygen"], TOOLS, w, h, y0, y1, jitter, VP, VIEW,
+                          config["seed"], AZIMUTH)
 
 
 def tiles_of(name):

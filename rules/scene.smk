@@ -1,7 +1,8 @@
 # Scene preparation: luminaires from the IES file (nominal, then calibrated), octrees,
 # and the in-situ calibration of the luminaire flux against the measured points.
 # A scene without a `luminaire:` (its own files hold every source) gets an empty
-# luminaire file and no flux factor (k = 1).
+# luminaire file and no flux factor (k = 1); so does a scene without `points:` (nothing to
+# fit to), and points without measured luminances are traced, not fitted.
 
 LUM = SC["luminaire"]
 
@@ -48,10 +49,31 @@ rule octree:
         "cd {params.scene_dir} && oconv -f - {params.files} < $lum > $out 2> $log"
 
 
-rule calibrate:
+rule scene_check:
+    # the guard rails before any render (radpano/guards.py): no light source, a viewpoint
+    # inside a closed object (errors); outside a .rif's interior ZONE, a sun in view
+    # (warnings, printed and kept in scene_check.json)
     input:
         oct=f"{RES}/scene/nominal.oct",
-        points=f"{SC['dir']}/{SC['points']}",
+        plan=PLAN,
+    output:
+        f"{RES}/scene_check.json",
+    params:
+        viewpoint=SC["viewpoint"],
+        zone=SC["zone"],
+        rtrace=lambda w_, input: planner.plan_options(input.plan, "none"),
+    log:
+        f"{RES}/logs/scene_check.log",
+    script:
+        "../scripts/rule_scene_check.py"
+
+
+rule calibrate:
+    # without the scene's own points (measured luminances) nothing is fitted: k = 1
+    input:
+        oct=f"{RES}/scene/nominal.oct",
+        check=f"{RES}/scene_check.json",
+        **({"points": POINTS} if SC["points"] else {}),
         plan=PLAN,
         pmap=pmap_of("nominal"),
     output:
@@ -61,8 +83,10 @@ rule calibrate:
         viewpoint=SC["viewpoint"],
         rtrace=plan_list,
         samples=config["calibration"]["samples"],
-        enabled=config["calibration"]["enabled"] and LUM is not None,
-        reason=None if LUM else "the scene has no luminaire: no flux factor to fit",
+        enabled=config["calibration"]["enabled"] and LUM is not None and bool(SC["points"]),
+        reason=(None if LUM and SC["points"] else
+                "the scene has no reference points: nothing calibrated, k = 1"
+                if not SC["points"] else "the scene has no luminaire: no flux factor to fit"),
     log:
         f"{RES}/logs/calibrate.log",
     benchmark:
