@@ -410,3 +410,37 @@ def test_two_clean_runs_give_the_same_photons_and_pixels(tmp_path):
         out.append(((res / "pmap/calibrated.gpm").read_bytes(), (res / "A.hdr").read_bytes()))
     assert len(out[0][0]) > 1000
     assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
+
+
+def test_the_two_radiances_store_different_photons(sphere_oct, rad_env, tmp_path,
+                                                    monkeypatch):
+    """Where the two Radiances differ (README, "Radiance built from source"): mkpmap of
+    the wheel's 6.0a and of the 6.0.2 built from source, given the same command, each
+    reproducible on its own, store different photons (the office's 4.1 M: 4081993 and
+    4087330 stored; its calibrated k then differs by 0.05 %). rtrace itself agrees (the
+    stage-A render of tests/test_stages.py, without a photon map, is bit-identical)."""
+    from test_radbuild import built_or_skip
+    src_env = built_or_skip()
+    maps = {}
+    for name, env in (("wheel", rad_env), ("source", src_env)):
+        for run_no in (1, 2):
+            d = tmp_path / f"{name}{run_no}"
+            d.mkdir()
+            monkeypatch.chdir(d)
+            r = pmap.build("m.gpm", sphere_oct, 20000, env)
+            if not r["reproducible"]:
+                pytest.skip("no unprivileged PID namespace here: photons differ every run")
+            maps[name, run_no] = (d / "m.gpm").read_bytes()
+    assert maps["wheel", 1] == maps["wheel", 2] and maps["source", 1] == maps["source", 2]
+    (hw, pw), (hs, ps) = (maps[n, 1].split(b"\n\n", 1) for n in ("wheel", "source"))
+    assert hw.split(b"\n")[:3] == hs.split(b"\n")[:3]   # the same command and count
+    assert pw != ps
+    # a grey sphere lit white: every photon's flux is colourless. The built mkpmap's
+    # average is (measured 5.03e-3 in each channel); the wheel's is 0.8 % lower in red
+    # and green (4.99e-3, 4.99e-3, 5.03e-3) — within 1 %, but not grey
+    def avgflux(h: bytes) -> list[float]:
+        line = next(x for x in h.decode().splitlines() if x.startswith("AvgFlux"))
+        return [float(v) for v in line.split("[")[1].rstrip("]").split(",")]
+    fs, fw = avgflux(hs), avgflux(hw)
+    assert max(fs) == min(fs)
+    assert max(fw) <= 1.01 * min(fw)

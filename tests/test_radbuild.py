@@ -128,6 +128,19 @@ def test_radiance_source_not_built_is_one_clear_message(tmp_path):
         radenv.source_dirs(tmp_path / "nothing")
 
 
+def built_or_skip() -> dict[str, str]:
+    """The environment of the Radiance built from source, or a skip saying why there is
+    none (a failure when RADPANO_REQUIRE_SOURCE_RADIANCE=1, as CI sets after a build)."""
+    try:
+        env = radenv.radiance_env("source")
+    except radenv.RadianceNotFound as exc:
+        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    env["RADPANO_RADIANCE"] = "source"
+    return env
+
+
 @pytest.fixture(scope="module")
 def built() -> dict:
     stamp = radbuild.read_stamp()

@@ -316,10 +316,10 @@ def source_built(tmp_path_factory):
 
 
 def test_stage_a_render_with_both_radiances(staged, source_built, rad_env):
-    """The same tiny stage-A render (plan, photon maps, overture, tiles) with the wheel's
-    Radiance 6.0a and the one built from source (6.0.2): the same plan, and pixels equal
-    to the last bit (rtrace, mkpmap and oconv compute the same on this scene), with each
-    header naming the rtrace that made it."""
+    """The same tiny stage-A render (plan, overture, tiles; this tiny config needs no
+    photon map) with the wheel's Radiance 6.0a and the one built from source (6.0.2):
+    the same plan, and pixels equal to the last bit (oconv and rtrace compute the same),
+    each header naming the rtrace that made it. Their mkpmap differ (test_lighting)."""
     ours, theirs = staged / RES, source_built / RES
     assert json.loads((ours / "plan.json").read_text()) == \
         json.loads((theirs / "plan.json").read_text())
