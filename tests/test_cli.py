@@ -1,4 +1,4 @@
-"""The one command-line convention of the five C tools (tools/cli.h, docs/DESIGN.md):
+"""The one command-line convention of the seven C tools (tools/cli.h, docs/DESIGN.md):
 -help/--help prints the usage on stdout and exits 0; a usage error prints `tool: message`
 and the usage on stderr and exits 2; a runtime error prints `tool: message` and exits 1,
 leaving no output file; a missing input file or `-` means stdin where a tool reads a
@@ -13,7 +13,7 @@ import pytest
 
 from conftest import run, tool, write_hdr
 
-TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat"]
+TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat"]
 
 
 @pytest.mark.parametrize("name", TOOLS)
@@ -46,6 +46,8 @@ MISSING = {
     "devtone": lambda miss, out: [miss, str(out)],
     "hdrstack": lambda miss, out: [miss, miss],
     "rgbecat": lambda miss, out: [miss],
+    "aamark": lambda miss, out: ["-x", "4", "-y", "4", miss, miss],
+    "aasplat": lambda miss, out: ["-x", "4", "-y", "4", miss, miss],
 }
 
 

@@ -16,7 +16,7 @@ BIN     := $(TOP)/build/bin
 ASANBIN := $(TOP)/build/asan/bin
 OBJ     := $(TOP)/build/obj
 ASANOBJ := $(TOP)/build/asan/obj
-TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat
+TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat aamark aasplat
 # a command's extra system libraries go in EXTRA_LIBS_<tool>
 EXTRA_LIBS_devtone := -ltiff -lpthread
 LIBSRC  := $(filter-out $(addsuffix .c,$(TOOLS)),$(wildcard *.c))

@@ -7,7 +7,8 @@
  *   eqray_geom.c         the geometry: rcalc's rand reproduced in double (-compat), the
  *                        counter-based jitter of the default mode, angles, eye offset,
  *                        a row of rays
- *   eqray_write.c        the rays of rows row0 … row1−1 onto a stream (text, float, double)
+ *   eqray_write.c        the rays of rows row0 … row1−1 onto a stream (text, float, double),
+ *                        or of a listed subset of the picture's pixels (-list)
  *
  * Contract: functions returning int give 0 on success and −1 with a message in the
  * caller's err (EQRAY_ERRLEN bytes) naming the option or the place and the value;
@@ -40,6 +41,8 @@ typedef struct {
     double pole0, pole1;       /* degrees */
     int    format;             /* -fa / -ff / -fd: EQRAY_ASCII / _FLOAT / _DOUBLE */
     int    compat;             /* -compat */
+    const char *list;          /* -list FILE: only the pixels it lists ("row col" lines,
+                                * strictly increasing in rtrace's pixel order) */
 } eqray_options;
 
 typedef struct {
@@ -62,9 +65,18 @@ int  eqray_trig_init(const eqray_options *o, eqray_trig *tc, char err[EQRAY_ERRL
 void eqray_trig_free(eqray_trig *tc);
 /* The o->width rays of one row into rays. */
 void eqray_make_row(const eqray_options *o, const eqray_trig *tc, long row, eqray *rays);
+/* The ray of one pixel: the same bits as that pixel's ray in eqray_make_row. */
+void eqray_make_ray(const eqray_options *o, long row, long col, eqray *ray);
 
 /* Rows o->row0 … o->row1−1 onto out (out_name: for messages), flushed. */
 int  eqray_write(const eqray_options *o, FILE *out, const char *out_name,
                  char err[EQRAY_ERRLEN]);
+/* The rays of the pixels listed on list (list_name: for messages) whose rows lie in
+ * o->row0 … o->row1−1, in the list's order, onto out, flushed. Every line is "row col"
+ * inside the picture, and the pixels strictly increase in rtrace's order (row-major), so
+ * -rows tiles of one list concatenate to exactly the whole list's rays; a bad line is an
+ * error naming its number and text. */
+int  eqray_write_list(const eqray_options *o, FILE *list, const char *list_name, FILE *out,
+                      const char *out_name, char err[EQRAY_ERRLEN]);
 
 #endif

@@ -156,6 +156,15 @@ void eqray_make_row(const eqray_options *o, const eqray_trig *tc, long row, eqra
         assemble(o, tc->saz[col], tc->caz[col], salt, calt, EY, &rays[col]);
 }
 
+void eqray_make_ray(const eqray_options *o, long row, long col, eqray *ray)
+{
+    /* eqray_make_row's arithmetic for one pixel: without jitter its tables hold sin and
+     * cos of the same azimuth (that of column col, any row), so the bits agree */
+    double az, alt;
+    eqray_pixel_angles(o, row, col, &az, &alt);
+    assemble(o, sin(az), cos(az), sin(alt), cos(alt), eye_offset(o, row, alt), ray);
+}
+
 int eqray_trig_init(const eqray_options *o, eqray_trig *tc, char err[EQRAY_ERRLEN])
 {
     size_t w = (size_t)o->width;  /* <= RGBE_MAX_DIM: the product cannot overflow */

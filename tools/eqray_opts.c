@@ -74,6 +74,14 @@ static int parse_other(const char *a, char *const v[3], eqray_options *o, char *
         o->pole = 1;
         return 3;
     }
+    if (!strcmp(a, "-list")) {
+        if (!v[0]) {
+            snprintf(err, EQRAY_ERRLEN, "-list: missing value (a file of \"row col\" lines)");
+            return -1;
+        }
+        o->list = v[0];
+        return 2;
+    }
     if (!strcmp(a, "-m")) o->mono = 1;
     else if (!strcmp(a, "-fa")) o->format = EQRAY_ASCII;
     else if (!strcmp(a, "-ff")) o->format = EQRAY_FLOAT;

@@ -1,7 +1,7 @@
 /* eqrays — stereo (or mono) 360° equirectangular rays for rtrace.
  *
  *   eqrays -x W -y H [-m] [-vp X Y Z] [-ipd D] [-ex D] [-ez D] [-j P] [-seed S]
- *          [-rows Y0 Y1] [-pole A0 A1] [-fa | -ff | -fd] [-compat]
+ *          [-rows Y0 Y1] [-pole A0 A1] [-list FILE] [-fa | -ff | -fd] [-compat]
  *
  * One ray per pixel, in rtrace's pixel order (rows top to bottom, columns left to
  * right), each ray "xorg yorg zorg xdir ydir zdir": text (-fa, %.9g tab-separated, one
@@ -36,6 +36,12 @@
  * frac(), so the first rows of each half can wrap to the opposite pole. -m -compat is
  * cal/view360mono.cal (alt = (py/H − ½)·π, no frac, no IPD).
  *
+ * -list FILE: only the pixels FILE lists, one "row col" a line, strictly increasing in
+ * rtrace's order (row by row, left to right), each ray the very ray (the same bits) that
+ * pixel gets in the whole picture with the same options; with -rows, only the listed
+ * pixels of those rows (tiles of one list concatenate to exactly the whole list's rays).
+ * Stage F traces a listed subset of stage D's rays this way.
+ *
  * The work is the library's (eqray.h: eqray_opts.c, eqray_geom.c, eqray_write.c); this
  * file is the command. Exit status (cli.h): 0; 2 for a usage error (`eqrays: message` and
  * the usage on stderr, before anything is written); 1 for a runtime error (a write error).
@@ -44,11 +50,13 @@
 #include "cli.h"
 #include "eqray.h"
 
+#include <errno.h>
 #include <stdio.h>
+#include <string.h>
 
 static const char usage[] =
     "usage: eqrays -x W -y H [-m] [-vp X Y Z] [-ipd D] [-ex D] [-ez D] [-j P] [-seed S]\n"
-    "              [-rows Y0 Y1] [-pole A0 A1] [-fa|-ff|-fd] [-compat] > rays\n"
+    "              [-rows Y0 Y1] [-pole A0 A1] [-list FILE] [-fa|-ff|-fd] [-compat] > rays\n"
     "       eqrays -help\n"
     "One ray per pixel of a 360-degree equirectangular picture, rows top to bottom, as\n"
     "\"xorg yorg zorg xdir ydir zdir\" for rtrace (Z up, centre facing +X, seam at -X).\n"
@@ -62,6 +70,8 @@ static const char usage[] =
     "  -seed S        the jitter's seed (0..2147483647; default 0)\n"
     "  -rows Y0 Y1    only rows Y0 .. Y1-1 (tiles give exactly the whole picture's rays)\n"
     "  -pole A0 A1    fade the eye offset from full at |latitude| <= A0 to 0 at >= A1 deg\n"
+    "  -list FILE     only the pixels FILE lists (\"row col\" lines, strictly increasing\n"
+    "                 row by row): each the same ray as in the whole picture\n"
     "  -fa | -ff | -fd  text (%.9g) | native floats (default) | doubles\n"
     "  -compat        exactly cnt H W | rcalc -f view360stereo.cal (with -j: the paper's\n"
     "                 jitter; with -m: view360mono.cal); no -pole, no -seed\n";
@@ -75,9 +85,18 @@ static int parse(int argc, char **argv, void *o, char err[CLI_ERRLEN])
 static int run(void *o, int argc, char **argv, char err[CLI_ERRLEN])
 {
     static char obuf[1 << 16];
+    const eqray_options *eo = o;
     (void)argc, (void)argv;  /* a ray stream has no header to record them in */
     setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
-    return eqray_write(o, stdout, "stdout", err);
+    if (!eo->list) return eqray_write(eo, stdout, "stdout", err);
+    FILE *list = fopen(eo->list, "r");
+    if (!list) {
+        snprintf(err, CLI_ERRLEN, "cannot open -list '%.300s': %s", eo->list, strerror(errno));
+        return -1;
+    }
+    int rc = eqray_write_list(eo, list, eo->list, stdout, "stdout", err);
+    fclose(list);
+    return rc;
 }
 
 int main(int argc, char **argv)
