@@ -76,6 +76,7 @@ include: "rules/plan.smk"        # plan.json: the rtrace options the scene calls
 include: "rules/pmap.smk"        # the photon maps (pmap/nominal.gpm, pmap/calibrated.gpm)
 include: "rules/render.smk"      # overture.amb, every render_<name>.hdr in tiles; stages A, B
 include: "rules/filter.smk"      # stages C, D, E (gaussfilt or pfilt)
+include: "rules/adaptive.smk"    # stage F: F/<variant>/pass<k>.list/.smp, F.hdr
 include: "rules/tonemap.smk"     # stage T (E_<device>.tif) and its PNG, E.exr
 include: "rules/validate.smk"    # stage V: validation_<stage>.csv, validation.csv
 include: "rules/provenance.smk"  # provenance.json
@@ -87,7 +88,7 @@ include: "rules/viewer.smk"      # viewer/: the WebXR headset page, its librarie
 
 # cheap bookkeeping runs where snakemake runs, never as a cluster job
 localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr,
-    viewer_page, viewer
+    viewer_page, viewer, stage_adaptive, adaptive_samples
 
 
 # ---------------------------------------------------------------- targets

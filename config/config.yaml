@@ -25,6 +25,13 @@ stages:
   C: {factor: 2, radius: 0.6}
   D: {factor: 3, radius: 0.6}
   E: {factor: 3, radius: 0.55}
+  # F: adaptive (rules/adaptive.smk): D's rays, traced only where the criterion asks, and
+  # E's Gaussian. Pass 0 traces one stratified subpixel per pixel; each of max_passes
+  # refinement passes traces every subpixel of the pixels marked (contrast >= threshold
+  # in the encoding: pu = PU21, log = log10 cd/m²; or a geometry edge: normal, distance,
+  # modifier, worth geometry_score thresholds), grown by `dilation` pixels, not yet traced.
+  F: {threshold: 8, encoding: pu, max_passes: 3, dilation: 1, geometry: true,
+      geometry_score: 4, solid_angle: false}
 
 # Rendering in row tiles (each a job: parallel here, spread on a cluster). Each tile starts
 # from its own copy of one frozen overture ambient file, traced once at `overture.factor`
@@ -113,6 +120,7 @@ sweep:
   radii: [0.5, 0.55, 0.6]     # output pixels
   factors: [1, 2, 3]
   jitter: [true, false]
+  F_thresholds: [4, 8, 16, 32]  # stage F's criterion threshold (PU21 units by default)
 accuracy:
   # the converged picture: the same overture, jittered at this factor, box-reduced (the
   # mean of each output pixel's reference_factor² samples)

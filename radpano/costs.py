@@ -11,6 +11,8 @@ Cost of a picture = its lighting (the calibrated octree's photon map, when the p
 one; `lighting_jobs`) + the overture + every tile of its render + its filter: CPU and wall
 seconds from each job's CPU file, summed; max_rss the largest of their benchmark files.
 Rays are primary rays (the overture's and the render's; ambient rays are not counted).
+An adaptive render (stage F) traces as many rays as its passes listed: `rays_files` names,
+per render, a file holding that count (rules/adaptive.smk).
 """
 from __future__ import annotations
 
@@ -54,6 +56,18 @@ def read_cpu(path: str) -> dict[str, float]:
     return {"s": wall, "cpu_time": user + system}
 
 
+def read_count(path: str) -> int:
+    """The one non-negative integer a file holds (an adaptive render's ray count)."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"ray count {path} is missing (was its job run in this work "
+                                "directory?)")
+    text = p.read_text().strip()
+    if not text.isdigit():
+        raise ValueError(f"ray count {path}: expected one non-negative integer, got {text!r}")
+    return int(text)
+
+
 def job_cost(cpu_dir: str, bench_dir: str, job: str | None) -> dict[str, float]:
     """A job's cpu_time and s from its exact CPU file (<cpu_dir>/<job>.txt), max_rss from
     its Snakemake benchmark (<bench_dir>/<job>.tsv); no job, no cost."""
@@ -79,8 +93,12 @@ def picture_cost(entry: Mapping[str, Any], p: Mapping[str, Any]) -> dict[str, fl
     filt = cost(entry.get("filter_job"))
     render_cpu = over["cpu_time"] + sum(t["cpu_time"] for t in tiles)
     w, h = p["size"]
-    rw, rh = p["render_sizes"][entry["render"]]
-    rays = p["overture_rays"] + rw * rh
+    rays_file = p.get("rays_files", {}).get(entry["render"])
+    if rays_file is not None:
+        rays = p["overture_rays"] + read_count(rays_file)
+    else:
+        rw, rh = p["render_sizes"][entry["render"]]
+        rays = p["overture_rays"] + rw * rh
     return {"cpu_s": render_cpu + filt["cpu_time"], "render_cpu_s": render_cpu,
             "filter_cpu_s": filt["cpu_time"],
             "wall_s": over["s"] + sum(t["s"] for t in tiles) + filt["s"],

@@ -123,7 +123,8 @@ def preview(rgb_cd: np.ndarray, lw: float, path: str, k: int = 4) -> None:
 
 def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
     """accuracy.png: image error vs CPU seconds for the stages and the sweep, one panel
-    per error, the Pareto front (lower error for less CPU) marked, A–E labelled."""
+    per error, the Pareto front (lower error for less CPU) marked, A–F labelled, stage F's
+    threshold sweep (render F_<variant>) apart from the factor sweep."""
     plt = _pyplot()
     factors = sorted({int(r["factor"]) for r in rows})
     cmap = plt.get_cmap("viridis")
@@ -142,6 +143,8 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
                 ax.plot(xi, yi, "*", ms=16, c="tab:red", mec="k", zorder=5)
                 ax.annotate(r["name"], (xi, yi), textcoords="offset points", xytext=(7, 5),
                             fontsize=12, weight="bold", color="tab:red", zorder=6)
+            elif str(r["render"]).startswith("F_"):
+                ax.plot(xi, yi, "^", ms=8, c="tab:orange", mec="k", alpha=0.9)
             else:
                 m = "o" if r["jitter"] == "True" else "s"
                 ax.plot(xi, yi, m, ms=6, c=colour[fac], alpha=0.8)
@@ -150,7 +153,8 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
         for fac in factors:
             ax.plot([], [], "o", c=colour[fac], label=f"sweep {fac}x jittered")
             ax.plot([], [], "s", c=colour[fac], label=f"sweep {fac}x pixel centres")
-        ax.plot([], [], "*", c="tab:red", mec="k", ms=12, label="stages A-E")
+        ax.plot([], [], "^", c="tab:orange", mec="k", ms=8, label="stage F's thresholds")
+        ax.plot([], [], "*", c="tab:red", mec="k", ms=12, label="stages A-F")
         ax.plot([], [], "o", mfc="none", mec="k", ms=10, label="on the front")
         ax.set_xscale("log")
         ax.set_xlabel("CPU seconds (overture + render tiles + filter, user + system)")

@@ -33,6 +33,9 @@ STAGE_ENTRIES = [
        "factor": config["stages"][s]["factor"], "jitter": True,
        "radius": config["stages"][s]["radius"], "filter_job": f"filter_{s}"}
       for s in "CDE"),
+    {"name": "F", "kind": "stage", "picture": f"{RES}/F.hdr", "render": f"F_{F_VARIANT}",
+     "factor": F_FACTOR, "jitter": True, "radius": F_RADIUS,
+     "filter_job": f"F_splat_{F_VARIANT}"},
 ]
 
 

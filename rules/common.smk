@@ -41,8 +41,10 @@ def plan_list(wildcards, input):
 
 # ---------------------------------------------------------------- the stage table
 # A pixel centres; B jittered; C, D, E jittered at config `stages` factor x the output
-# size, reduced by a Gaussian of that stage's radius. The render each stage is made from:
-STAGES = ["A", "B", "C", "D", "E"]
+# size, reduced by a Gaussian of that stage's radius; F adaptive (a subset of D's rays,
+# E's Gaussian; rules/adaptive.smk). The render each of A-E is made from:
+STAGES = ["A", "B", "C", "D", "E", "F"]
+VIEWER_STAGES = ["A", "B", "C", "D", "E"]  # what the headset viewer shows (rules/viewer.smk)
 STAGE_RENDER = {"A": "A", "B": "os1"}
 STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 
@@ -107,6 +109,56 @@ SWEEP_RENDER.update({(f, "pc"): "A" if f == 1 else f"pc{f}" for f in SWEEP["fact
 SWEEP_POINTS = expand("x{factor}_{sampling}_r{radius}", factor=SWEEP["factors"],
                       sampling=[SAMPLING[j] for j in SWEEP["jitter"]], radius=SWEEP["radii"])
 
+# ---------------------------------------------------------------- stage F
+# Adaptive anti-aliasing (rules/adaptive.smk): passes over D's grid (D's factor, D's rays
+# through eqrays -list), reconstructed with E's radius. A variant is one criterion
+# threshold, "t<T>": stage F is config stages.F's, the sweep adds sweep.F_thresholds.
+# Pass 0 is the first pass (one stratified subpixel per pixel); passes 1..F_PASSES refine.
+FCFG = config["stages"]["F"]
+F_FACTOR = config["stages"]["D"]["factor"]
+F_RADIUS = config["stages"]["E"]["radius"]
+F_PASSES = FCFG["max_passes"]
+F_TILES = wc.tile_ranges(H * F_FACTOR, config["tiles"])
+
+
+def f_variant(threshold):
+    return f"t{float(threshold):g}"
+
+
+F_VARIANT = f_variant(FCFG["threshold"])
+F_SWEEP = [f_variant(t) for t in SWEEP.get("F_thresholds", [])]
+F_GRID = f"-x {W} -y {H} -f {F_FACTOR} -stack 2 -wrap"
+
+
+def f_criterion(variant):
+    """aamark's criterion options for a variant ("t<T>") and config stages.F."""
+    opts = f"-e {FCFG['encoding']} -t {variant[1:]} -d {FCFG['dilation']}"
+    opts += f" -g {FCFG['geometry_score']}" if FCFG["geometry"] else " -nogeom"
+    return opts + (" -w" if FCFG["solid_angle"] else "")
+
+
+def f_ray_command(listfile, y0, y1):
+    """The listed subset of D's rays (its render's rows y0..y1-1), and rtrace's input
+    format letter: eqrays -list with D's options; for raygen cal, eqrays -compat -fa, which
+    prints the cnt | rcalc rays number for number."""
+    w, h = W * F_FACTOR, H * F_FACTOR
+    cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
+           f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1} "
+           f"-list {listfile}")
+    if config["raygen"] == "eqrays":
+        jit = f" -j {JITTER} -seed {config['seed']}" if JITTER else ""
+        return f"{cmd}{jit} -ff", "f"
+    return f"{cmd} -compat" + (f" -j {JITTER}" if JITTER else "") + " -fa", "a"
+
+
+def f_jobs(variant):
+    """The jobs whose cost is a variant's render (besides the overture): its passes."""
+    return ([f"F_first_{variant}"] +
+            [f"F_trace_{variant}_{k}_{t}" for k in range(F_PASSES + 1)
+             for t in range(len(F_TILES))] +
+            [f"F_mark_{variant}_{k}" for k in range(1, F_PASSES + 1)])
+
+
 # ---------------------------------------------------------------- pricing a picture
 # What scripts/rule_image_errors.py needs (rules/sweep.smk, rules/accuracy.smk): the names
 # of the jobs whose cost a picture is (the overture and every tile of its render; their
@@ -117,8 +169,10 @@ ERROR_PARAMS = {
     "bench_dir": f"{RES}/benchmarks",
     "overture_rays": OW * OH,
     "lighting_jobs": ["pmap_calibrated"],
-    "render_jobs": {n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
+    "render_jobs": {**{n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
+                    **{f"F_{v}": f_jobs(v) for v in {F_VARIANT, *F_SWEEP}}},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
+    "rays_files": {f"F_{v}": f"{RES}/F/{v}/rays.txt" for v in {F_VARIANT, *F_SWEEP}},
     "size": [W, H],
     "edge_fraction": ACC["edge_fraction"],
 }
@@ -128,6 +182,10 @@ SWEEP_ENTRIES = [
      "factor": int(p.split("_")[0][1:]), "jitter": p.split("_")[1] == "jit",
      "radius": float(p.split("_")[2][1:]), "filter_job": f"sweep_{p}"}
     for p in SWEEP_POINTS]
+SWEEP_ENTRIES += [
+    {"name": f"F_{v}", "kind": "sweep", "picture": f"{RES}/F/{v}/F.hdr", "render": f"F_{v}",
+     "factor": F_FACTOR, "jitter": True, "radius": F_RADIUS, "filter_job": f"F_splat_{v}"}
+    for v in F_SWEEP]
 
 
 # ---------------------------------------------------------------- command lines

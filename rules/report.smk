@@ -15,7 +15,7 @@ rule stage_preview:
         report(f"{RES}/preview/{{stage}}.png", caption="../report/stage.rst",
                category="Stages", labels={"stage": "{stage}"}),
     wildcard_constraints:
-        stage="[A-E]|reference",
+        stage="[A-F]|reference",
     log:
         f"{RES}/logs/preview_{{stage}}.log",
     script:

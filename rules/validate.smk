@@ -29,7 +29,7 @@ rule validate:
         csv=f"{RES}/validation_{{stage}}.csv",
         json=f"{RES}/validation_{{stage}}.json",
     wildcard_constraints:
-        stage="[A-E]",
+        stage="[A-F]",
     params:
         stage="{stage}",
         viewpoint=SC["viewpoint"],

@@ -8,14 +8,14 @@
 
 rule viewer_page:
     input:
-        stages=expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
+        stages=expand(f"{RES}/{{stage}}.hdr", stage=VIEWER_STAGES),
         device_png=f"{RES}/E_{DEVICE}.png",
         page=[str(BASE / "viewer" / f) for f in
               ("index.html", "viewer.js", "package.json", "package-lock.json")],
     output:
         directory(VIEWER_DIR),
     params:
-        stages=STAGES,
+        stages=VIEWER_STAGES,
         source_stage="E",          # stage T is E tone-mapped (rules/tonemap.smk)
         gamma=DEV["gamma"],
         title=f"{SCENE} · {DEV['name']}",

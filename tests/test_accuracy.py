@@ -143,7 +143,8 @@ def test_pareto_front():
 
 # ---------------------------------------------------------------- the workflow
 
-SMALL = {"sweep": {"radii": [0.5, 0.6], "factors": [1, 2], "jitter": [True, False]},
+SMALL = {"sweep": {"radii": [0.5, 0.6], "factors": [1, 2], "jitter": [True, False],
+                   "F_thresholds": [8]},
          "accuracy": {"reference_factor": 3, "ab": [1, 2], "ad": [64], "aa": [0.3],
                       "converged": {"ab": 3, "aa": 0.2, "ad": 256, "as": 128, "ar": 64},
                       # the tiny run's "converged" (-ab 3) is far from path tracing: the
@@ -197,15 +198,22 @@ def read_csv(path: Path) -> list[dict]:
 
 def test_tables(reported):
     rows = {r["name"]: r for r in read_csv(reported / RES / "accuracy.csv")}
-    assert set("ABCDE") <= set(rows) and len(rows) == 5 + 8
+    assert set("ABCDEF") <= set(rows) and len(rows) == 6 + 8 + 1
     for r in rows.values():
         assert all(math.isfinite(float(r[k])) and float(r[k]) >= 0
                    for k in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "cpu_s", "rays"))
     assert float(rows["D"]["rays_per_px"]) == 9 + 1          # 3 × 3 rays + the overture's
     # a sweep point on a stage's render and filter is that stage, error for error
     assert rows["x2_jit_r0.6"]["rel_rmse"] == rows["C"]["rel_rmse"]
+    # stage F is its threshold's sweep point; its rays are what its passes listed
+    assert rows["F_t8"]["rel_rmse"] == rows["F"]["rel_rmse"]
+    listed = sum(len((reported / RES / f"F/t8/pass{k}.list").read_text().splitlines())
+                 for k in range(4))
+    assert int((reported / RES / "F/t8/rays.txt").read_text()) == listed
+    assert float(rows["F"]["rays"]) == listed + float(rows["A"]["rays"]) - 32 * 32
+    assert 1 + 1 <= float(rows["F"]["rays_per_px"]) <= 9 + 1
     sweep = read_csv(reported / RES / "sweep/sweep.csv")
-    assert len(sweep) == 8
+    assert len(sweep) == 9
     light = {r["setting"]: r for r in read_csv(reported / RES / "lighting.csv")}
     # each setting's errors, recomputed from its traced luminances (lighting/<setting>.json)
     # by their definitions against the converged solution's, whatever options that has

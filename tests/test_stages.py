@@ -1,4 +1,4 @@
-"""The staged workflow (A–E, T, V, exports) on a tiny office config: the DAG, caching,
+"""The staged workflow (A–F, T, V, exports) on a tiny office config: the DAG, caching,
 tiles, eye order, reproducibility, the device-derived size and the paper's toolchain."""
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from conftest import ROOT, run
 from wfutil import TINY, job_counts, merged, run_ok, smk
 
 RES = "results/office"
-STAGES = "ABCDE"
+STAGES = "ABCDEF"
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +41,11 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
         "luminaires": 2, "octree": 2, "plan": 1, "photon_map": 2, "calibrate": 1,
         "overture": 1, "trace_points": 1,
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
-        "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 5,
+        "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 6,
         "validation_summary": 1, "provenance": 1, "viewer_page": 1, "all": 1,
+        # stage F: the first pass, 3 refinement passes, each traced in the tiles
+        "adaptive_first": 1, "adaptive_mark": 3, "adaptive_trace": 4 * tiles,
+        "adaptive_samples": 4, "adaptive_splat": 1, "stage_adaptive": 1,
     }
 
 
@@ -57,6 +60,7 @@ def test_every_artifact(staged, rad_env):
         info = hdrio.header_info(res / name, rad_env)
         assert (info["width"], info["height"]) == sizes
     assert not list((res / "tiles").glob("*.hdr")), "tiles are temporary"
+    assert not list((res / "F").glob("*/tiles/*")), "F's tiles are temporary"
 
 
 def test_exports_open_with_the_right_size_and_channels(staged, rad_env):
@@ -84,9 +88,10 @@ def test_radius_change_reruns_only_e_and_what_follows(staged):
     p = smk(staged, cfg, "all", extra=("-n",))
     assert p.returncode == 0, p.out[-3000:]
     counts = job_counts(p.out)
+    # F reconstructs with E's radius: its splat follows (its passes do not)
     assert counts == {"filter": 1, "tonemap": 1, "export_png": 1, "export_exr": 1,
-                      "validate": 1, "validation_summary": 1, "provenance": 1,
-                      "viewer_page": 1, "all": 1}
+                      "validate": 2, "validation_summary": 1, "provenance": 1,
+                      "viewer_page": 1, "all": 1, "adaptive_splat": 1, "stage_adaptive": 1}
     assert "results/office/E.hdr" in p.out and "results/office/D.hdr" not in \
         p.out.split("rule filter")[1].split("\n\n")[0]
 

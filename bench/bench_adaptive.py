@@ -1,0 +1,127 @@
+"""Stage F (adaptive anti-aliasing) against B, D and E on the office, at several sizes.
+
+For each size (over-under, square; ADAPTIVE_SIZES, default "128 256") the workflow runs in
+bench/out/adaptive_<size>/ with the default config at that size: stages B, D, E, stage F
+at each of ADAPTIVE_THRESHOLDS (default "4 8 16 32", PU21 units) and the accuracy
+study's converged reference (the same overture, jittered at 6x, box-reduced). Each
+picture against the reference: rays per output pixel (the render's primary rays, the
+overture's left out: it is shared by every stage), the render's CPU seconds (exact,
+bash's `time` of every job: the tiles for B/D/E, every pass's tiles and aamark for F;
+plus the filter: gaussfilt for E and D, aasplat for F), relative RMSE over the picture
+and over the edge pixels (the reference's top 10 % log-gradient), and 1 − PU21-SSIM, as
+radpano/metrics.py computes them for accuracy.csv. The overture and the photon map (shared
+by every stage) are printed apart.
+
+Then the extrapolation to the Quest 2's 5760²: F's rays per pixel fitted as
+a + b / size (the edge pixels' share falls as 1 / size: edges are lines), every stage's
+CPU scaled by its rays (CPU per ray at the largest size measured).
+
+    ADAPTIVE_SIZES="128 256" .venv/bin/python bench/run.py adaptive
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from radpano import costs, hdrio, metrics, radenv  # noqa: E402
+
+OUT = ROOT / "bench" / "out"
+SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
+HEADSET = 5760
+
+
+def run_size(size: int, thresholds: list[str], cores: int) -> Path:
+    work = OUT / f"adaptive_{size}"
+    work.mkdir(parents=True, exist_ok=True)
+    cfg = work / "bench-config.yaml"
+    cfg.write_text(yaml.safe_dump({"output": {"width": size, "height": size}}))
+    res = "results/office"
+    targets = [f"{res}/{s}.hdr" for s in "BDE"] + [f"{res}/reference.hdr"]
+    targets += [f"{res}/F/t{t}/F.hdr" for t in thresholds]
+    env = dict(os.environ)
+    env.setdefault("SOURCE_DATE_EPOCH", "1797510995")
+    subprocess.run([SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(work),
+                    "--cores", str(cores), "--configfile", str(cfg)], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    return work / res
+
+
+def cpu(res: Path, jobs: list[str]) -> float:
+    return sum(costs.read_cpu(str(res / "cpu" / f"{j}.txt"))["cpu_time"] for j in jobs)
+
+
+def rows_of(res: Path, size: int, thresholds: list[str], tiles: int, passes: int,
+            env) -> list[dict]:
+    ref = hdrio.read_luminance(res / "reference.hdr", env)
+    edges = metrics.edge_mask(ref, 0.1)
+    px = size * size
+    tile_jobs = lambda n: [f"render_{n}_{i}" for i in range(tiles)]  # noqa: E731
+    entries = [("B", res / "B.hdr", size * size, cpu(res, tile_jobs("os1")), 0.0),
+               ("D", res / "D.hdr", 9 * px, cpu(res, tile_jobs("os3")), cpu(res, ["filter_D"])),
+               ("E", res / "E.hdr", 9 * px, cpu(res, tile_jobs("os3")), cpu(res, ["filter_E"]))]
+    for t in thresholds:
+        v = f"t{t}"
+        jobs = ([f"F_first_{v}"] + [f"F_trace_{v}_{k}_{i}" for k in range(passes + 1)
+                                    for i in range(tiles)] +
+                [f"F_mark_{v}_{k}" for k in range(1, passes + 1)])
+        rays = costs.read_count(str(res / "F" / v / "rays.txt"))
+        entries.append((f"F {v}", res / "F" / v / "F.hdr", rays, cpu(res, jobs),
+                        cpu(res, [f"F_splat_{v}"])))
+    rows = []
+    for name, pic, rays, render, filt in entries:
+        lum = hdrio.read_luminance(pic, env)
+        e = metrics.image_errors(lum, ref, edges)
+        rows.append({"size": size, "stage": name, "rays_px": rays / px, "render_cpu": render,
+                     "filter_cpu": filt, **e})
+    return rows
+
+
+def extrapolate(rows: list[dict]) -> list[str]:
+    """F's rays per pixel as a + b/size (least squares), each stage's CPU per ray at the
+    largest size, both carried to HEADSET²."""
+    out = []
+    sizes = sorted({r["size"] for r in rows})
+    big = max(sizes)
+    for name in sorted({r["stage"] for r in rows}):
+        rs = sorted((r for r in rows if r["stage"] == name), key=lambda r: r["size"])
+        s = np.array([r["size"] for r in rs], dtype=float)
+        y = np.array([r["rays_px"] for r in rs])
+        if len(rs) >= 2 and name.startswith("F"):
+            b, a = np.polyfit(1 / s, y, 1)
+            rp = a + b / HEADSET
+        else:
+            rp = y[-1]
+        last = rs[-1]
+        per_ray = (last["render_cpu"] + last["filter_cpu"]) / (last["rays_px"] * big * big)
+        cpu_h = per_ray * rp * HEADSET * HEADSET / 3600
+        out.append(f"{name:8s} rays/px at {HEADSET}^2: {rp:.3f}   CPU {cpu_h:.1f} h "
+                   f"(1 core), {cpu_h / 2:.1f} h on 2, {cpu_h / 64:.2f} h on 64")
+    return out
+
+
+def main() -> None:
+    sizes = [int(s) for s in os.environ.get("ADAPTIVE_SIZES", "128 256").split()]
+    thresholds = os.environ.get("ADAPTIVE_THRESHOLDS", "4 8 16 32").split()
+    cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    tiles, passes = cfg["tiles"], cfg["stages"]["F"]["max_passes"]
+    env = radenv.radiance_env()
+    rows = []
+    for size in sizes:
+        res = run_size(size, thresholds, int(os.environ.get("ADAPTIVE_CORES", "2")))
+        shared = cpu(res, ["overture", "pmap_calibrated"])
+        print(f"{size} x {size}: overture + photon map (every stage's) {shared:.1f} CPU s")
+        for r in rows_of(res, size, thresholds, tiles, passes, env):
+            rows.append(r)
+            print(f"  {r['stage']:7s} rays/px {r['rays_px']:6.3f}  render CPU "
+                  f"{r['render_cpu']:8.1f} s  filter {r['filter_cpu']:6.2f} s  rel RMSE "
+                  f"{r['rel_rmse']:.4f}  edges {r['rel_rmse_edges']:.4f}  1-PU21-SSIM "
+                  f"{r['pu_ssim_err']:.5f}")
+    for line in extrapolate(rows):
+        print(line)
