@@ -102,7 +102,7 @@ def test_list_rays_are_the_whole_pictures_rays(tmp_path_factory, W, h, jitter, s
     H = 2 * h
     opts = ["-x", W, "-y", H, "-vp", "0.3", "-1", "1.2", "-j", jitter]
     if not compat:
-        opts += ["-seed", seed]
+        opts += ["-seed", seed, "-pole", "20", "75"]
     else:
         opts += ["-compat"]
     whole = rays_fd(*opts)
@@ -199,6 +199,20 @@ def test_equal_luminance_edge_found_by_geometry(tmp_path):
     g = Grid(W8, H8)
     g.dist[:, F * 8:] = 3.0                     # a step in depth
     assert (marks(W8, H8, first_files(tmp_path, g))[:, [7, 8]] == 2).all()
+
+
+def test_geometry_inside_a_pixel_marks_it(tmp_path):
+    # pixel (4, 8)'s right subpixel column faces another way; its first sample (top left)
+    # and its neighbours' agree: only its own samples, once refined, show the edge
+    g = Grid(W8, H8)
+    g.nrm[F * 4:F * 5, F * 8 + 2] = [0.0, 1.0, 0.0]
+    p0 = g.files(tmp_path, [(F * r, F * c) for r in range(H8) for c in range(W8)], "p0")
+    assert not marks(W8, H8, p0).any()
+    p1 = g.files(tmp_path, [(F * 4 + i, F * 8 + j) for i in range(F) for j in range(F)
+                            if i or j], "p1")
+    m = marks(W8, H8, p0 + p1)
+    assert m[4, 8] == 2 and m.sum() == 2
+    assert not marks(W8, H8, p0 + p1, "-nogeom").any()
 
 
 def test_thin_line_is_found(tmp_path):
