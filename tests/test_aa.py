@@ -253,8 +253,17 @@ def test_solid_angle_spares_the_poles(tmp_path):
     weighted = marks(W, H, files, "-w")
     lat = 90 - (np.arange(H) + 0.5) * 180 / H
     assert plain[:, 8].all()
-    # geometry counts 4 thresholds: kept where cos(latitude) >= 1/4
-    assert (weighted[:, 8].astype(bool) == (np.cos(np.radians(lat)) >= 0.25)).all()
+    # a geometry edge counts 4 thresholds, weighed by min(1, 3 cos(latitude)): kept where
+    # 12 cos(latitude) >= 1, dropped nearer the poles
+    keep = np.minimum(1, F * np.cos(np.radians(lat))) * 4 >= 1
+    assert (weighted[:, 8].astype(bool) == keep).all() and not keep.all()
+    # a contrast just above the threshold is kept only below acos(1/3) = 70.5°
+    g = Grid(W, H)
+    g.rgb[:, F * 8:] *= 1.2
+    files = first_files(tmp_path, g)
+    weighted = marks(W, H, files, "-w", "-nogeom")
+    keep = np.cos(np.radians(lat)) >= 1 / F
+    assert (weighted[:, 8].astype(bool) == keep).all() and not keep.all()
 
 
 def test_refinement_grows_along_what_it_finds(tmp_path):

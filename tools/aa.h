@@ -84,7 +84,7 @@ typedef struct {
     int    geometry;              /* geometry edges mark too */
     double geom_score;            /* a geometry edge counts as this many thresholds */
     int    dilation;              /* marked pixels grow by this many (a square) */
-    int    solid_angle;           /* scores scaled by cos(latitude) */
+    int    solid_angle;           /* scores scaled by min(1, f·cos(latitude)) */
 } aa_criterion;
 
 typedef struct {

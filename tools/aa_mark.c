@@ -9,9 +9,10 @@
  *   - geometry: geom_score when the pixel's first sample and a neighbour's differ in
  *     modifier, normal (cosine below ncos) or distance (by more than zrel of the nearer),
  *     or when the pixel's own samples differ so; 0 without geometry;
- * its score is the larger, times cos(latitude of the row's centre) with solid_angle (a
- * pole's pixels cover less of the sphere than the headset resolves: a geometry edge
- * counts up to acos(1/geom_score) of latitude). Score ≥ 1 marks the pixel; the marks grow
+ * its score is the larger, times min(1, f·cos(latitude of the row's centre)) with
+ * solid_angle: at latitude φ the equirect projection already samples 1/cos φ times
+ * denser across than at the horizon, and once that reaches the factor f (φ ≥ 70.5° for
+ * f = 3) nine subpixels add nothing the headset can show. Score ≥ 1 marks the pixel; the marks grow
  * by `dilation` pixels (a square, within the panel, across a wrapped seam), and every
  * subpixel of a marked pixel not yet traced is listed.
  */
@@ -141,7 +142,8 @@ int aa_marks(const aa_store *s, const aa_criterion *cr, unsigned char *mark,
     long hp = g->H / g->K;
     for (long r = 0; r < g->H; r++) {
         long top = r / hp * hp;
-        double w = cr->solid_angle ? cos(PI * (0.5 - ((r - top) + 0.5) / hp)) : 1.0;
+        double w = cr->solid_angle ? g->f * cos(PI * (0.5 - ((r - top) + 0.5) / hp)) : 1.0;
+        if (w > 1) w = 1;
         for (long c = 0; c < g->W; c++) {
             size_t p = (size_t)r * g->W + c;
             mark[p] = 0;

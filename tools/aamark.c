@@ -22,8 +22,9 @@
  * or when its first sample and a neighbour's (or its own samples) differ in modifier,
  * normal (cosine below -n COS, 0.95) or distance (by more than -z REL of the nearer, 0.1)
  * — a geometry edge, worth -g G thresholds (4; -nogeom: none). -w multiplies the scores
- * by cos(latitude), so the poles, which cover less of the sphere than the headset
- * resolves, are refined less. Marks grow by -d N pixels (1); every subpixel of a marked
+ * by min(1, N·cos(latitude)): toward a pole the equirect projection samples 1/cos(lat)
+ * times denser across than the headset resolves, and beyond acos(1/N) (70.5° for N = 3)
+ * that is more than N subpixels would add. Marks grow by -d N pixels (1); every subpixel of a marked
  * pixel not traced yet is listed. One line on stderr counts them. -marks prints the
  * marks instead, before growing: H lines of W digits (0 none, 1 contrast, 2 geometry).
  *
@@ -51,7 +52,7 @@ static const char usage[] =
     "  -g G          a geometry edge counts as G thresholds (4); -nogeom: not at all\n"
     "  -n COS -z REL normals differ below cosine COS (0.95); distances by REL (0.1)\n"
     "  -d N          marks grow by N pixels (1)\n"
-    "  -w            scores times cos(latitude): the poles refined less\n"
+    "  -w            scores times min(1, N cos(latitude)): the poles refined less\n"
     "  -marks        print the marks (H lines of W digits: 0, 1 contrast, 2 geometry)\n";
 
 typedef struct {
