@@ -48,7 +48,8 @@ def run_size(size: int, thresholds: list[str], cores: int) -> Path:
     env = dict(os.environ)
     env.setdefault("SOURCE_DATE_EPOCH", "1797510995")
     subprocess.run([SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(work),
-                    "--cores", str(cores), "--configfile", str(cfg)], check=True, env=env,
+                    "--cores", str(cores), "--rerun-incomplete", "--configfile", str(cfg)],
+                   check=True, env=env,
                    stdout=subprocess.DEVNULL)
     return work / res
 

@@ -206,7 +206,8 @@ def test_jobs_ran_as_slurm_jobs(runs, slurm):
     # grouped with a cluster rule, inside the group's job, where (like every rule the job's
     # inner snakemake runs) they are logged as "localrule"
     localrules = {"all", "stage_unfiltered", "validation_summary", "provenance",
-                  "export_png", "export_exr", "viewer_page"}
+                  "export_png", "export_exr", "viewer_page", "stage_adaptive",
+                  "adaptive_samples"}
     ran: dict[str, int] = {}
     for log in jobs.values():
         text = log.read_text()
