@@ -116,8 +116,13 @@ def main() -> None:
     rows = []
     for size in sizes:
         res = run_size(size, thresholds, int(os.environ.get("ADAPTIVE_CORES", "2")))
-        shared = cpu(res, ["overture", "pmap_calibrated"])
-        print(f"{size} x {size}: overture + photon map (every stage's) {shared:.1f} CPU s")
+        over, pm = cpu(res, ["overture"]), cpu(res, ["pmap_calibrated"])
+        print(f"{size} x {size}: overture {over:.1f} CPU s, photon map {pm:.1f} CPU s "
+              "(every stage's)")
+        # the overture traces one ray per output pixel (overture.factor 1): carried to the
+        # headset's size like a stage (the photon map does not grow with the picture)
+        rows.append({"size": size, "stage": "overture", "rays_px": 1.0, "render_cpu": over,
+                     "filter_cpu": 0.0})
         for r in rows_of(res, size, thresholds, tiles, passes, env):
             rows.append(r)
             print(f"  {r['stage']:7s} rays/px {r['rays_px']:6.3f}  render CPU "
