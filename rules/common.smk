@@ -127,6 +127,7 @@ def f_variant(threshold):
 
 F_VARIANT = f_variant(FCFG["threshold"])
 F_SWEEP = [f_variant(t) for t in SWEEP.get("F_thresholds", [])]
+F_ALL_VARIANTS = sorted({F_VARIANT, *F_SWEEP})     # a fixed order: params compare alike
 F_GRID = f"-x {W} -y {H} -f {F_FACTOR} -stack 2 -wrap"
 
 
@@ -170,9 +171,9 @@ ERROR_PARAMS = {
     "overture_rays": OW * OH,
     "lighting_jobs": ["pmap_calibrated"],
     "render_jobs": {**{n: [f"render_{n}_{i}" for i in range(len(tiles_of(n)))] for n in RENDERS},
-                    **{f"F_{v}": f_jobs(v) for v in {F_VARIANT, *F_SWEEP}}},
+                    **{f"F_{v}": f_jobs(v) for v in F_ALL_VARIANTS}},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
-    "rays_files": {f"F_{v}": f"{RES}/F/{v}/rays.txt" for v in {F_VARIANT, *F_SWEEP}},
+    "rays_files": {f"F_{v}": f"{RES}/F/{v}/rays.txt" for v in F_ALL_VARIANTS},
     "size": [W, H],
     "edge_fraction": ACC["edge_fraction"],
 }
