@@ -92,14 +92,14 @@ def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
     """The validation checks end to end, at thresholds placed between the values this run
     measured (whatever the lighting makes of them): a max_rmse between two stages' RMSEs
     fails exactly the stages above it; a stage_spread between the two largest spreads of a
-    point across A-E fails the summary naming only the worst point; just above every
+    point across A-F fails the summary naming only the worst point; just above every
     measured value, everything passes. Only validation reruns (a copy of the tiny run)."""
     wd = tmp_path / "wd"
     shutil.copytree(tiny_run, wd, symlinks=True)
     res = wd / "results/office"
 
     def runs() -> dict[str, dict]:
-        return {s: json.loads((res / f"validation_{s}.json").read_text()) for s in "ABCDE"}
+        return {s: json.loads((res / f"validation_{s}.json").read_text()) for s in "ABCDEF"}
 
     first = runs()
     rmse = sorted(r["rmse"] for r in first.values())
