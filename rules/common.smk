@@ -133,9 +133,11 @@ def f_criterion(variant):
 def f_ray_command(listfile, y0, y1):
     """The listed subset of D's rays (its render's rows y0..y1-1), and rtrace's input
     format letter: eqrays -list with D's options; for raygen cal, eqrays -compat -fa, which
-    prints the cnt | rcalc rays number for number."""
+    prints the cnt | rcalc rays number for number (with the forward azimuth as -az, as
+    ray_command turns D's render)."""
     w, h = W * F_FACTOR, H * F_FACTOR
-    cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} "
+    az = f"-az {AZIMUTH:.17g} " if AZIMUTH else ""
+    cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} {az}"
            f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1} "
            f"-list {listfile}")
     if config["raygen"] == "eqrays":
