@@ -17,6 +17,7 @@
  * subpixel of a marked pixel not yet traced is listed.
  */
 #include "aa.h"
+#include "mix64.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -44,16 +45,6 @@ static double encode(int encoding, double L)
 }
 
 /* ------------------------------------------------------------------ first pass */
-
-static uint64_t mix64(uint64_t z)
-{
-    z ^= z >> 30;
-    z *= 0xbf58476d1ce4e5b9ULL;
-    z ^= z >> 27;
-    z *= 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return z;
-}
 
 /* Subpixel of output pixel (r, c): a hashed permutation of the f² subpixels over each
  * f×f block of the panel (Fisher–Yates driven by the block's hash). */

@@ -10,6 +10,7 @@
  * row tiles gives the whole picture's rays. Nothing here allocates but eqray_trig_init.
  */
 #include "eqray.h"
+#include "mix64.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -28,17 +29,6 @@ static double rcalc_rand(double x)
     x = x + (0.785398163397447 - floor(x));  /* this grouping, checked against rcalc */
     x = 1e5 / x;
     return x - floor(x);
-}
-
-/* A 64-bit finaliser (splitmix64's): a bijection that mixes every input bit. */
-static uint64_t mix64(uint64_t z)
-{
-    z ^= z >> 30;
-    z *= 0xbf58476d1ce4e5b9ULL;
-    z ^= z >> 27;
-    z *= 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return z;
 }
 
 /* Counter-based uniform number in [0, 1) for (seed, row, col, axis): no state, so the
