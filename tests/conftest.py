@@ -52,21 +52,28 @@ def _sanitizer_env(env: dict[str, str]) -> dict[str, str]:
 MES442 = {"pyradiance": 255, "source": 0}
 
 
-@pytest.fixture(scope="session", params=["pyradiance", "source"], ids=["wheel", "source"])
-def rad_both(request) -> dict[str, str]:
-    """Radiance's environment, once for the pinned wheel's Radiance (6.0a) and once for
-    the one `make radiance` built from source (6.0.2): the compatibility suites run
-    against both. The source build's runs skip, saying why, when it was not built (no
-    source was reachable); RADPANO_REQUIRE_SOURCE_RADIANCE=1 (CI after a build) fails
-    them instead."""
+def radiance_or_skip(source: str) -> dict[str, str]:
+    """Radiance's environment for `source` (radenv.radiance_env), RADPANO_RADIANCE naming
+    it. The Radiance built from source may be missing (no source was reachable): then the
+    test skips, saying why — or fails, where RADPANO_REQUIRE_SOURCE_RADIANCE=1 (CI after a
+    build)."""
     try:
-        env = radenv.radiance_env(request.param)
+        env = radenv.radiance_env(source)
     except radenv.RadianceNotFound as exc:
         if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
             pytest.fail(str(exc))
         pytest.skip(str(exc))
+    env["RADPANO_RADIANCE"] = source
+    return env
+
+
+@pytest.fixture(scope="session", params=["pyradiance", "source"], ids=["wheel", "source"])
+def rad_both(request) -> dict[str, str]:
+    """Radiance's environment, once for the pinned wheel's Radiance (6.0a) and once for
+    the one `make radiance` built from source (6.0.2): the compatibility suites run
+    against both (radiance_or_skip)."""
+    env = radiance_or_skip(request.param)
     radenv.check_radiance(env)
-    env["RADPANO_RADIANCE"] = request.param
     return _sanitizer_env(env)
 
 

@@ -19,8 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import MES442, run, tool
-from radpano import radenv
+from conftest import MES442, radiance_or_skip, run, tool
 from radpano.hdrio import to_rgbe
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
@@ -290,18 +289,6 @@ def test_compat_linear_top_entry(tmp_path, rad_both):
         assert diff.max() <= 1 and (diff > 0).sum() <= 3 and top_pixels_only(diff, px)
 
 
-def source_env() -> dict[str, str]:
-    """The Radiance built from source, or a skip saying why it is not there."""
-    try:
-        env = radenv.radiance_env("source")
-    except radenv.RadianceNotFound as exc:
-        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
-    env["RADPANO_RADIANCE"] = "source"
-    return env
-
-
 def mesopic_442_picture() -> np.ndarray:
     """Two green pixels at brightness code 442 (5.62 cd/m², the mesopic table's
     overflowing entry) between a darker and a brighter one (a linear mapping). Their
@@ -316,7 +303,7 @@ def test_the_two_normtiffs_differ_at_mesopic_code_442(tmp_path, rad_env):
     brightness code 442 is 256.06, undefined as a byte. The wheel's normtiff gives it
     255 (the pixel keeps its colour), the gcc build of 6.0.2 0 (the pixel turns to
     scotopic grey); devtone -compat -mes442 follows either (conftest.MES442)."""
-    src_env = source_env()
+    src_env = radiance_or_skip("source")
     px = mesopic_442_picture()
     wheel = normtiff(tmp_path, px, ["-h"], rad_env, name="w")
     built = normtiff(tmp_path, px, ["-h"], src_env, name="s")
@@ -334,7 +321,7 @@ def test_the_two_normtiffs_differ_at_a_linear_top_entry(tmp_path, rad_env):
     """The other difference between the two Radiances: on RESIDUAL_PICTURE the wheel's
     normtiff and the built one differ by at most one level, on the brightest pixels
     only — the wheel's fast-math rounding, not normtiff's arithmetic."""
-    src_env = source_env()
+    src_env = radiance_or_skip("source")
     px = lognormal(**RESIDUAL_PICTURE)
     wheel = normtiff(tmp_path, px, ["-h", "-s"], rad_env, name="w")
     built = normtiff(tmp_path, px, ["-h", "-s"], src_env, name="s")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, radiance_or_skip
 from wfutil import SNAKEMAKE
 
 from fixtures import build_office
@@ -419,8 +419,7 @@ def test_the_two_radiances_store_different_photons(sphere_oct, rad_env, tmp_path
     reproducible on its own, store different photons (the office's 4.1 M: 4081993 and
     4087330 stored; its calibrated k then differs by 0.05 %). rtrace itself agrees (the
     stage-A render of tests/test_stages.py, without a photon map, is bit-identical)."""
-    from test_radbuild import built_or_skip
-    src_env = built_or_skip()
+    src_env = radiance_or_skip("source")
     maps = {}
     for name, env in (("wheel", rad_env), ("source", src_env)):
         for run_no in (1, 2):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, radiance_or_skip
 from radpano import radbuild, radenv
 
 
@@ -128,27 +128,11 @@ def test_radiance_source_not_built_is_one_clear_message(tmp_path):
         radenv.source_dirs(tmp_path / "nothing")
 
 
-def built_or_skip() -> dict[str, str]:
-    """The environment of the Radiance built from source, or a skip saying why there is
-    none (a failure when RADPANO_REQUIRE_SOURCE_RADIANCE=1, as CI sets after a build)."""
-    try:
-        env = radenv.radiance_env("source")
-    except radenv.RadianceNotFound as exc:
-        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
-    env["RADPANO_RADIANCE"] = "source"
-    return env
-
-
 @pytest.fixture(scope="module")
 def built() -> dict:
-    stamp = radbuild.read_stamp()
-    if stamp is None:
-        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
-            pytest.fail(f"no Radiance build in {radbuild.PREFIX}")
-        pytest.skip(f"no Radiance built from source in {radbuild.PREFIX} (make radiance)")
-    return stamp
+    """make radiance's stamp (radiance_or_skip: a skip when nothing was built)."""
+    radiance_or_skip("source")       # radenv.source_dirs needs the stamp
+    return radbuild.read_stamp()
 
 
 def test_the_build_has_every_program_and_answers_its_version(built):

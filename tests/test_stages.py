@@ -16,7 +16,7 @@ import yaml
 
 from radpano import hdrio
 from radpano import workflow_config as wc
-from conftest import ROOT, run
+from conftest import ROOT, radiance_or_skip, run
 from wfutil import TINY, job_counts, merged, run_ok, smk
 
 RES = "results/office"
@@ -309,13 +309,7 @@ def test_bad_device_profile_is_named(tmp_path):
 def source_built(tmp_path_factory):
     """The tiny office's stage-A render with the Radiance built from source (radiance:
     source), or a skip saying why there is none."""
-    from radpano import radenv
-    try:
-        radenv.source_dirs()
-    except radenv.RadianceNotFound as exc:
-        if os.environ.get("RADPANO_REQUIRE_SOURCE_RADIANCE") == "1":
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
+    radiance_or_skip("source")
     return run_ok(tmp_path_factory.mktemp("source"), merged(radiance="source"),
                   f"{RES}/render_A.hdr", f"{RES}/plan.json")
 
