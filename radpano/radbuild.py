@@ -1,8 +1,8 @@
 """Build Radiance from its source tree into build/radiance/ (`make radiance`).
 
-The source comes from RADIANCE_SRC (a directory or a tarball), else the team's copy of
-the rad6R0P2 tarball at ../shared/radiance/ when it exists, else the same tag's archive
-from GitHub. A source radpano fetched or found by default must have the known content
+The source comes from RADIANCE_SRC (a directory or a tarball), else a local copy of the
+rad6R0P2 tarball (DEFAULT_TARBALL, where one is kept beside the project for machines
+without internet), else the same tag's archive from GitHub. A source radpano fetched or found by default must have the known content
 digest (tree_digest: every file outside doc/ and test/, so the GitHub archive, which
 also holds those two, and the copy without them have the same digest); a source the
 user names is built as it is and its digest recorded.
@@ -39,6 +39,7 @@ STAMP_NAME = "build.json"
 
 TAG = "rad6R0P2"
 TAG_COMMIT = "c1700d56cc"   # its commit, as Radiance's version line names a git build
+# optional: a clone without this file fetches GITHUB_URL instead (same tree digest)
 DEFAULT_TARBALL = ROOT.parent / "shared" / "radiance" / "radiance-rad6R0P2-src.tar.gz"
 GITHUB_URL = f"https://github.com/LBNL-ETA/Radiance/archive/refs/tags/{TAG}.tar.gz"
 # tree_digest of rad6R0P2 (LBNL-ETA/Radiance commit c1700d56, RADIANCE 6.0.2)
