@@ -3,8 +3,8 @@
  * read record by record into one store over D's grid.
  */
 #include "aa.h"
+#include "pixlist.h"
 
-#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,32 +61,6 @@ int aa_store_init(aa_store *s, const aa_grid *g, char err[AA_ERRLEN])
         aa_store_free(s);
         return -1;
     }
-    return 0;
-}
-
-/* One list line "R C" inside D's grid: 0, or −1 with the reason in why. */
-static int parse_line(const char *line, const aa_store *s, long *R, long *C, const char **why)
-{
-    char *end;
-    errno = 0;
-    long r = strtol(line, &end, 10);
-    const char *p = end;
-    long c = strtol(p, &end, 10);
-    if (errno || end == p || p == line) {
-        *why = "expected \"row col\"";
-        return -1;
-    }
-    while (*end == ' ' || *end == '\t' || *end == '\r' || *end == '\n') end++;
-    if (*end) {
-        *why = "extra text after \"row col\"";
-        return -1;
-    }
-    if (r < 0 || r >= s->fh || c < 0 || c >= s->fw) {
-        *why = "outside D's grid";
-        return -1;
-    }
-    *R = r;
-    *C = c;
     return 0;
 }
 
@@ -155,57 +129,39 @@ static void put_sample(aa_store *s, long R, long C, const float v[7], uint64_t h
 int aa_store_add(aa_store *s, FILE *list, const char *list_name, FILE *smp,
                  const char *smp_name, char err[AA_ERRLEN])
 {
-    char *line = NULL;
-    size_t cap = 0;
-    long lineno = 0, prev = -1;
-    int rc = 0;
-    for (;;) {
-        errno = 0;
-        ssize_t n = getline(&line, &cap, list);
-        if (n < 0) {
-            if (ferror(list)) {
-                snprintf(err, AA_ERRLEN, "read error on %s after line %ld: %s", list_name,
-                         lineno, strerror(errno));
-                rc = -1;
-            }
-            break;
-        }
-        lineno++;
-        long R, C;
-        const char *why = NULL;
-        if (parse_line(line, s, &R, &C, &why) < 0) {
-            line[strcspn(line, "\r\n")] = 0;
-            snprintf(err, AA_ERRLEN, "%s line %ld '%.60s': %s (%ld x %ld)", list_name, lineno,
-                     line, why, s->fw, s->fh);
+    pixlist pl;
+    pixlist_init(&pl, list, list_name, s->fw, s->fh, "subpixel", "grid of D's render");
+    long R, C;
+    int k, rc = 0;
+    while ((k = pixlist_next(&pl, &R, &C, err, AA_ERRLEN)) != 0) {
+        if (k < 0) {
             rc = -1;
             break;
         }
-        long idx = R * s->fw + C;
+        const char *why = NULL;
         int f = s->g.f;
         size_t p = (size_t)(R / f) * (size_t)s->g.W + (size_t)(C / f);
-        if (idx <= prev || (s->present[p] >> ((R % f) * f + C % f) & 1)) {
-            snprintf(err, AA_ERRLEN, "%s line %ld: subpixel %ld %ld %s", list_name, lineno, R,
-                     C, idx <= prev ? "is not after the line before (a list runs strictly "
-                     "row by row)" : "was traced before (in an earlier pass)");
+        if (s->present[p] >> ((R % f) * f + C % f) & 1) {
+            snprintf(err, AA_ERRLEN, "%s line %ld: subpixel %ld %ld was traced before (in an "
+                     "earlier pass)", list_name, pl.lineno, R, C);
             rc = -1;
             break;
         }
-        prev = idx;
         float v[7];
         uint64_t hash;
         int got = read_record(smp, v, &hash, &why);
         if (got != 0) {
             snprintf(err, AA_ERRLEN, "%s: record %ld (subpixel %ld %ld of %s): %s", smp_name,
-                     lineno, R, C, list_name, got > 0 ? "missing (the file ends early)" : why);
+                     pl.lineno, R, C, list_name, got > 0 ? "missing (the file ends early)" : why);
             rc = -1;
             break;
         }
         put_sample(s, R, C, v, hash);
     }
-    free(line);
+    pixlist_done(&pl);
     if (rc == 0 && getc(smp) != EOF) {
         snprintf(err, AA_ERRLEN, "%s: more records than the %ld subpixels %s lists", smp_name,
-                 lineno, list_name);
+                 pl.lineno, list_name);
         rc = -1;
     }
     return rc;

@@ -5,6 +5,7 @@
  * memory; a write error names the row.
  */
 #include "eqray.h"
+#include "pixlist.h"
 
 #include <errno.h>
 #include <stdlib.h>
@@ -71,81 +72,29 @@ int eqray_write(const eqray_options *o, FILE *out, const char *out_name,
     return rc;
 }
 
-/* One "row col" line of a -list file: 0, or −1 with the reason in why. */
-static int parse_pixel(const char *line, const eqray_options *o, long *row, long *col,
-                       const char **why)
-{
-    char *end;
-    errno = 0;
-    long r = strtol(line, &end, 10);
-    const char *p = end;
-    long c = strtol(p, &end, 10);
-    if (errno || end == p || p == line) {
-        *why = "expected \"row col\"";
-        return -1;
-    }
-    while (*end == ' ' || *end == '\t' || *end == '\r' || *end == '\n') end++;
-    if (*end) {
-        *why = "extra text after \"row col\"";
-        return -1;
-    }
-    if (r < 0 || r >= o->height || c < 0 || c >= o->width) {
-        *why = "outside the picture";
-        return -1;
-    }
-    *row = r;
-    *col = c;
-    return 0;
-}
-
 int eqray_write_list(const eqray_options *o, FILE *list, const char *list_name, FILE *out,
                      const char *out_name, char err[EQRAY_ERRLEN])
 {
-    char *line = NULL;
-    size_t cap = 0;
+    pixlist pl;
+    pixlist_init(&pl, list, list_name, o->width, o->height, "pixel", "picture");
     double buf[6];
-    long lineno = 0, prev = -1;
-    int rc = 0;
-    while (rc == 0) {
-        errno = 0;
-        ssize_t n = getline(&line, &cap, list);
-        if (n < 0) {
-            if (ferror(list)) {
-                snprintf(err, EQRAY_ERRLEN, "read error on %s after line %ld: %s", list_name,
-                         lineno, strerror(errno));
-                rc = -1;
-            }
-            break;
-        }
-        lineno++;
-        long row, col;
-        const char *why = NULL;
-        if (parse_pixel(line, o, &row, &col, &why) < 0) {
-            snprintf(err, EQRAY_ERRLEN, "%s line %ld '%.60s': %s (%ld x %ld picture)",
-                     list_name, lineno, strtok(line, "\r\n") ? line : "", why, o->width,
-                     o->height);
+    long row, col;
+    int k, rc = 0;
+    while (rc == 0 && (k = pixlist_next(&pl, &row, &col, err, EQRAY_ERRLEN)) != 0) {
+        if (k < 0) {
             rc = -1;
             break;
         }
-        long idx = row * o->width + col;  /* < 2^40: no overflow */
-        if (idx <= prev) {
-            snprintf(err, EQRAY_ERRLEN, "%s line %ld: pixel %ld %ld is not after the line "
-                     "before (a list runs strictly in rtrace's order, row by row)",
-                     list_name, lineno, row, col);
-            rc = -1;
-            break;
-        }
-        prev = idx;
         if (row < o->row0 || row >= o->row1) continue;
         eqray ray;
         eqray_make_ray(o, row, col, &ray);
         if (write_row(out, o->format, &ray, 1, buf) < 0) {
             snprintf(err, EQRAY_ERRLEN, "write error on %s at %s line %ld: %s", out_name,
-                     list_name, lineno, strerror(errno));
+                     list_name, pl.lineno, strerror(errno));
             rc = -1;
         }
     }
-    free(line);
+    pixlist_done(&pl);
     if (rc == 0 && fflush(out) != 0) {
         snprintf(err, EQRAY_ERRLEN, "write error on %s: %s", out_name, strerror(errno));
         rc = -1;
