@@ -9,8 +9,15 @@ overture's left out: it is shared by every stage), the render's CPU seconds (exa
 bash's `time` of every job: the tiles for B/D/E, every pass's tiles and aamark for F;
 plus the filter: gaussfilt for E and D, aasplat for F), relative RMSE over the picture
 and over the edge pixels (the reference's top 10 % log-gradient), and 1 − PU21-SSIM, as
-radpano/metrics.py computes them for accuracy.csv. The overture and the photon map (shared
-by every stage) are printed apart.
+radpano/metrics.py computes them for accuracy.csv, and HDR-FLIP at the headset's panorama
+density (5760 px over 360°: 16 pixels per degree, as if each picture were a patch of the
+headset-size panorama). The overture and the photon map (shared by every stage) are
+printed apart. Every row goes to bench/out/adaptive.csv and the figures against size to
+bench/out/adaptive.png (rays per pixel, render CPU, the errors).
+
+ADAPTIVE_REUSE=1 reads the runs already in bench/out/adaptive_<size>/ (each threshold
+found there) without running the workflow: to re-evaluate them, or to join sizes measured
+in separate invocations into one table, fit and plot.
 
 Then the extrapolation to the Quest 2's 5760²: F's rays per pixel fitted as
 a + b / size (the edge pixels' share falls as 1 / size: edges are lines), every stage's
@@ -20,6 +27,7 @@ CPU scaled by its rays (CPU per ray at the largest size measured).
 """
 from __future__ import annotations
 
+import csv
 import os
 import subprocess
 import sys
@@ -35,6 +43,7 @@ from radpano import costs, hdrio, metrics, radenv  # noqa: E402
 OUT = ROOT / "bench" / "out"
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 HEADSET = 5760
+HEADSET_PPD = HEADSET / 360.0
 
 
 def run_size(size: int, thresholds: list[str], cores: int) -> Path:
@@ -76,12 +85,58 @@ def rows_of(res: Path, size: int, thresholds: list[str], tiles: int, passes: int
         entries.append((f"F {v}", res / "F" / v / "F.hdr", rays, cpu(res, jobs),
                         cpu(res, [f"F_splat_{v}"])))
     rows = []
+    ref_rgb = hdrio.read_cd(res / "reference.hdr", env)
     for name, pic, rays, render, filt in entries:
         lum = hdrio.read_luminance(pic, env)
         e = metrics.image_errors(lum, ref, edges)
+        e["flip"] = metrics.flip_error(hdrio.read_cd(pic, env), ref_rgb, HEADSET_PPD)
         rows.append({"size": size, "stage": name, "rays_px": rays / px, "render_cpu": render,
                      "filter_cpu": filt, **e})
     return rows
+
+
+def reused_thresholds(size: int, wanted: list[str]) -> list[str]:
+    """The thresholds of `wanted` whose F picture the run at `size` already holds."""
+    res = OUT / f"adaptive_{size}" / "results/office"
+    if not (res / "reference.hdr").exists():
+        raise SystemExit(f"ADAPTIVE_REUSE: no finished run at {res} (no reference.hdr)")
+    found = [t for t in wanted if (res / "F" / f"t{t}" / "F.hdr").exists()]
+    if not found:
+        raise SystemExit(f"ADAPTIVE_REUSE: {res}/F holds none of thresholds {wanted}")
+    return found
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Rays per pixel, render CPU per pixel and the four errors against size, a line per stage."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("rays_px", "primary rays per pixel"),
+              ("cpu_us_px", "render + filter CPU µs per pixel"),
+              ("rel_rmse", "relative RMSE"), ("rel_rmse_edges", "relative RMSE, edges"),
+              ("pu_ssim_err", "1 − PU21-SSIM"), ("flip", "HDR-FLIP (16 ppd)")]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5))
+    stages = sorted({r["stage"] for r in rows if r["stage"] != "overture"})
+    for ax, (key, label) in zip(axes.ravel(), panels):
+        for name in stages:
+            rs = sorted((r for r in rows if r["stage"] == name), key=lambda r: r["size"])
+            x = [r["size"] for r in rs]
+            if key == "cpu_us_px":
+                y = [1e6 * (r["render_cpu"] + r["filter_cpu"]) / r["size"] ** 2 for r in rs]
+            else:
+                y = [r[key] for r in rs]
+            ax.plot(x, y, "o-", label=name)
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("picture size (over-under, square)")
+        ax.set_title(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Stage F against B, D and E on the office (reference: the accuracy study's)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def extrapolate(rows: list[dict]) -> list[str]:
@@ -113,9 +168,15 @@ def main() -> None:
     cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
     tiles, passes = cfg["tiles"], cfg["stages"]["F"]["max_passes"]
     env = radenv.radiance_env()
+    reuse = os.environ.get("ADAPTIVE_REUSE") == "1"
     rows = []
     for size in sizes:
-        res = run_size(size, thresholds, int(os.environ.get("ADAPTIVE_CORES", "2")))
+        if reuse:
+            ts = reused_thresholds(size, thresholds)
+            res = OUT / f"adaptive_{size}" / "results/office"
+        else:
+            ts = thresholds
+            res = run_size(size, ts, int(os.environ.get("ADAPTIVE_CORES", "2")))
         over, pm = cpu(res, ["overture"]), cpu(res, ["pmap_calibrated"])
         print(f"{size} x {size}: overture {over:.1f} CPU s, photon map {pm:.1f} CPU s "
               "(every stage's)")
@@ -123,11 +184,20 @@ def main() -> None:
         # headset's size like a stage (the photon map does not grow with the picture)
         rows.append({"size": size, "stage": "overture", "rays_px": 1.0, "render_cpu": over,
                      "filter_cpu": 0.0})
-        for r in rows_of(res, size, thresholds, tiles, passes, env):
+        for r in rows_of(res, size, ts, tiles, passes, env):
             rows.append(r)
             print(f"  {r['stage']:7s} rays/px {r['rays_px']:6.3f}  render CPU "
                   f"{r['render_cpu']:8.1f} s  filter {r['filter_cpu']:6.2f} s  rel RMSE "
                   f"{r['rel_rmse']:.4f}  edges {r['rel_rmse_edges']:.4f}  1-PU21-SSIM "
-                  f"{r['pu_ssim_err']:.5f}")
+                  f"{r['pu_ssim_err']:.5f}  HDR-FLIP {r['flip']:.5f}")
     for line in extrapolate(rows):
         print(line)
+    OUT.mkdir(parents=True, exist_ok=True)
+    keys = ["size", "stage", "rays_px", "render_cpu", "filter_cpu", "rel_rmse",
+            "rel_rmse_edges", "pu_ssim_err", "flip"]
+    with open(OUT / "adaptive.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, restval="")
+        w.writeheader()
+        w.writerows(rows)
+    plot(rows, OUT / "adaptive.png")
+    print(f"rows: {OUT / 'adaptive.csv'}, figure: {OUT / 'adaptive.png'}")

@@ -18,6 +18,11 @@ eyes (2), each spanning latitude +90° (top row) to −90°, the 360° seam peri
   (~256 at 100 cd/m², the 8-bit display range SSIM's constants assume), so SSIM, a
   structural (edge and texture) comparison made for display pictures, can judge an HDR
   picture in absolute units without a tone mapper choosing for it.
+- HDR-FLIP (Andersson et al. 2021, NVIDIA's `flip-evaluator`): a colour difference judged
+  over the range of exposures a viewer's eye might adapt to, at a given number of pixels per
+  degree. Evaluated on each eye's picture apart (never across the eye split), its error map
+  then averaged with the solid-angle weights. FLIP knows nothing of the 360° seam: the
+  columns beside it are judged as a picture's border is.
 """
 from __future__ import annotations
 
@@ -171,6 +176,29 @@ def image_errors(test: np.ndarray, ref: np.ndarray, edges: np.ndarray,
     return {"rel_rmse": rel_rmse(test, ref, panels=panels),
             "rel_rmse_edges": rel_rmse(test, ref, edges, panels=panels),
             "pu_ssim_err": pu_ssim_error(test, ref, panels=panels)}
+
+
+def flip_error(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
+               panels: int = 2) -> float:
+    """Mean HDR-FLIP error (0 = identical, 1 = the largest) of two H×W×3 linear RGB
+    pictures in the same units, each panel (eye) evaluated apart at `ppd` pixels per
+    degree, the error map weighted by solid angle. Needs the flip-evaluator package."""
+    import flip_evaluator  # imported here: only the benchmarks need it
+
+    if test_rgb.shape != ref_rgb.shape or test_rgb.ndim != 3 or test_rgb.shape[2] != 3:
+        raise ValueError(f"pictures must be the same H×W×3 shape, got {test_rgb.shape} and "
+                         f"{ref_rgb.shape}")
+    if not ppd > 0:
+        raise ValueError(f"pixels per degree must be positive, got {ppd}")
+    maps = []
+    for t, r in zip(_panels(test_rgb, panels), _panels(ref_rgb, panels)):
+        fmap, _, _ = flip_evaluator.evaluate(
+            np.ascontiguousarray(np.maximum(r, 0), dtype=np.float32),
+            np.ascontiguousarray(np.maximum(t, 0), dtype=np.float32),
+            "HDR", applyMagma=False, computeMeanError=False, parameters={"ppd": float(ppd)})
+        maps.append(np.asarray(fmap, dtype=np.float64).reshape(r.shape[:2]))
+    fmap = np.vstack(maps)
+    return _wmean(fmap, solid_angle_weights(*fmap.shape, panels=panels))
 
 
 def pareto_front(cost: Sequence[float], error: Sequence[float]) -> list[bool]:

@@ -128,6 +128,31 @@ def test_aliased_edges_order_by_samples_per_pixel(ref):
         assert errs[1][key] > errs[2][key] > errs[4][key] > 0, (key, errs)
 
 
+def rgb(lum: np.ndarray) -> np.ndarray:
+    return np.repeat(lum[:, :, None], 3, axis=2)
+
+
+def test_flip_orders_blur_and_aliasing_and_keeps_the_eyes_apart(ref):
+    assert metrics.flip_error(rgb(ref), rgb(ref.copy()), 16) == 0.0
+    blurred = [metrics.flip_error(rgb(blur(ref, s)), rgb(ref), 16) for s in (0.4, 0.8, 1.6)]
+    assert 0 < blurred[0] < blurred[1] < blurred[2] < 1, blurred
+    aliased = [metrics.flip_error(rgb(scene(k=k)), rgb(ref), 16) for k in (1, 2, 4)]
+    assert aliased[0] > aliased[1] > aliased[2] > 0, aliased
+    # a change in the lower eye only: judged on that eye alone, its error is twice the
+    # two-eye mean (both eyes weigh the same). A FLIP run across the split would spread
+    # the lower eye's error into the upper eye's border rows and break the equality.
+    h = ref.shape[0] // 2
+    test = ref.copy()
+    test[h:] = blur(ref, 1.0)[h:]
+    both = metrics.flip_error(rgb(test), rgb(ref), 16)
+    lower = metrics.flip_error(rgb(test[h:]), rgb(ref[h:]), 16, panels=1)
+    assert lower > 0 and both == pytest.approx(lower / 2, rel=1e-12)
+    with pytest.raises(ValueError, match="same H×W×3 shape"):
+        metrics.flip_error(rgb(ref), rgb(ref[:-2]), 16)
+    with pytest.raises(ValueError, match="pixels per degree must be positive, got 0"):
+        metrics.flip_error(rgb(ref), rgb(ref), 0)
+
+
 def test_pu21_is_the_published_curve():
     v = metrics.pu21(np.array([0.001, 0.005, 1.0, 100.0, 10000.0, 1e6]))
     assert v[0] == v[1] and v[-1] == v[-2]                  # clamped to 0.005 … 10000
