@@ -19,15 +19,19 @@ ADAPTIVE_REUSE=1 reads the runs already in bench/out/adaptive_<size>/ (each thre
 found there) without running the workflow: to re-evaluate them, or to join sizes measured
 in separate invocations into one table, fit and plot.
 
-Then the extrapolation to the Quest 2's 5760²: F's rays per pixel fitted as
-a + b / size (the edge pixels' share falls as 1 / size: edges are lines), every stage's
-CPU scaled by its rays (CPU per ray at the largest size measured).
+Then the extrapolation to the Quest 2's 5760²: F's rays per pixel fitted two ways,
+a + b / size (the edge pixels' share falls as 1 / size: edges are lines) and
+1 + c · size^−p (a power law of the refined share), each also fitted without the largest
+size to see how well it predicts it; every stage's CPU scaled by its rays (its CPU per ray
+at the largest size it was measured at: an upper bound where the CPU per ray falls with
+size, as it does here while the overture's ambient cache fills in).
 
     ADAPTIVE_SIZES="128 256" .venv/bin/python bench/run.py adaptive
 """
 from __future__ import annotations
 
 import csv
+import math
 import os
 import subprocess
 import sys
@@ -107,7 +111,8 @@ def reused_thresholds(size: int, wanted: list[str]) -> list[str]:
 
 
 def plot(rows: list[dict], path: Path) -> None:
-    """Rays per pixel, render CPU per pixel and the four errors against size, a line per stage."""
+    """Rays per pixel, render CPU per pixel and the four errors against size, a line per stage;
+    F's rays per pixel carried to the headset's size by the power law (dashed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -126,39 +131,71 @@ def plot(rows: list[dict], path: Path) -> None:
                 y = [1e6 * (r["render_cpu"] + r["filter_cpu"]) / r["size"] ** 2 for r in rs]
             else:
                 y = [r[key] for r in rs]
-            ax.plot(x, y, "o-", label=name)
+            line, = ax.plot(x, y, "o-", label=name)
+            if key == "rays_px" and name.startswith("F") and len(rs) >= 3:
+                # the power law of fit_rays carried to the headset's size, dashed
+                fit = fit_rays(np.array(x, dtype=float), np.array(y), "power")
+                xs = np.geomspace(x[0], HEADSET, 40)
+                ax.plot(xs, [fit(v) for v in xs], "--", color=line.get_color(), lw=1)
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel("picture size (over-under, square)")
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].axvline(HEADSET, color="grey", lw=0.8)
+    axes[0, 0].text(HEADSET, 1.15, f"{HEADSET} ", color="grey", fontsize=8, va="bottom", ha="right")
+    axes[0, 0].legend(fontsize=8, loc="center left")
     fig.suptitle("Stage F against B, D and E on the office (reference: the accuracy study's)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
+def fit_rays(sizes: np.ndarray, rays: np.ndarray, model: str):
+    """F's rays per pixel as a function of size, least squares over the sizes given.
+
+    "inverse": a + b / size (edges are lines: their pixels' share falls as 1 / size);
+    "power": 1 + c · size^−p, a straight line in log–log of the refined share (rays − 1:
+    pass 0's one ray a pixel is always traced), which needs no share that stays at any size.
+    """
+    if model == "inverse":
+        b, a = np.polyfit(1 / sizes, rays, 1)
+        return lambda s: a + b / s
+    slope, icept = np.polyfit(np.log(sizes), np.log(rays - 1), 1)
+    return lambda s: 1 + math.exp(icept) * s ** slope
+
+
 def extrapolate(rows: list[dict]) -> list[str]:
-    """F's rays per pixel as a + b/size (least squares), each stage's CPU per ray at the
-    largest size, both carried to HEADSET²."""
+    """F's rays per pixel carried to HEADSET² by both models of fit_rays (each checked by
+    fitting all sizes but the largest and predicting the largest), every stage's CPU per
+    ray at the largest size it was measured at carried to HEADSET² by its rays."""
     out = []
-    sizes = sorted({r["size"] for r in rows})
-    big = max(sizes)
     for name in sorted({r["stage"] for r in rows}):
         rs = sorted((r for r in rows if r["stage"] == name), key=lambda r: r["size"])
         s = np.array([r["size"] for r in rs], dtype=float)
         y = np.array([r["rays_px"] for r in rs])
-        if len(rs) >= 2 and name.startswith("F"):
-            b, a = np.polyfit(1 / s, y, 1)
-            rp = a + b / HEADSET
-        else:
-            rp = y[-1]
         last = rs[-1]
-        per_ray = (last["render_cpu"] + last["filter_cpu"]) / (last["rays_px"] * big * big)
-        cpu_h = per_ray * rp * HEADSET * HEADSET / 3600
-        out.append(f"{name:8s} rays/px at {HEADSET}^2: {rp:.3f}   CPU {cpu_h:.1f} h "
-                   f"(1 core), {cpu_h / 2:.1f} h on 2, {cpu_h / 64:.2f} h on 64")
+        per_ray = (last["render_cpu"] + last["filter_cpu"]) / (last["rays_px"] * last["size"] ** 2)
+        if name.startswith("F"):
+            if len(rs) < 2:
+                out.append(f"{name:8s} measured at one size only ({int(s[0])}): not carried")
+                continue
+            for model in ("inverse", "power"):
+                rp = fit_rays(s, y, model)(HEADSET)
+                check = ""
+                if len(rs) >= 3:
+                    pred = fit_rays(s[:-1], y[:-1], model)(s[-1])
+                    check = (f"; fitted without {int(s[-1])}, it predicts {pred:.3f} there "
+                             f"(measured {y[-1]:.3f})")
+                cpu_h = per_ray * rp * HEADSET * HEADSET / 3600
+                out.append(f"{name:8s} {model:7s} rays/px at {HEADSET}^2: {rp:.3f}   CPU "
+                           f"{cpu_h:.1f} h (1 core), {cpu_h / 2:.1f} h on 2, {cpu_h / 64:.2f} h "
+                           f"on 64{check}")
+            continue
+        cpu_h = per_ray * y[-1] * HEADSET * HEADSET / 3600
+        out.append(f"{name:8s} rays/px {y[-1]:.3f}   CPU {cpu_h:.1f} h (1 core), "
+                   f"{cpu_h / 2:.1f} h on 2, {cpu_h / 64:.2f} h on 64 (its CPU per ray at "
+                   f"{last['size']}^2)")
     return out
 
 
