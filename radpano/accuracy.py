@@ -2,8 +2,9 @@
 against the converged reference (accuracy.csv, sweep/sweep.csv).
 
 Each row: the picture's entry (name, kind, render, factor, jitter, radius; rules/
-accuracy.smk and rules/common.smk SWEEP_ENTRIES), its three errors (metrics.image_errors,
-the edge mask from the reference) and its cost (costs.picture_cost). CSV numbers: floats
+accuracy.smk and rules/common.smk SWEEP_ENTRIES), its errors (metrics.image_errors, the
+edge mask from the reference; and HDR-FLIP, metrics.flip_error, at `flip_ppd` pixels per
+degree: the headset-size panorama's, whatever size the study renders) and its cost (costs.picture_cost). CSV numbers: floats
 with 6 significant digits ('%.6g'), the rest as they are.
 """
 from __future__ import annotations
@@ -16,23 +17,26 @@ from radpano import hdrio, metrics
 from radpano.costs import picture_cost
 
 FIELDS = ["name", "kind", "render", "factor", "jitter", "radius", "rel_rmse",
-          "rel_rmse_edges", "pu_ssim_err", "cpu_s", "render_cpu_s", "filter_cpu_s", "wall_s",
+          "rel_rmse_edges", "pu_ssim_err", "flip", "cpu_s", "render_cpu_s", "filter_cpu_s", "wall_s",
           "max_rss_mb", "rays", "rays_per_px"]
 ENTRY_FIELDS = ("name", "kind", "render", "factor", "jitter", "radius")
-ERROR_FIELDS = ("rel_rmse", "rel_rmse_edges", "pu_ssim_err")
+ERROR_FIELDS = ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "flip")
 
 
 def error_table(entries: Iterable[Mapping[str, Any]], reference: str,
                 p: Mapping[str, Any], env: dict[str, str]) -> list[dict[str, Any]]:
     """One row per entry (its `picture` read against `reference`); p: the pricing params
-    (costs.picture_cost) and edge_fraction."""
+    (costs.picture_cost), edge_fraction and flip_ppd."""
     ref = hdrio.read_luminance(reference, env)
+    ref_rgb = hdrio.read_cd(reference, env)
     edges = metrics.edge_mask(ref, p["edge_fraction"])
     rows = []
     for e in entries:
         lum = hdrio.read_luminance(e["picture"], env)
         row = {k: e.get(k, "") for k in ENTRY_FIELDS}
         row.update(metrics.image_errors(lum, ref, edges))
+        row["flip"] = metrics.flip_error(hdrio.read_cd(e["picture"], env), ref_rgb,
+                                         p["flip_ppd"])
         row.update(picture_cost(e, p))
         rows.append(row)
     return rows

@@ -28,7 +28,8 @@ from radpano import hdrio, metrics
 GAMMA = 2.2
 ACCURACY_PANELS = (("rel_rmse", "relative RMSE, whole picture"),
                    ("rel_rmse_edges", "relative RMSE, edge pixels"),
-                   ("pu_ssim_err", "1 − SSIM of PU21 luminance"))
+                   ("pu_ssim_err", "1 − SSIM of PU21 luminance"),
+                   ("flip", "HDR-FLIP at the headset panorama's ppd"))
 
 
 def _pyplot():
@@ -129,7 +130,7 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
     factors = sorted({int(r["factor"]) for r in rows})
     cmap = plt.get_cmap("viridis")
     colour = {f: cmap(i / max(1, len(factors) - 1)) for i, f in enumerate(factors)}
-    fig, axes = plt.subplots(1, len(ACCURACY_PANELS), figsize=(16, 5))
+    fig, axes = plt.subplots(1, len(ACCURACY_PANELS), figsize=(21, 5))
     for ax, (key, label) in zip(axes, ACCURACY_PANELS):
         x = [max(r["cpu_s"], 1e-2) for r in rows]
         y = [r[key] for r in rows]

@@ -170,6 +170,8 @@ ERROR_PARAMS = {
     "rays_files": {f"F_{v}": f"{RES}/F/{v}/rays.txt" for v in F_ALL_VARIANTS},
     "size": [W, H],
     "edge_fraction": ACC["edge_fraction"],
+    # HDR-FLIP judges each picture at the headset-size panorama's pixels per degree
+    "flip_ppd": DEV["max_panorama_px"][0] / 360.0,
 }
 SWEEP_ENTRIES = [
     {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",

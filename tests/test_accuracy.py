@@ -226,7 +226,10 @@ def test_tables(reported):
     assert set("ABCDEF") <= set(rows) and len(rows) == 6 + 8 + 1
     for r in rows.values():
         assert all(math.isfinite(float(r[k])) and float(r[k]) >= 0
-                   for k in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "cpu_s", "rays"))
+                   for k in ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "flip", "cpu_s",
+                             "rays"))
+    # HDR-FLIP sees what the other errors see: one ray a pixel errs more than nine
+    assert 0 < float(rows["E"]["flip"]) < float(rows["B"]["flip"]) < 1
     assert float(rows["D"]["rays_per_px"]) == 9 + 1          # 3 × 3 rays + the overture's
     # a sweep point on a stage's render and filter is that stage, error for error
     assert rows["x2_jit_r0.6"]["rel_rmse"] == rows["C"]["rel_rmse"]
