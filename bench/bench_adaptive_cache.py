@@ -14,8 +14,9 @@ bytes of ambient values the run added to the file it started from, and the CPU p
 after rtrace's start-up (an rtrace given no rays, same options). The cold-minus-warm CPU
 is what making the missing ambient values cost; the warm CPU per ray is what a ray costs.
 
-The commands are snakemake's own (`snakemake -n -p --forcerun` of the two rules in the run's folder), run
-unchanged except that D's tile keeps its ambient file (the rule deletes it at exit).
+The commands are snakemake's own (`snakemake -n -p --forcerun` of the two rules in the
+run's folder), run unchanged except that D's tile keeps its ambient file (the rule
+deletes it at exit).
 
     ADAPTIVE_SIZES="256 512" .venv/bin/python bench/run.py adaptive_cache
 """
@@ -99,7 +100,8 @@ def run_job(cmd: str, scratch: Path, env: dict[str, str], cpu_name: str) -> floa
 
 def startup_cpu(cmd: str, scratch: Path, env: dict[str, str]) -> float:
     """rtrace's CPU with the job's options and no rays (the octree, photon map, cache)."""
-    rt = re.sub(r"-af \S+ ", "-af startup.amb ", cmd[cmd.index("| rtrace ") + 2: cmd.index(" > ")])
+    rt = cmd[cmd.index("| rtrace ") + 2: cmd.index(" > ")]
+    rt = re.sub(r"-af \S+ ", "-af startup.amb ", rt)
     timed = (f"cp {RES}/overture.amb startup.amb; TIMEFORMAT='%U %S'; "
              f"{{ time {rt} < /dev/null > /dev/null 2>&1; }} 2> startup.txt")
     subprocess.run(["bash", "-c", timed], cwd=scratch, env=env, check=True)
@@ -138,4 +140,5 @@ def main() -> None:
             print(f"  {label:16s} {rays:8d} rays  start-up {start:5.2f} s  cold {cold:7.2f} s "
                   f"(+{added_cold} bytes, {100 * added_cold / over:.1f} % of the overture's)"
                   f"  warm {warm:7.2f} s (+{added_warm} bytes)  per ray: cold "
-                  f"{1e6 * (cold - start) / rays:6.1f} µs, warm {1e6 * (warm - start) / rays:6.1f} µs")
+                  f"{1e6 * (cold - start) / rays:6.1f} µs, "
+                  f"warm {1e6 * (warm - start) / rays:6.1f} µs")

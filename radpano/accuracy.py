@@ -4,8 +4,9 @@ against the converged reference (accuracy.csv, sweep/sweep.csv).
 Each row: the picture's entry (name, kind, render, factor, jitter, radius; rules/
 accuracy.smk and rules/common.smk SWEEP_ENTRIES), its errors (metrics.image_errors, the
 edge mask from the reference; and HDR-FLIP, metrics.flip_error, at `flip_ppd` pixels per
-degree: the headset-size panorama's, whatever size the study renders) and its cost (costs.picture_cost). CSV numbers: floats
-with 6 significant digits ('%.6g'), the rest as they are.
+degree: the headset-size panorama's, whatever size the study renders) and its cost
+(costs.picture_cost). CSV numbers: floats with 6 significant digits ('%.6g'), the rest as
+they are.
 """
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ from radpano import hdrio, metrics
 from radpano.costs import picture_cost
 
 FIELDS = ["name", "kind", "render", "factor", "jitter", "radius", "rel_rmse",
-          "rel_rmse_edges", "pu_ssim_err", "flip", "cpu_s", "render_cpu_s", "filter_cpu_s", "wall_s",
-          "max_rss_mb", "rays", "rays_per_px"]
+          "rel_rmse_edges", "pu_ssim_err", "flip", "cpu_s", "render_cpu_s", "filter_cpu_s",
+          "wall_s", "max_rss_mb", "rays", "rays_per_px"]
 ENTRY_FIELDS = ("name", "kind", "render", "factor", "jitter", "radius")
 ERROR_FIELDS = ("rel_rmse", "rel_rmse_edges", "pu_ssim_err", "flip")
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import flip_evaluator
 import numpy as np
 
 # PU21 'banding_glare' (pu21_encoder.m of the paper's code): p1..p7
@@ -182,9 +183,7 @@ def flip_error(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
                panels: int = 2) -> float:
     """Mean HDR-FLIP error (0 = identical, 1 = the largest) of two H×W×3 linear RGB
     pictures in the same units, each panel (eye) evaluated apart at `ppd` pixels per
-    degree, the error map weighted by solid angle. Needs the flip-evaluator package."""
-    import flip_evaluator  # imported here: only the benchmarks need it
-
+    degree, the error map weighted by solid angle."""
     if test_rgb.shape != ref_rgb.shape or test_rgb.ndim != 3 or test_rgb.shape[2] != 3:
         raise ValueError(f"pictures must be the same H×W×3 shape, got {test_rgb.shape} and "
                          f"{ref_rgb.shape}")
