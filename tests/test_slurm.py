@@ -130,14 +130,28 @@ def scontrol_job(job_id: str, env: dict) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def runs(slurm, tmp_path_factory):
-    """Three runs of the tiny DAG: through SLURM; then, side by side (the second SLURM run
-    mostly waits on SLURM), a local one and one through SLURM that must fail: a copy of the
-    first with validation.max_rmse so small that the validate job fails."""
+    """Four runs of the tiny DAG, in two rounds so that SLURM's queue waits overlap: first,
+    side by side, one through SLURM, a local one, and one through SLURM whose first running
+    render tile is cancelled (as a pre-emption: test_cancelled_tile_job_is_retried); then a
+    copy of the first with validation.max_rmse so small that its validate job fails."""
     base = tmp_path_factory.mktemp("slurm")
     t0 = time.monotonic()
-    rc, out = finish(start_smk(base / "slurm", TINY, *slurm_run_args(), env=slurm), slurm)
+    slurm_proc = start_smk(base / "slurm", TINY, *slurm_run_args(), env=slurm)
+    local_proc = start_smk(base / "local", TINY, "--cores", "2")
+    cancel_wd = base / "cancelled"
+    cancel_proc = start_smk(cancel_wd, TINY, *slurm_run_args(), env=slurm)
+    with ThreadPoolExecutor(3) as pool:        # read all three outputs while they run
+        f_slurm = pool.submit(finish, slurm_proc, slurm)
+        f_local = pool.submit(finish, local_proc)
+        f_cancel = pool.submit(finish, cancel_proc, slurm)
+        cancelled = cancel_a_render_tile(cancel_wd, f_cancel, slurm)
+        rc, out = f_slurm.result()
+        rc_l, out_l = f_local.result()
+        rc_c, out_c = f_cancel.result()
     assert rc == 0, out[-5000:]
-    print(f"tiny DAG on SLURM: {time.monotonic() - t0:.1f} s")
+    assert rc_l == 0, out_l[-5000:]
+    print(f"tiny DAG on SLURM, twice (one with a tile cancelled), beside the local run: "
+          f"{time.monotonic() - t0:.1f} s")
 
     failing = base / "failing"
     shutil.copytree(base / "slurm", failing, symlinks=True)
@@ -146,23 +160,9 @@ def runs(slurm, tmp_path_factory):
     cfg["validation"]["max_rmse"] = 0.001
     t1 = time.monotonic()
     # no retries: the profile's (for jobs the scheduler ends) would submit validate again
-    fail_proc = start_smk(failing, cfg, *slurm_run_args(), "--retries", "0", env=slurm)
-    local_proc = start_smk(base / "local", TINY, "--cores", "2")
-    # and beside them a third, whose first running render tile is cancelled (as a
-    # pre-emption): its outputs are read by test_cancelled_tile_job_is_retried
-    cancel_wd = base / "cancelled"
-    cancel_proc = start_smk(cancel_wd, TINY, *slurm_run_args(), env=slurm)
-    with ThreadPoolExecutor(3) as pool:        # read all three outputs while they run
-        f_fail = pool.submit(finish, fail_proc, slurm)
-        f_local = pool.submit(finish, local_proc)
-        f_cancel = pool.submit(finish, cancel_proc, slurm)
-        cancelled = cancel_a_render_tile(cancel_wd, f_cancel, slurm)
-        rc_f, out_f = f_fail.result()
-        rc_l, out_l = f_local.result()
-        rc_c, out_c = f_cancel.result()
-    assert rc_l == 0, out_l[-5000:]
-    print(f"failing and cancelled runs on SLURM beside the local run: "
-          f"{time.monotonic() - t1:.1f} s")
+    rc_f, out_f = finish(start_smk(failing, cfg, *slurm_run_args(), "--retries", "0",
+                                   env=slurm), slurm)
+    print(f"failing run on SLURM: {time.monotonic() - t1:.1f} s")
     return {"slurm": base / "slurm", "out": out, "local": base / "local",
             "failing": failing, "rc_failing": rc_f, "out_failing": out_f,
             "cancelled": cancel_wd, "cancelled_job": cancelled, "rc_cancelled": rc_c,
