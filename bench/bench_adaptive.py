@@ -132,7 +132,7 @@ def plot(rows: list[dict], path: Path) -> None:
             else:
                 y = [r[key] for r in rs]
             line, = ax.plot(x, y, "o-", label=name)
-            if key == "rays_px" and name.startswith("F") and len(rs) >= 3:
+            if key == "rays_px" and name.startswith("F") and len(rs) >= 3 and min(y) > 1:
                 # the power law of fit_rays carried to the headset's size, dashed
                 fit = fit_rays(np.array(x, dtype=float), np.array(y), "power")
                 xs = np.geomspace(x[0], HEADSET, 40)
@@ -143,7 +143,8 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].axvline(HEADSET, color="grey", lw=0.8)
-    axes[0, 0].text(HEADSET, 1.15, f"{HEADSET} ", color="grey", fontsize=8, va="bottom", ha="right")
+    axes[0, 0].text(HEADSET, 1.15, f"{HEADSET} ", color="grey", fontsize=8, va="bottom",
+                    ha="right")
     axes[0, 0].legend(fontsize=8, loc="center left")
     fig.suptitle("Stage F against B, D and E on the office (reference: the accuracy study's)")
     fig.tight_layout()
@@ -161,6 +162,8 @@ def fit_rays(sizes: np.ndarray, rays: np.ndarray, model: str):
     if model == "inverse":
         b, a = np.polyfit(1 / sizes, rays, 1)
         return lambda s: a + b / s
+    if np.any(rays <= 1):
+        raise ValueError(f"the power law needs a refined share at every size: rays {rays}")
     slope, icept = np.polyfit(np.log(sizes), np.log(rays - 1), 1)
     return lambda s: 1 + math.exp(icept) * s ** slope
 
@@ -181,6 +184,9 @@ def extrapolate(rows: list[dict]) -> list[str]:
                 out.append(f"{name:8s} measured at one size only ({int(s[0])}): not carried")
                 continue
             for model in ("inverse", "power"):
+                if model == "power" and np.any(y <= 1):
+                    out.append(f"{name:8s} power   not fitted: nothing refined at some size")
+                    continue
                 rp = fit_rays(s, y, model)(HEADSET)
                 check = ""
                 if len(rs) >= 3:
