@@ -72,7 +72,7 @@ def cpu(res: Path, jobs: list[str]) -> float:
 
 
 def rows_of(res: Path, size: int, thresholds: list[str], tiles: int, passes: int,
-            env) -> list[dict]:
+            factor: int, env) -> list[dict]:
     ref = hdrio.read_luminance(res / "reference.hdr", env)
     edges = metrics.edge_mask(ref, 0.1)
     px = size * size
@@ -90,13 +90,36 @@ def rows_of(res: Path, size: int, thresholds: list[str], tiles: int, passes: int
                         cpu(res, [f"F_splat_{v}"])))
     rows = []
     ref_rgb = hdrio.read_cd(res / "reference.hdr", env)
+    weights = metrics.solid_angle_weights(*ref.shape)
     for name, pic, rays, render, filt in entries:
         lum = hdrio.read_luminance(pic, env)
         e = metrics.image_errors(lum, ref, edges)
-        e["flip"] = metrics.flip_error(hdrio.read_cd(pic, env), ref_rgb, HEADSET_PPD)
+        fmap = metrics.flip_map(hdrio.read_cd(pic, env), ref_rgb, HEADSET_PPD)
+        e["flip"] = float((fmap * weights).sum() / weights.sum())
+        if name == "E":
+            e_map = fmap
+        if name.startswith("F"):
+            # the mean FLIP's part from the pixels F refined, and E's from the same pixels
+            ref_px = refined(res / "F" / name.split()[1], size, passes, factor)
+            part = lambda m: float((m * weights * ref_px).sum() / weights.sum())  # noqa: E731
+            e["flip_refined"], e["flip_refined_E"] = part(fmap), part(e_map)
+            e["flip_E"] = float((e_map * weights).sum() / weights.sum())
+            e["refined_share"] = float(ref_px.mean())
         rows.append({"size": size, "stage": name, "rays_px": rays / px, "render_cpu": render,
                      "filter_cpu": filt, **e})
     return rows
+
+
+def refined(variant: Path, size: int, passes: int, f: int) -> np.ndarray:
+    """size × size True where F's refinement passes listed a subpixel (of D's f-times grid)
+    of the pixel."""
+    mask = np.zeros((size, size), dtype=bool)
+    for k in range(1, passes + 1):
+        text = (variant / f"pass{k}.list").read_text().split()
+        if text:
+            rc = np.array(text, dtype=np.int64).reshape(-1, 2) // f
+            mask[rc[:, 0], rc[:, 1]] = True
+    return mask
 
 
 def reused_thresholds(size: int, wanted: list[str]) -> list[str]:
@@ -227,17 +250,22 @@ def main() -> None:
         # headset's size like a stage (the photon map does not grow with the picture)
         rows.append({"size": size, "stage": "overture", "rays_px": 1.0, "render_cpu": over,
                      "filter_cpu": 0.0})
-        for r in rows_of(res, size, ts, tiles, passes, env):
+        for r in rows_of(res, size, ts, tiles, passes, cfg["stages"]["D"]["factor"], env):
             rows.append(r)
             print(f"  {r['stage']:7s} rays/px {r['rays_px']:6.3f}  render CPU "
                   f"{r['render_cpu']:8.1f} s  filter {r['filter_cpu']:6.2f} s  rel RMSE "
                   f"{r['rel_rmse']:.4f}  edges {r['rel_rmse_edges']:.4f}  1-PU21-SSIM "
-                  f"{r['pu_ssim_err']:.5f}  HDR-FLIP {r['flip']:.5f}")
+                  f"{r['pu_ssim_err']:.5f}  HDR-FLIP {r['flip']:.5f}"
+                  + (f"\n          FLIP from the {100 * r['refined_share']:.1f} % refined pixels "
+                     f"{r['flip_refined']:.5f} (E's {r['flip_refined_E']:.5f}), from the rest "
+                     f"{r['flip'] - r['flip_refined']:.5f} (E's "
+                     f"{r['flip_E'] - r['flip_refined_E']:.5f})" if "flip_refined" in r else ""))
     for line in extrapolate(rows):
         print(line)
     OUT.mkdir(parents=True, exist_ok=True)
     keys = ["size", "stage", "rays_px", "render_cpu", "filter_cpu", "rel_rmse",
-            "rel_rmse_edges", "pu_ssim_err", "flip"]
+            "rel_rmse_edges", "pu_ssim_err", "flip", "flip_E", "flip_refined", "flip_refined_E",
+            "refined_share"]
     with open(OUT / "adaptive.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, restval="")
         w.writeheader()

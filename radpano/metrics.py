@@ -179,11 +179,11 @@ def image_errors(test: np.ndarray, ref: np.ndarray, edges: np.ndarray,
             "pu_ssim_err": pu_ssim_error(test, ref, panels=panels)}
 
 
-def flip_error(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
-               panels: int = 2) -> float:
-    """Mean HDR-FLIP error (0 = identical, 1 = the largest) of two H×W×3 linear RGB
+def flip_map(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
+             panels: int = 2) -> np.ndarray:
+    """H×W HDR-FLIP error (0 = identical, 1 = the largest) of two H×W×3 linear RGB
     pictures in the same units, each panel (eye) evaluated apart at `ppd` pixels per
-    degree, the error map weighted by solid angle."""
+    degree."""
     if test_rgb.shape != ref_rgb.shape or test_rgb.ndim != 3 or test_rgb.shape[2] != 3:
         raise ValueError(f"pictures must be the same H×W×3 shape, got {test_rgb.shape} and "
                          f"{ref_rgb.shape}")
@@ -196,7 +196,13 @@ def flip_error(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
             np.ascontiguousarray(np.maximum(t, 0), dtype=np.float32),
             "HDR", applyMagma=False, computeMeanError=False, parameters={"ppd": float(ppd)})
         maps.append(np.asarray(fmap, dtype=np.float64).reshape(r.shape[:2]))
-    fmap = np.vstack(maps)
+    return np.vstack(maps)
+
+
+def flip_error(test_rgb: np.ndarray, ref_rgb: np.ndarray, ppd: float,
+               panels: int = 2) -> float:
+    """Mean HDR-FLIP error of flip_map, weighted by solid angle."""
+    fmap = flip_map(test_rgb, ref_rgb, ppd, panels)
     return _wmean(fmap, solid_angle_weights(*fmap.shape, panels=panels))
 
 
