@@ -39,6 +39,7 @@ the top eye) goes to bench/out/adaptive_gap_<size>/gap.png.
 """
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -108,11 +109,14 @@ def with_values(smp: Path, subpixels: np.ndarray, values: np.ndarray, out: Path)
 
 def more_subpixels(first: Path, mask: np.ndarray, factor: int, k: int) -> np.ndarray:
     """For every pixel not in `mask`: k − 1 more of its subpixels after its first-pass one,
-    in steps of 4 through the pixel's factor² (coprime with 9: all differ)."""
+    in steps of 4 through the pixel's factor² subpixels (all differ where factor² is odd)."""
     sub = read_list(first)
     rows, cols = sub[:, 0] // factor, sub[:, 1] // factor
     keep = ~mask[rows, cols]
     n = factor * factor
+    if math.gcd(4, n) != 1 or not 1 <= k <= n:
+        raise SystemExit(f"ADAPTIVE_GAP_K {k}: needs 1 ≤ k ≤ {n} and a factor² coprime with "
+                         f"4 (D's factor is {factor})")
     index = (sub[keep, 0] % factor) * factor + sub[keep, 1] % factor
     out = []
     for j in range(1, k):
