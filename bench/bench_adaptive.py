@@ -122,6 +122,26 @@ def refined(variant: Path, size: int, passes: int, f: int) -> np.ndarray:
     return mask
 
 
+# one record of a pass's samples (rtrace -ff -ovLNm): 7 floats (colour, distance, normal),
+# then the modifier's name and a tab
+RECORD_FLOATS = 7
+
+
+def sample_spans(smp: Path, data: bytes) -> list[tuple[int, int]]:
+    """(start, end) in `data` (the bytes of the samples file `smp`) of each record."""
+    spans = []
+    pos, head = 0, 4 * RECORD_FLOATS
+    while pos < len(data):
+        if pos + head > len(data):
+            raise SystemExit(f"{smp}: record {len(spans)} truncated")
+        end = data.find(b"\t", pos + head)
+        if end < 0:
+            raise SystemExit(f"{smp}: record {len(spans)} has no tab-ended modifier")
+        spans.append((pos, end + 1))
+        pos = end + 1
+    return spans
+
+
 def reused_thresholds(size: int, wanted: list[str]) -> list[str]:
     """The thresholds of `wanted` whose F picture the run at `size` already holds."""
     res = OUT / f"adaptive_{size}" / "results/office"

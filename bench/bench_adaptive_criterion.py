@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from radpano import hdrio, metrics, plan, radenv  # noqa: E402
 from radpano import workflow_config as wc  # noqa: E402
+from bench_adaptive import sample_spans  # noqa: E402
 
 BIN = Path(os.environ.get("RADPANO_BIN", ROOT / "build" / "bin"))
 CRITERIA = [
@@ -67,12 +68,7 @@ def full_samples(res: Path, size: int, cfg: dict, env) -> tuple[Path, Path]:
 
 def records(smp: Path) -> tuple[bytes, list[tuple[int, int]]]:
     data = smp.read_bytes()
-    offs, i = [], 0
-    while i < len(data):
-        j = data.index(b"\t", i + 28)
-        offs.append((i, j + 1))
-        i = j + 1
-    return data, offs
+    return data, sample_spans(smp, data)
 
 
 def replay(size: int, f: int, passes: int, crit: str, data: bytes, offs, work: Path,

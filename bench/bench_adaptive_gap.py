@@ -50,12 +50,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from radpano import hdrio, metrics, radenv  # noqa: E402
+from bench_adaptive import (HEADSET_PPD as PPD, RECORD_FLOATS, refined,  # noqa: E402
+                            sample_spans)
 
 OUT = ROOT / "bench" / "out"
 AASPLAT = ROOT / "build" / "bin" / "aasplat"
 RES = "results/office"
-PPD = 5760 / 360.0
-RECORD_FLOATS = 7          # rtrace -ff -ovLNm: colour, distance, normal; then the modifier
 
 
 def pass_files(variant: Path) -> list[tuple[Path, Path]]:
@@ -79,22 +79,11 @@ def read_list(path: Path) -> np.ndarray:
 def records(smp: Path, count: int) -> list[tuple[np.ndarray, bytes]]:
     """A pass's `count` sample records: the 7 floats and the tab-ended modifier."""
     raw = smp.read_bytes()
-    out = []
-    pos = 0
-    head = 4 * RECORD_FLOATS
-    for n in range(count):
-        if pos + head > len(raw):
-            raise SystemExit(f"{smp}: record {n} truncated")
-        rec = np.frombuffer(raw, dtype=np.float32, count=RECORD_FLOATS, offset=pos).copy()
-        end = raw.find(b"\t", pos + head)
-        if end < 0:
-            raise SystemExit(f"{smp}: record {n} has no tab-ended modifier")
-        out.append((rec, raw[pos + head:end + 1]))
-        pos = end + 1
-    if pos != len(raw):
-        raise SystemExit(f"{smp}: {len(raw) - pos} bytes after the {count} records its list "
-                         "names")
-    return out
+    spans = sample_spans(smp, raw)
+    if len(spans) != count:
+        raise SystemExit(f"{smp}: {len(spans)} records, its list names {count}")
+    return [(np.frombuffer(raw, dtype=np.float32, count=RECORD_FLOATS, offset=a).copy(),
+             raw[a + 4 * RECORD_FLOATS:b]) for a, b in spans]
 
 
 def with_values(smp: Path, subpixels: np.ndarray, values: np.ndarray, out: Path) -> None:
@@ -181,14 +170,6 @@ def splat(size: int, factor: int, radius: float, passes: list[tuple[Path, Path]]
         subprocess.run(args, stdout=fh, check=True)
 
 
-def refined_mask(passes: list[tuple[Path, Path]], size: int, factor: int) -> np.ndarray:
-    mask = np.zeros((size, size), dtype=bool)
-    for lst, _ in passes[1:]:
-        rc = read_list(lst) // factor
-        mask[rc[:, 0], rc[:, 1]] = True
-    return mask
-
-
 def distance_to(mask: np.ndarray, steps: int) -> np.ndarray:
     """8-neighbour steps to the nearest True pixel (0 on it), capped at steps + 1; each eye
     apart, the seam periodic."""
@@ -272,7 +253,7 @@ def main() -> None:
         ref = hdrio.read_cd(res / "reference.hdr", env)
         weights = metrics.solid_angle_weights(size, size)
         total = weights.sum()
-        mask = refined_mask(passes, size, factor)
+        mask = refined(variant, size, len(passes) - 1, factor)
         f_pic = hdrio.read_cd(variant / "F.hdr", env)
         ref_lum = ref @ hdrio.LUM_WEIGHTS
         edges = metrics.edge_mask(ref_lum, 0.1)
