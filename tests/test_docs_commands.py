@@ -32,7 +32,7 @@ from pathlib import Path
 import pytest
 
 from radpano import radenv
-from conftest import ROOT
+from conftest import ROOT, radiance_or_skip
 
 VENV_BIN = ROOT / ".venv" / "bin"
 SKIP_DIRS = {"build", "results", "corpus", "regressions", "artifacts", "__pycache__",
@@ -346,6 +346,10 @@ COMMANDS = doc_commands()
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=[c.id for c in COMMANDS])
 def test_doc_command_runs_as_written(cmd: DocCommand, tmp_path: Path) -> None:
+    if "radiance=source" in cmd.text:
+        # the workflow refuses it without the Radiance `make radiance` builds: skipped, as
+        # that Radiance's other tests are, where no source was reachable to build it from
+        radiance_or_skip("source")
     try:
         check_command(cmd.text, tmp_path)
     except AssertionError as exc:
