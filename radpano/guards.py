@@ -30,7 +30,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from radpano import hdrio
+from radpano import hdrio, radenv
 
 PROBE_RAYS = 200
 BACK_FRACTION = 0.5              # most rays (a table on a floor shares its bottom face)
@@ -58,7 +58,7 @@ def _trace(octree: str, rays: Sequence[Sequence[float]], opts: Sequence[str],
                        capture_output=True, text=True, env=dict(env))
     if p.returncode != 0:
         raise SceneCheckFailed(f"rtrace failed ({p.returncode}) on {octree}: "
-                               f"{p.stderr.strip()[:300]}")
+                               f"{radenv.radiance_error(p.stderr)}")
     rows = [line.split() for line in p.stdout.splitlines() if line.strip()]
     if len(rows) != len(rays):
         raise SceneCheckFailed(f"rtrace returned {len(rows)} rows for {len(rays)} rays")

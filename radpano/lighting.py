@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from radpano import hdrio, policy
+from radpano.radenv import radiance_error
 from radpano import pmap as pm
 from radpano import points as pts
 
@@ -167,7 +168,7 @@ def trace(octree: str, viewpoint: Sequence[float], plist: list[pts.Point], sampl
     wall = time.monotonic() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
-        raise RuntimeError(f"rtrace exited {out.returncode}: {out.stderr.strip()}")
+        raise RuntimeError(f"rtrace exited {out.returncode}: {radiance_error(out.stderr)}")
     vals = np.array(out.stdout.split(), dtype=float).reshape(-1, 3)
     if len(vals) != len(d):
         raise RuntimeError(f"rtrace returned {len(vals)} values for {len(d)} rays")

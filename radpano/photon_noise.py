@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from radpano import hdrio, metrics
+from radpano.radenv import radiance_error
 from radpano import pmap as pm
 from radpano.plan import plan_options
 
@@ -36,7 +37,7 @@ def render(rays: str, fmt: str, w: int, h: int, opts: list[str], octree: str, ou
     amb.unlink(missing_ok=True)
     if p.returncode != 0:
         raise RuntimeError(f"render for the photon noise failed ({p.returncode}): "
-                           f"{p.stderr.strip()[-400:]}")
+                           f"{radiance_error(p.stderr)}")
 
 
 def measure(plan: str, octree: str, pmap: str, reference: str, e_picture: str,

@@ -23,6 +23,8 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
+from radpano.radenv import radiance_error
+
 UNSHARE = ["unshare", "--user", "--map-root-user", "--pid", "--fork"]
 
 
@@ -73,7 +75,7 @@ def build(out: Path | str, octree: Path | str, photons: int, env: dict[str, str]
     if p.returncode != 0 or not out.exists():
         out.unlink(missing_ok=True)
         raise PmapError(f"mkpmap exited {p.returncode} on {octree} ({photons} photons): "
-                        f"{p.stderr.strip()[-500:]}")
+                        f"{radiance_error(p.stderr)}")
     return {"reproducible": bool(pre), "wall_s": wall,
             "user_s": after.ru_utime - before.ru_utime,
             "sys_s": after.ru_stime - before.ru_stime, "command": cmd}

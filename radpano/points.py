@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from radpano import hdrio
+from radpano.radenv import radiance_error
 
 FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
 
@@ -97,7 +98,7 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
                          input="\n".join(rays) + "\n", env=env, capture_output=True,
                          text=True, cwd=cwd)
     if out.returncode != 0:
-        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {out.stderr.strip()}")
+        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {radiance_error(out.stderr)}")
     vals = np.array([[float(t) for t in line.split()] for line in out.stdout.splitlines()
                      if line.strip()])
     if vals.shape != (len(rays), 3):
@@ -193,7 +194,7 @@ def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_op
     out = subprocess.run(["rtrace", "-h", "-ovl", "-faa", *rtrace_opts, str(octree)],
                          input="\n".join(rays) + "\n", env=env, capture_output=True, text=True)
     if out.returncode != 0:
-        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {out.stderr.strip()}")
+        raise RuntimeError(f"rtrace failed ({out.returncode}) on {octree}: {radiance_error(out.stderr)}")
     vals = np.array([[float(t) for t in line.split()] for line in out.stdout.splitlines()
                      if line.strip()])
     per = 1 + samples

@@ -51,6 +51,9 @@ def provenance(tools: str, radiance: str, base: str, size: Any, device: Any,
         # Radiance built from source (make radiance): the source, its checksums, the
         # libtiff it linked, the compiler (build/radiance/build.json); null otherwise
         "radiance_build": radenv.source_build() if in_source_build else None,
+        # where Radiance found cal, data and picture files: "." and the project's cal/,
+        # the scene's folder, Radiance's lib/, then the user's own RAYPATH (radenv.raypath)
+        "raypath": [p for p in os.environ.get("RAYPATH", "").split(os.pathsep) if p],
         "project_commit": git(base, "rev-parse", "HEAD"),
         "project_dirty": git(base, "status", "--porcelain", "--untracked-files=no") != "",
         "tools_sha256": hashes,

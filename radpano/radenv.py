@@ -2,13 +2,15 @@
 
 Radiance comes from the pinned `pyradiance` wheel (its bin/ and lib/), from the build of
 `make radiance` (build/radiance/, radpano.radbuild) when the config says `radiance:
-source`, or from the user's PATH when it says `radiance: system`. RAYPATH always starts with the
-project's own cal/ so our cal files are found first.
+source`, or from the user's PATH when it says `radiance: system`. RAYPATH is "." and the
+project's own cal/ first, the scene's folder, Radiance's lib/, then the user's own RAYPATH
+(a complete Radiance library where the wheel's lacks a file): `raypath`.
 """
 from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 from collections.abc import Mapping
@@ -77,10 +79,17 @@ def radiance_env(source: str = "pyradiance", base: dict[str, str] | None = None)
         libdir = bindir.parent / "lib" / "ray"
     else:
         raise RadianceNotFound(f"radiance: unknown source '{source}' ({' | '.join(SOURCES)})")
-    user = env.get("RAYPATH", "") if source == "system" else ""
-    parts = [".", str(CAL_DIR), *(p for p in user.split(os.pathsep) if p), str(libdir)]
-    env["RAYPATH"] = os.pathsep.join(dict.fromkeys(parts))
+    env["RAYPATH"] = raypath([str(CAL_DIR), str(libdir)], env.get("RAYPATH", ""))
     return env
+
+
+def raypath(ours: list[str], user: str) -> str:
+    """RAYPATH: "." (the working directory), `ours` (the project's cal/, Radiance's lib/),
+    then the user's own RAYPATH (a complete Radiance library, say), each folder once; a
+    user RAYPATH that already holds ours (a job the workflow started) keeps its order."""
+    mine = {".", *ours}
+    rest = [p for p in user.split(os.pathsep) if p and p not in mine]
+    return os.pathsep.join(dict.fromkeys([".", *ours, *rest]))
 
 
 def check_radiance(env: dict[str, str]) -> str:
@@ -124,7 +133,26 @@ def workflow_env(env: Mapping[str, str], base: Path, python_bin: Path,
 
 
 def with_scene_dir(env: Mapping[str, str], scene_dir: str) -> dict[str, str]:
-    """env with the scene's own folder last on RAYPATH (its cal and data files)."""
+    """env with the scene's own folder on RAYPATH after "." and the project's cal/, before
+    Radiance's lib/ and the user's RAYPATH: rad runs from the model's folder, so a model's
+    own cal and data files come before the library's."""
     out = dict(env)
-    out["RAYPATH"] = os.pathsep.join([out.get("RAYPATH", ""), scene_dir])
+    parts = [p for p in out.get("RAYPATH", "").split(os.pathsep) if p and p != scene_dir]
+    parts.insert(2 if parts[:2] == [".", str(CAL_DIR)] else 0, scene_dir)
+    out["RAYPATH"] = os.pathsep.join(parts)
     return out
+
+
+def radiance_error(stderr: str, limit: int = 2000) -> str:
+    """What a Radiance program's stderr says went wrong, whole: its non-warning lines
+    (`prog: fatal - ...`, `prog: system - ...`, any other text), the warnings only
+    counted, so a fatal line never hides behind a screen of `warning -` lines."""
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    warnings = [ln for ln in lines if re.search(r":\s*warning\b", ln)]
+    errors = [ln for ln in lines if ln not in warnings]
+    text = "; ".join(errors) if errors else "; ".join(warnings[-3:])
+    if len(text) > limit:
+        text = text[:limit] + " ..."
+    if errors and warnings:
+        text += f" ({len(warnings)} warning(s) besides)"
+    return text or "(nothing on stderr)"

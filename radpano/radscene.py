@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
+from radpano.radenv import radiance_error
+
 
 class PlanError(RuntimeError):
     """The scene could not be expanded or parsed."""
@@ -111,7 +113,7 @@ def expand(files: Iterable[Path | str], cwd: Path | str, env: dict[str, str]) ->
     p = subprocess.run(["xform", *files], cwd=cwd, env=env, capture_output=True, text=True)
     if p.returncode != 0:
         raise PlanError(f"xform {' '.join(files)} (in {cwd}) failed ({p.returncode}): "
-                        f"{p.stderr.strip()[:500]}")
+                        f"{radiance_error(p.stderr)}")
     return p.stdout
 
 

@@ -39,14 +39,15 @@ rule octree:
     params:
         scene_dir=scene_folder,
         files=SC["files"],
-    shell:
+    script:
         # from the scene's folder, so inline commands and file names in it resolve there;
         # -f freezes the scene into the octree (rtrace then never re-reads scene files).
         # oconv's command line goes into the octree's header and on into every picture: the
         # scene's files by their names in its folder, the luminaires on standard input, so
-        # it names no absolute path (the same bytes in any working directory or checkout)
-        "out=$PWD/{output}; lum=$PWD/{input.lum}; log=$PWD/{log}; "
-        "cd {params.scene_dir} && oconv -f - {params.files} < $lum > $out 2> $log"
+        # it names no absolute path (the same bytes in any working directory or checkout).
+        # Every file the scene names is checked first (radpano/octree.py, scenefiles.py);
+        # names relative to the model's folder ('./pics/x.hdr') are made absolute.
+        "../scripts/rule_octree.py"
 
 
 rule scene_check:

@@ -24,7 +24,7 @@ def main(sm) -> None:
                               dict(p.photon_map), dict(p.model))
         except PlanError as exc:
             print(f"plan: {exc}", file=log)
-            raise
+            sys.exit(f"plan: {exc}")
         write_plan(plan, sm.output[0], log)
 
 

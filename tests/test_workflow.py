@@ -178,5 +178,24 @@ def test_the_rules_environment(tmp_path):
                                 "pyradiance")
     assert given["SOURCE_DATE_EPOCH"] == "12345"
     scene = radenv.with_scene_dir(env, "/some/scene")
-    assert scene["RAYPATH"] == env["RAYPATH"] + os.pathsep + "/some/scene"
+    lib = env["RAYPATH"].split(os.pathsep)[2]
+    assert lib.endswith("lib") and "pyradiance" in lib
+    assert scene["RAYPATH"].split(os.pathsep) == [".", str(ROOT / "cal"), "/some/scene", lib]
     assert base == {"PATH": "/usr/bin:/bin"}      # the caller's mapping is not changed
+
+
+def test_a_users_raypath_is_searched_after_radiances_library(tmp_path):
+    """The user's RAYPATH (a complete Radiance library, say) comes after the project's cal/,
+    the scene's folder and Radiance's lib/; a job's environment, which already holds them,
+    gives the same RAYPATH again (the order does not drift between the main process and
+    a cluster job)."""
+    from radpano import radenv
+    user = {"PATH": "/usr/bin:/bin", "RAYPATH": "/opt/ray/lib:/home/me/cal"}
+    env = radenv.with_scene_dir(radenv.workflow_env(user, ROOT, tmp_path, "pyradiance"),
+                                "/some/scene")
+    parts = env["RAYPATH"].split(os.pathsep)
+    assert parts[:3] == [".", str(ROOT / "cal"), "/some/scene"]
+    assert "pyradiance" in parts[3] and parts[4:] == ["/opt/ray/lib", "/home/me/cal"]
+    again = radenv.with_scene_dir(radenv.workflow_env(env, ROOT, tmp_path, "pyradiance"),
+                                  "/some/scene")
+    assert again["RAYPATH"] == env["RAYPATH"]
