@@ -1,6 +1,7 @@
 # radpano — the workflow. This file only sets up, includes rules/*.smk and defines targets.
 #   snakemake --cores 2 all                          default config (small, minutes)
 #   snakemake --cores 2 all --configfile config/paper.yaml   the paper's size and quality
+import json
 import os
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ from radpano import radenv  # noqa: E402
 from radpano import workflow_config as wc  # noqa: E402
 from radpano import plan as planner  # noqa: E402
 from radpano import snakemake_lock  # noqa: E402
+from radpano import cliconfig  # noqa: E402
 
 # After a crash the same command resumes: a lock left by a run that is gone is removed, a
 # live run's never (one line either way; radpano/snakemake_lock.py). While the Snakefile is
@@ -31,6 +33,10 @@ onstart:
 
 
 configfile: str(BASE / "config" / "config.yaml")
+# `--config view='{forward: 90}'` gives "90" as a string (Snakemake's YAML base loader):
+# typed as the schema asks before the schema checks it (radpano/cliconfig.py)
+config.update(cliconfig.coerce(dict(config), json.loads(
+    (BASE / "config" / "schema.json").read_text())))
 try:
     validate(config, str(BASE / "config" / "schema.json"))
 except WorkflowError:
