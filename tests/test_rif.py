@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -79,6 +80,169 @@ def test_unknown_variables_are_named_and_abbreviations_work(tmp_path):
                         ("scene= a.rad\nQUALITY= best\n", "LOW, MEDIUM or HIGH")]:
         with pytest.raises(rif.RifError, match=match):
             rif.load_rif(write(tmp_path, "x.rif", text))
+
+
+INC, TILT, VFILES, PLAN, ROPTS = (DATA / n / "model.rif" for n in (
+    "includes", "tilted_views", "view_files", "plan_views", "render_options"))
+
+
+def test_at_includes_in_render_and_view_options(tmp_path):
+    """@file words are spliced in where they stand (nested ones too, every name relative
+    to the .rif's folder); later options override earlier ones."""
+    r = rif.load_rif(INC)
+    # -ab 2, the include's -aa -ar -ad, its nested -as -me, its -lw 5e-3, then -lw 1e-3;
+    # the second render= line's include sets -ab 3
+    assert r.render == {"ab": 3, "aa": 0.1, "ar": 64, "ad": 512, "as": 128,
+                        "me": "0.01 0.02 0.03", "lw": 0.001}
+    assert (r.viewpoint, r.forward) == ([2.0, 1.0, 1.5], [0.0, 1.0, 0.0])   # -vf, then @
+    v2 = rif.load_rif(INC, "v2")
+    assert (v2.viewpoint, v2.forward) == ([1.0, 1.0, 1.5], [0.0, 1.0, 0.0])
+    assert any("-vh 50" in n for n in v2.notes)
+    # a missing include: the .rif's line and the include's name
+    shutil.copytree(INC.parent, tmp_path / "m")
+    model = tmp_path / "m" / "model.rif"
+    (tmp_path / "m" / "opts" / "nested.opt").unlink()
+    with pytest.raises(rif.RifError, match=r"model.rif: line 6: '@opts/common.opt' line 5: "
+                                           r"include file '@opts/nested.opt' does not exist"):
+        rif.load_rif(model)
+    write(tmp_path / "m" / "opts", "nested.opt", "-as 128\n@opts/common.opt\n")   # a cycle
+    with pytest.raises(rif.RifError, match="nested more than 8 deep"):
+        rif.load_rif(model)
+    write(tmp_path / "m" / "opts", "nested.opt", "-as 'x\n")
+    with pytest.raises(rif.RifError, match=r"'@opts/nested.opt' line 1: No closing quotation"):
+        rif.load_rif(model)
+    write(tmp_path / "m" / "opts", "nested.opt", "-as 12 -zz 3\n")
+    with pytest.raises(rif.RifError, match=r"line 6: '@opts/common.opt' line 5: "
+                                           r"'@opts/nested.opt' line 1: render=: option '-zz'"):
+        rif.load_rif(model)
+    model.write_text(model.read_text().replace("@views/more.vopt", "@views/gone.vopt"))
+    with pytest.raises(rif.RifError, match=r"line 4: include file '@views/gone.vopt'"):
+        rif.load_rif(model)
+
+
+def test_views_are_levelled_with_a_note():
+    """A VR panorama is level: tilted, sideways and upside-down up vectors and a -vd that
+    looks up or down give -vd's horizontal part, said so; a vertical -vd faces +X."""
+    cases = {"tilted": [0.0, 1.0, 0.0], "down": [1.0, 1.0, 0.0], "upside": [-1.0, 0.0, 0.0],
+             "sideways": [0.0, -1.0, 0.0], "floor": [1.0, 0.0, 0.0],
+             "camera": [-0.8, -0.5, 0.0]}
+    for name, forward in cases.items():
+        r = rif.load_rif(TILT, name)
+        assert r.forward == forward, name
+        assert r.viewpoint == {"floor": [2.0, 1.5, 2.5], "camera": [3.0, 2.0, 1.6]}.get(
+            name, [1.0, 1.0, 1.5])
+    notes = {name: " | ".join(rif.load_rif(TILT, name).notes) for name in cases}
+    assert "levelled" in notes["tilted"] and "-vu 0.07 0 1 -vd 0 1 0" in notes["tilted"]
+    assert "-vu 0 0 1 -vd 1 1 -0.4" in notes["down"]
+    assert "-vu 0 0 -1" in notes["upside"] and "-vu 1 0 0" in notes["sideways"]
+    assert "-vd 0 0 -1 is vertical: the panorama faces +X" in notes["floor"]
+    assert "-vu 0.05 0.03 1 -vd -0.8 -0.5 -0.1" in notes["camera"]   # from its -vf file
+
+
+def test_view_errors_cite_the_view_file_line(tmp_path):
+    write(tmp_path, "a.rad", "void plastic p 0 0 5 .5 .5 .5 0 0\n")
+    write(tmp_path, "cam.vf", "# a camera\nrvu -vtv -vp 1 1 1 -vd 1 0 0\n"
+                              "VIEW= -vu 0 0 0\n")
+    m = write(tmp_path, "m.rif", "scene= a.rad\n\nview= c -vf cam.vf\n")
+    with pytest.raises(rif.RifError, match=r"m.rif: line 3: view file 'cam.vf' line 3: "
+                                           r"-vu 0 0 0: a direction cannot be zero"):
+        rif.load_rif(m)
+    write(tmp_path, "cam.vf", "rpict -vp 1 x 1 -vd 1 0 0\n")
+    with pytest.raises(rif.RifError, match=r"view file 'cam.vf' line 1: -vp 1 x 1"):
+        rif.load_rif(m)
+    write(tmp_path, "cam.vf", "rvu -vtq -vp 1 1 1\n")
+    with pytest.raises(rif.RifError, match=r"view file 'cam.vf' line 1: view type '-vtq'"):
+        rif.load_rif(m)
+    write(tmp_path, "cam.vf", "rvu -vp 1 1 1 -vf cam.vf\n")                   # a cycle
+    with pytest.raises(rif.RifError, match=r"cam.vf' line 1: -vf cam.vf: view files nested"):
+        rif.load_rif(m)
+    for text, match in [("view= c -vf nowhere.vf\n", r"line 2: view file 'nowhere.vf' does "
+                                                     r"not exist"),
+                        ("view= c -vp 1 1 1 -vf\n", r"line 2: -vf needs a view file name"),
+                        ("view= c -vp 1 1 1 -vq 3\n", r"line 2: view option '-vq' unknown")]:
+        with pytest.raises(rif.RifError, match=match):
+            rif.load_rif(write(tmp_path, "x.rif", "scene= a.rad\n" + text))
+
+
+def test_view_files_and_picture_headers_in_order():
+    """-vf reads rvu/rpict view lines and a picture's header (VIEW= lines, up to the empty
+    line, latin-1, never its pixels); the options after -vf override the file's and the
+    file's override those before it."""
+    got = {v: (r.viewpoint, r.forward) for v in ("pic", "after", "before", "rpict", "nested")
+           for r in [rif.load_rif(VFILES, v)]}
+    assert got == {"pic": ([1.5, 2.0, 1.5], [0.0, 1.0, 0.0]),
+                   "after": ([1.5, 2.0, 1.5], [1.0, 1.0, 0.0]),
+                   "before": ([1.5, 2.0, 1.5], [0.0, 1.0, 0.0]),
+                   "rpict": ([2.5, 1.0, 1.5], [1.0, 0.0, 0.0]),
+                   "nested": ([0.5, 0.5, 1.0], [0.0, -1.0, 0.0])}
+    assert any("-vh 60" in n for n in rif.load_rif(VFILES, "pic").notes)
+
+
+def test_up_other_than_z_says_how_to_turn_the_model(tmp_path):
+    write(tmp_path, "a.rad", "void plastic p 0 0 5 .5 .5 .5 0 0\n")
+    for up, turn in [("Y", "-rx 90"), ("+X", "-ry -90"), ("-Y", "-rx -90"), ("-Z", "-rx 180")]:
+        m = write(tmp_path, "m.rif", f"scene= a.rad\nUP= {up}\nview= -vp 0 0 1\n")
+        with pytest.raises(rif.RifError, match=rf"line 2: UP={re.escape(up)}: .*Z up.*"
+                                               rf"!xform {turn} scene.rad"):
+            rif.load_rif(m)
+    for up in ("Z", "+Z", "z"):
+        rif.load_rif(write(tmp_path, "m.rif", f"scene= a.rad\nUP= {up}\nview= -vp 0 0 1\n"))
+
+
+def test_rtraces_whole_option_set_in_render():
+    r = rif.load_rif(ROPTS)
+    assert r.render == {
+        "dt": 0.05, "dc": 0.5, "dj": 0.7, "ds": 0.15, "dr": 3, "dp": 256, "dv": False,
+        "ss": 2, "st": 0.1, "bv": False, "av": ".01 .01 .01", "aw": 2, "ab": 2, "aa": 0.15,
+        "ar": 128, "ad": 2048, "as": 1024, "ai": "lamp", "am": 0.5, "me": ".01 .01 .01",
+        "ma": ".8 .8 .8", "mg": 0.2, "ms": 0.3, "lr": -8, "lw": 1e-4, "i": False,
+        "I": True, "u": True}            # -u0, then a bare -u toggles it back on
+    notes = " | ".join(r.notes)
+    for word in ("-ld+", "-n 4", "-e errors.txt", "-w-", "-w ignored", "-h-", "-t 30",
+                 "-x 512", "-y 256", "-faf", "-fdc", "-ov", "-odv", "-ap caustic.gpm 50",
+                 "-ap global.gpm ignored", "-ac 4", "-aC 1M", "-af old.amb", "-co+",
+                 "-cs 12", "-cw 380 780", "-pc .64 .33 .3 .6 .15 .06 .3333 .3333", "-pRGB",
+                 "-pXYZ", "-pY", "-ps 4", "-pt .08", "-pj .6", "-pa 1", "-pm 0", "-pd 0",
+                 "-vtv", "-vh 45", "-vf other.vf", "-o pic.hdr", "-bv: a bare switch"):
+        assert word in notes, word
+    assert "-ap" not in r.render and "n" not in r.render
+
+
+@pytest.mark.parametrize("opts, match", [
+    ("-zz 3", "line 3: render=: option '-zz'"), ("-ab", "-ab needs 1 value"),
+    ("-pc 1 2 3", "-pc needs 8 value"), ("-aa x", "-aa x"), ("-fx", "option '-fx'"),
+    ("-pQ", "option '-pQ'"), ("-e 'x=1'", "expressions in render= are not supported"),
+    ("-f funcs.cal", "function files"), ("-ld2", "option '-ld2'")])
+def test_render_errors_name_the_option_and_its_line(tmp_path, opts, match):
+    write(tmp_path, "a.rad", "void plastic p 0 0 5 .5 .5 .5 0 0\n")
+    m = write(tmp_path, "m.rif", f"scene= a.rad\nrender= -ab 1\nrender= {opts}\n"
+                                 "view= -vp 0 0 1\n")
+    with pytest.raises(rif.RifError, match=match):
+        rif.load_rif(m)
+
+
+def test_standard_views_as_rad_places_them():
+    """x/X y/Y z/Z (each at most once, in that order) then an optional view type, from
+    the zone's centre; a plan view along Z alone is vertical: it faces +X, said so."""
+    zone = {"kind": "interior", "box": [0, 4, 0, 2, 0, 3]}
+    assert rif.standard_view("xZl", zone, PLAN, 1) == ([2 - 0.45 * 4, 1, 1.5 + 0.45 * 3],
+                                                       [4, 0, -3])
+    assert rif.standard_view("yx", zone, PLAN, 1) is None          # not in x, y, z order
+    assert rif.standard_view("XX", zone, PLAN, 1) is None
+    assert rif.standard_view("v", zone, PLAN, 1) is None
+    out = rif.standard_view("X", {**zone, "kind": "exterior"}, PLAN, 1)
+    assert out == ([2 + 2 * 4, 1, 1.5], [-4, 0, 0])
+    r = rif.load_rif(PLAN, "xZl")
+    assert r.viewpoint == pytest.approx([0.2, 1.0, 2.85]) and r.forward == [4.0, 0.0, 0.0]
+    assert any("-vtl ignored" in n for n in r.notes)
+    assert any("levelled" in n and "-vd 4 0 -3" in n for n in r.notes)
+    z = rif.load_rif(PLAN, "Z")
+    assert z.viewpoint == pytest.approx([2.0, 1.0, 2.85]) and z.forward == [1.0, 0.0, 0.0]
+    assert any("-vd 0 0 -3 is vertical: the panorama faces +X" in n for n in z.notes)
+    xy = rif.load_rif(PLAN, "Xy")
+    assert xy.viewpoint == pytest.approx([3.8, 0.1, 1.5]) and xy.forward == [-4.0, 2.0, 0.0]
+    with pytest.raises(rif.RifError, match="line 7: view 'yx' has no -vp"):
+        rif.load_rif(PLAN, "yx")
 
 
 def test_a_scene_from_anywhere(tmp_path):
