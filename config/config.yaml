@@ -115,13 +115,20 @@ calibration:
   samples: 8
 
 # Stage V: the workflow fails when a stage's RMSE against the measured luminances is larger.
+# Stage V, two checks: the model (the luminances traced at the points against the
+# measured ones: RMSE at most max_rmse) and each stage's picture (each point's pixel
+# against the luminance traced over that stage's footprint round it: the pixel's jitter
+# box and filter, footprint_samples rays; within footprint_floor of it, or within
+# footprint_sigmas standard errors of the footprint's own spread, or for a one-ray pixel
+# within the footprint's range). A scene without points gets sample directions
+# (sample_grid azimuths x altitudes), kept where the widest footprint is flat to
+# sample_flatness.
 validation:
   max_rmse: 25.0              # cd/m²; the paper reached 15.65
-  stage_spread: 0.15          # each point's luminance in A-E within this fraction of its mean
-  # points without a measured luminance (a scene without points gets sample directions:
-  # sample_grid azimuths x altitudes, kept where the spot's luminance varies by at most
-  # sample_flatness): each stage against their direct traces, relative RMS at most this
-  max_relative: 0.25
+  stage_spread: 0.15          # pixel / footprint across A-F within this, where all are flat
+  footprint_floor: 0.03
+  footprint_sigmas: 4
+  footprint_samples: 64
   sample_grid: [12, 5]
   sample_flatness: 0.1
 

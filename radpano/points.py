@@ -158,22 +158,28 @@ def image_luminance(picture: Path, points: list[Point], viewpoint, ipd: float, e
     return out
 
 
+MIN_SAMPLE_POINTS = 3     # fewer flat directions than this: the flattest are kept too
+
+
 def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_opts: list[str],
                   env: dict[str, str], grid: tuple[int, int], flatness: float,
                   size: tuple[int, int], azimuth_deg: float = 0.0,
-                  samples: int = 16) -> tuple[list[Point], list[str]]:
+                  samples: int = 24, spot_px: float = 1.0) -> tuple[list[Point], list[str]]:
     """Reference points for a scene that has none: n_az x n_alt directions from the
     viewpoint (altitudes -60..60 deg), each moved to the nearest pixel centre of the left
     eye of a `size` panorama facing azimuth_deg, and placed where its ray hits; kept where
-    the luminance over a spot of one pixel's half width round it varies by at most
-    `flatness` (max - min over the mean), so the stages' pixel and a direct trace read the
-    same thing. Returns the points (nothing measured) and one line per direction left out."""
+    the luminance over a spot of `spot_px` pixels round it (the widest stage footprint)
+    varies by at most `flatness` (max - min over the mean). Where fewer than
+    MIN_SAMPLE_POINTS directions are that flat (a textured interior), the flattest lit ones
+    make up the number, said so: stage V checks each stage against the luminance traced
+    over its own footprint, so a point on texture is checked fairly, only less sharply.
+    Returns the points (nothing measured) and one line per direction left out or added."""
     n_az, n_alt = grid
     w, h = size
     half = h // 2
     vp = np.asarray(viewpoint, dtype=float)
     alts = np.linspace(-60, 60, n_alt) if n_alt > 1 else np.zeros(1)
-    spot_deg = 360.0 / w                         # one pixel's width round the centre
+    spot_deg = spot_px * 360.0 / w               # the widest footprint round the centre
     dirs, names = [], []
     for i in range(n_az):
         col = round(i * w / n_az) % w
@@ -200,7 +206,7 @@ def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_op
     per = 1 + samples
     if vals.shape != (len(rays), 4):
         raise RuntimeError(f"rtrace returned {vals.shape} values for {len(rays)} rays")
-    pts_, skipped = [], []
+    pts_, skipped, uneven = [], [], []
     for k, (d, name) in enumerate(zip(dirs, names)):
         block = vals[k * per:(k + 1) * per]
         dist = float(block[0, 3])
@@ -212,13 +218,21 @@ def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_op
         if not mean > 0:
             skipped.append(f"{name}: black ({mean:g} cd/m2)")
             continue
+        pos = vp + d * dist
+        point = Point(name, (float(pos[0]), float(pos[1]), float(pos[2])), None,
+                      "sample direction")
         spread = float(lum.max() - lum.min()) / mean
         if spread > flatness:
             skipped.append(f"{name}: not flat (spot varies {spread:.1%} > {flatness:.0%})")
+            uneven.append((spread, point))
             continue
-        pos = vp + d * dist
-        pts_.append(Point(name, (float(pos[0]), float(pos[1]), float(pos[2])), None,
-                          "sample direction"))
+        pts_.append(point)
+    if len(pts_) < MIN_SAMPLE_POINTS and uneven:
+        extra = [p for _, p in sorted(uneven, key=lambda t: t[0])][:MIN_SAMPLE_POINTS - len(pts_)]
+        skipped.append(f"only {len(pts_)} flat direction(s): the {len(extra)} flattest of the "
+                       f"others kept too ({', '.join(p.name for p in extra)}; raise "
+                       "validation.sample_flatness to keep more)")
+        pts_ += extra
     return pts_, skipped
 
 

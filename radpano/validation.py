@@ -51,96 +51,105 @@ def relative_rms(reference: Sequence[float], simulated: Sequence[float]) -> floa
 
 def write_table(csv_path: Path, json_path: Path, stage: str,
                 measured: Mapping[str, float | None], simulated: Mapping[str, float],
-                traced: Mapping[str, float] | None, max_rmse: float,
-                max_relative: float | None = None) -> dict[str, object]:
-    """validation_<stage>.csv (point, measured, simulated, error[, traced]) and a JSON summary.
+                traced: Mapping[str, float], footprints: Mapping[str, Mapping[str, float]],
+                max_rmse: float, floor: float, sigmas: float,
+                picture: str = "") -> dict[str, object]:
+    """validation_<stage>.csv and its JSON summary: the two checks of stage V.
 
-    Points without a measured luminance (None) are checked against their direct traces
-    instead: the summary's relative_rms (stage vs traced) must be at most max_relative;
-    their csv has point, simulated, traced, difference."""
+    The model: the luminances traced at the points (`traced`) against the measured ones,
+    RMSE at most max_rmse (points without a measurement are not in it; none measured:
+    nothing to check). The picture: each point's pixel (`simulated`) against the
+    luminance traced over that stage's footprint round the same pixel (`footprints`:
+    radpano.footprint.summarise), within footprint.limit(floor, sigmas) or, for a one-ray
+    pixel, the footprint's own range. The picture's RMSE against the measurements is
+    reported (the paper's figure of merit), not judged: next to an edge a pixel reads
+    what its footprint covers."""
+    from radpano import footprint as fpm
+
     names = list(measured)
-    if any(measured[n] is None for n in names):
-        return _write_traced(csv_path, json_path, stage, measured, simulated, traced or {},
-                             max_rmse, max_relative)
-    with open(csv_path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["point", "measured", "simulated", "error"] + (["traced"] if traced else []))
-        for n in names:
-            row = [n, f"{measured[n]:.2f}", f"{simulated[n]:.2f}",
-                   f"{simulated[n] - measured[n]:.2f}"]
-            w.writerow(row + ([f"{traced[n]:.2f}"] if traced else []))
-    m = [measured[n] for n in names]
-    summary: dict[str, object] = {
-        "stage": stage,
-        "rmse": rmse(m, [simulated[n] for n in names]),
-        "max_rmse": max_rmse,
-        "points": {n: {"measured": measured[n], "simulated": simulated[n]} for n in names},
-    }
-    if traced:
-        summary["rmse_traced"] = rmse(m, [traced[n] for n in names])
-    summary["passed"] = summary["rmse"] <= max_rmse
-    json_path.write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
-
-
-def _write_traced(csv_path: Path, json_path: Path, stage: str,
-                  measured: Mapping[str, float | None], simulated: Mapping[str, float],
-                  traced: Mapping[str, float], max_rmse: float,
-                  max_relative: float | None) -> dict[str, object]:
-    """write_table for points some or all of which have no measured luminance."""
-    names = list(measured)
-    missing = [n for n in names if n not in traced]
+    missing = [n for n in names if n not in traced or n not in footprints]
     if missing:
-        raise ValueError(f"validation of stage {stage}: no direct trace of point(s) "
-                         f"{', '.join(missing)}")
+        raise ValueError(f"validation of stage {stage}: no direct trace or footprint of "
+                         f"point(s) {', '.join(missing)}")
+    have = [n for n in names if measured[n] is not None]
+    rows, points = [], {}
+    for n in names:
+        fp = footprints[n]
+        lim = fpm.limit(fp, floor, sigmas)
+        ok = fpm.within(simulated[n], fp, floor, sigmas)
+        points[n] = {"measured": measured[n], "traced": traced[n], "simulated": simulated[n],
+                     "footprint": fp["mean"], "footprint_std": fp["std"],
+                     "footprint_min": fp["min"], "footprint_max": fp["max"],
+                     "n_eff": fp["n_eff"], "limit": lim, "agrees": ok}
+        m = measured[n]
+        rows.append([n, "" if m is None else f"{m:.2f}", f"{traced[n]:.2f}",
+                     f"{fp['mean']:.2f}", f"{fp['std']:.2f}", f"{simulated[n]:.2f}",
+                     f"{simulated[n] - fp['mean']:.2f}", f"{lim:.2f}", "yes" if ok else "NO"])
     with open(csv_path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["point", "measured", "simulated", "traced", "difference"])
-        for n in names:
-            m = measured[n]
-            w.writerow([n, "" if m is None else f"{m:.2f}", f"{simulated[n]:.2f}",
-                        f"{traced[n]:.2f}", f"{simulated[n] - traced[n]:.2f}"])
-    rel = relative_rms([traced[n] for n in names], [simulated[n] for n in names])
-    have = [n for n in names if measured[n] is not None]
-    limit = 0.25 if max_relative is None else max_relative
+        w.writerow(["point", "measured", "traced", "footprint", "footprint_std", "simulated",
+                    "difference", "limit", "agrees"])
+        w.writerows(rows)
+    model = rmse([measured[n] for n in have], [traced[n] for n in have]) if have else None
+    positive = [n for n in names if footprints[n]["mean"] > 0]
     summary: dict[str, object] = {
         "stage": stage,
-        "rmse": rmse([measured[n] for n in have], [simulated[n] for n in have]) if have else None,
+        "picture": picture,
+        "rmse": rmse([measured[n] for n in have], [simulated[n] for n in have]) if have
+        else None,
+        "rmse_traced": model,
         "max_rmse": max_rmse,
-        "rmse_traced": rmse([traced[n] for n in names], [simulated[n] for n in names]),
-        "relative_rms": rel,
-        "max_relative": limit,
-        "reference": "direct traces (nothing measured: not calibrated, k = 1)" if not have
-                     else "measured where given, direct traces for the rest",
-        "points": {n: {"measured": measured[n], "simulated": simulated[n], "traced": traced[n]}
-                   for n in names},
+        "model_passed": model is None or model <= max_rmse,
+        "relative_rms": relative_rms([footprints[n]["mean"] for n in positive],
+                                     [simulated[n] for n in positive]) if positive else None,
+        "footprint_floor": floor,
+        "footprint_sigmas": sigmas,
+        "disagree": [n for n in names if not points[n]["agrees"]],
+        "reference": ("direct traces over each pixel's footprint (nothing measured: not "
+                      "calibrated, k = 1)" if not have else
+                      "measured luminances for the model; direct traces over each pixel's "
+                      "footprint for the picture"),
+        "points": points,
     }
-    summary["passed"] = rel <= limit and (summary["rmse"] is None or summary["rmse"] <= max_rmse)
+    summary["passed"] = bool(summary["model_passed"]) and not summary["disagree"]
     json_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
 def check(summary: Mapping[str, object]) -> None:
-    if not summary["passed"] and "relative_rms" in summary:
-        raise ValidationFailed(
-            f"validation of stage {summary['stage']}: relative RMS {summary['relative_rms']:.1%} "
-            f"against direct traces exceeds validation.max_relative {summary['max_relative']:g}"
-            + (f" or RMSE {summary['rmse']:.2f} exceeds validation.max_rmse "
-               f"{summary['max_rmse']}" if summary["rmse"] is not None else "")
-            + " (points: " + ", ".join(f"{n} {v['simulated']:.3g} vs {v['traced']:.3g}"
-                                       for n, v in summary["points"].items()) + ")")
-    if not summary["passed"]:
-        raise ValidationFailed(
-            f"validation of stage {summary['stage']}: RMSE {summary['rmse']:.2f} cd/m² exceeds "
-            f"validation.max_rmse = {summary['max_rmse']} cd/m² (points: "
-            + ", ".join(f"{n} {v['simulated']:.1f} vs {v['measured']:.1f}"
-                        for n, v in summary["points"].items()) + ")")
+    """ValidationFailed naming what failed: the model's RMSE, or each point whose pixel
+    disagrees with its footprint (its values, and the settings that decide)."""
+    stage = summary["stage"]
+    pts = summary["points"]
+    problems = []
+    if not summary["model_passed"]:
+        problems.append(
+            f"the model's luminances traced at the points: RMSE {summary['rmse_traced']:.2f} "
+            f"cd/m² exceeds validation.max_rmse = {summary['max_rmse']} cd/m² (points: "
+            + ", ".join(f"{n} {v['traced']:.1f} vs {v['measured']:.1f}" for n, v in pts.items()
+                        if v["measured"] is not None) + ")")
+    for n in summary["disagree"]:
+        v = pts[n]
+        problems.append(
+            f"point {n}: the pixel reads {v['simulated']:.3g} cd/m² where the luminance "
+            f"traced over stage {stage}'s footprint is {v['footprint']:.3g} ± "
+            f"{v['footprint_std']:.2g} cd/m² (range {v['footprint_min']:.3g}–"
+            f"{v['footprint_max']:.3g}, {v['n_eff']:.3g} samples a pixel; allowed ± "
+            f"{v['limit']:.3g}): the picture is not what the model shows there "
+            f"(validation.footprint_floor {summary['footprint_floor']:g} and "
+            f"footprint_sigmas {summary['footprint_sigmas']:g} decide)")
+    if problems:
+        raise ValidationFailed(f"validation of stage {stage}: " + "; ".join(problems))
 
 
-def summarise(paths: Sequence[str], out_csv: str, spread: float) -> list[str]:
+def summarise(paths: Sequence[str], out_csv: str, spread: float,
+              flatness: float = 0.1) -> tuple[list[str], list[str]]:
     """validation.csv (stage, rmse, rmse_traced, each point's simulated luminance) from the
-    stages' summaries (`write_table`'s JSON); returns the problems: the points whose
-    stages spread by more than `spread` of their mean."""
+    stages' summaries (`write_table`'s JSON). Returns (problems, notes): a problem is a
+    point whose stages, each referred to its own footprint (pixel / footprint mean),
+    spread by more than `spread` — checked where every stage's footprint is flat (its
+    spread at most `flatness` of its mean), so that what differs is the lighting
+    solution, not what the footprints cover; a note names each point left unchecked."""
     runs = [json.loads(Path(p).read_text()) for p in paths]
     names = list(runs[0]["points"])
     with open(out_csv, "w", newline="") as f:
@@ -148,17 +157,26 @@ def summarise(paths: Sequence[str], out_csv: str, spread: float) -> list[str]:
         w.writerow(["stage", "rmse", "rmse_traced", *names])
         for r in runs:
             rm = "" if r["rmse"] is None else f"{r['rmse']:.2f}"
-            w.writerow([r["stage"], rm, f"{r.get('rmse_traced', float('nan')):.2f}",
+            rt = "" if r.get("rmse_traced") is None else f"{r['rmse_traced']:.2f}"
+            w.writerow([r["stage"], rm, rt,
                         *(f"{r['points'][n]['simulated']:.2f}" for n in names)])
-    problems = []
+    problems, notes = [], []
     for n in names:
-        vals = [r["points"][n]["simulated"] for r in runs]
-        mean = sum(vals) / len(vals)
-        rel = (max(vals) - min(vals)) / mean if mean > 0 else float("inf")
+        pts = [r["points"][n] for r in runs]
+        if not all(v["footprint"] > 0 and v["footprint_std"] <= flatness * v["footprint"]
+                   for v in pts):
+            notes.append(f"point {n}: not flat over every stage's footprint: stage spread "
+                         "not checked there (each stage is checked against its footprint)")
+            continue
+        ratio = [v["simulated"] / v["footprint"] for v in pts]
+        rel = max(ratio) - min(ratio)
         if rel > spread:
-            problems.append(f"point {n}: stages give {', '.join(f'{v:.1f}' for v in vals)} "
-                            f"cd/m² (spread {rel:.1%} > validation.stage_spread {spread:.0%})")
-    return problems
+            got = ", ".join(f"{v['simulated']:.1f}" for v in pts)
+            over = ", ".join(f"{v['footprint']:.1f}" for v in pts)
+            problems.append(f"point {n}: stages give {got} cd/m² over footprints of {over} "
+                            f"(ratios spread {rel:.1%} > validation.stage_spread "
+                            f"{spread:.0%})")
+    return problems, notes
 
 
 def check_one_solution(problems: Sequence[str]) -> None:

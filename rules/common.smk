@@ -48,6 +48,14 @@ VIEWER_STAGES = ["A", "B", "C", "D", "E"]  # what the headset viewer shows (rule
 STAGE_RENDER = {"A": "A", "B": "os1"}
 STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 
+# What each stage's pixel averages (stage V's footprints, radpano/footprint.py):
+# stage -> [render factor, Gaussian radius (None: no filter), jitter, one-ray pixel]
+FOOTPRINTS = {"A": [1, None, 0.0, False], "B": [1, None, float(config["jitter"]), False]}
+FOOTPRINTS.update({s: [config["stages"][s]["factor"], config["stages"][s]["radius"],
+                       float(config["jitter"]), False] for s in "CDE"})
+FOOTPRINTS["F"] = [config["stages"]["D"]["factor"], config["stages"]["E"]["radius"],
+                   float(config["jitter"]), True]
+
 # ---------------------------------------------------------------- the factor lists
 SWEEP = config["sweep"]            # radii x factors x jitter (rules/sweep.smk)
 ACC = config["accuracy"]           # the accuracy and lighting studies

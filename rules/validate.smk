@@ -1,8 +1,10 @@
-# Stage V: luminance at the reference points per stage, RMSE against measured, checked;
-# then one summary across the stages, which also checks they share one lighting solution.
-# A scene without points gets sample points: directions round the viewpoint where the
-# scene is flat, each at the distance its ray hits (sample_points.csv, nothing measured),
-# and each stage is checked against direct traces of them.
+# Stage V, two checks (radpano/validation.py): the model (the luminances traced at the
+# reference points against the measured ones, RMSE) and each stage's picture (each point's
+# pixel against the luminance traced over that stage's footprint round the same pixel:
+# footprints/<stage>.json); then one summary across the stages, which also checks they share one
+# lighting solution. A scene without points gets sample points: directions round the
+# viewpoint where the scene is flat over the widest stage footprint, each at the distance
+# its ray hits (sample_points.csv, nothing measured).
 
 
 rule sample_points:
@@ -17,8 +19,9 @@ rule sample_points:
         rtrace=plan_list,
         grid=config["validation"]["sample_grid"],
         flat=config["validation"]["sample_flatness"],
-        size=[W, H],               # pixel centres of the output, flat over a pixel round them
+        size=[W, H],               # pixel centres of the output, flat over the widest footprint
         azimuth=AZIMUTH,
+        stages=FOOTPRINTS,
     log:
         f"{RES}/logs/sample_points.log",
     script:
@@ -43,10 +46,42 @@ rule trace_points:
         "../scripts/rule_trace_points.py"
 
 
+rule trace_footprints:
+    # what each stage's pixel averages at each point: the luminance traced over the
+    # stage's footprint (pixel, jitter, filter) round the point's pixel, from a copy of
+    # the overture's frozen ambient file (radpano/footprint.py)
+    input:
+        oct=f"{RES}/scene/calibrated.oct",
+        points=POINTS,
+        plan=PLAN,
+        pmap=pmap_of("calibrated"),
+        amb=f"{RES}/overture.amb",
+    output:
+        f"{RES}/footprints/{{stage}}.json",
+    wildcard_constraints:
+        stage="[A-F]",
+    params:
+        viewpoint=SC["viewpoint"],
+        view=VIEW,
+        azimuth=AZIMUTH,
+        size=[W, H],
+        rtrace=plan_list,
+        stages=lambda w_: {w_.stage: FOOTPRINTS[w_.stage]},   # one stage's: a radius
+        samples=config["validation"]["footprint_samples"],     # reruns only its own
+        seed=config["seed"],
+    log:
+        f"{RES}/logs/trace_footprints_{{stage}}.log",
+    benchmark:
+        f"{RES}/benchmarks/trace_footprints_{{stage}}.tsv"
+    script:
+        "../scripts/rule_trace_footprints.py"
+
+
 rule validate:
     input:
         picture=f"{RES}/{{stage}}.hdr",
         traced=f"{RES}/points_traced.json",
+        footprints=f"{RES}/footprints/{{stage}}.json",
         points=POINTS,
     output:
         csv=f"{RES}/validation_{{stage}}.csv",
@@ -59,7 +94,8 @@ rule validate:
         view=VIEW,
         azimuth=AZIMUTH,
         max_rmse=config["validation"]["max_rmse"],
-        max_relative=config["validation"]["max_relative"],
+        floor=config["validation"]["footprint_floor"],
+        sigmas=config["validation"]["footprint_sigmas"],
     log:
         f"{RES}/logs/validate_{{stage}}.log",
     script:
@@ -73,6 +109,7 @@ rule validation_summary:
         f"{RES}/validation.csv",
     params:
         spread=config["validation"]["stage_spread"],
+        flatness=config["validation"]["sample_flatness"],
     log:
         f"{RES}/logs/validation_summary.log",
     script:

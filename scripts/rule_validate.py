@@ -1,5 +1,6 @@
-"""Rule script: stage V for one stage picture — point luminances, RMSE, checked."""
-
+"""Rule script: stage V for one stage picture (radpano/validation.py write_table, check):
+the model (traced points against the measured ones) and the picture (each point's pixel
+against the luminance traced over the stage's footprint)."""
 import json
 import os
 import sys
@@ -8,6 +9,18 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano import points as pts  # noqa: E402
 from radpano import validation  # noqa: E402
+
+
+def message(stage: str, s: dict) -> str:
+    """One line: what the stage's table says."""
+    n = len(s["points"])
+    model = ("nothing measured" if s["rmse_traced"] is None else
+             f"model RMSE {s['rmse_traced']:.2f} cd/m2 (traced, limit {s['max_rmse']})")
+    pic = "" if s["rmse"] is None else f"; picture RMSE {s['rmse']:.2f} cd/m2 vs measured"
+    agree = n - len(s["disagree"])
+    rel = "" if s["relative_rms"] is None else f", relative RMS {s['relative_rms']:.1%}"
+    return (f"stage {stage}: {model}{pic}; {agree} of {n} point(s) agree with their "
+            f"footprint traces{rel}")
 
 
 def run(sm) -> None:
@@ -19,21 +32,21 @@ def run(sm) -> None:
                                 v["ex"], v["ez"], env, eye="left",
                                 azimuth_deg=float(sm.params.azimuth))
     traced = json.loads(Path(sm.input.traced).read_text())
-    summary = validation.write_table(Path(sm.output.csv), Path(sm.output.json), sm.params.stage,
-                                     measured, image, traced, sm.params.max_rmse,
-                                     sm.params.max_relative)
-    if "relative_rms" in summary:
-        msg = (f"stage {sm.params.stage}: {len(measured)} point(s), relative RMS "
-               f"{summary['relative_rms']:.1%} against direct traces; threshold "
-               f"{summary['max_relative']:g}" + ("" if summary["rmse"] is None else
-                                                 f"; RMSE {summary['rmse']:.2f} cd/m2 (measured)"))
-    else:
-        msg = (f"stage {sm.params.stage}: RMSE {summary['rmse']:.2f} cd/m2 (picture), "
-               f"{summary['rmse_traced']:.2f} (traced); threshold {sm.params.max_rmse}")
+    fps = json.loads(Path(sm.input.footprints).read_text())["stages"][sm.params.stage]
+    summary = validation.write_table(Path(sm.output.csv), Path(sm.output.json),
+                                     sm.params.stage, measured, image, traced, fps,
+                                     sm.params.max_rmse, sm.params.floor, sm.params.sigmas,
+                                     picture=str(sm.input.picture))
+    msg = message(sm.params.stage, summary)
     with open(sm.log[0], "w") as log:
         print(Path(sm.output.csv).read_text() + msg, file=log)
     print(msg, file=sys.stderr)
-    validation.check(summary)
+    try:
+        validation.check(summary)
+    except validation.ValidationFailed as exc:
+        for out in (sm.output.csv, sm.output.json):
+            Path(out).unlink(missing_ok=True)
+        sys.exit(str(exc))
 
 
 if "snakemake" in globals():

@@ -1,8 +1,8 @@
 """Rule script: validation.csv across the stages, and the one-lighting-solution check
 (radpano/validation.py summarise, check_one_solution).
 
-input: each stage's validation JSON; params: spread; output: validation.csv; log: the
-table and the points whose stages disagree.
+input: each stage's validation JSON; params: spread, flatness; output: validation.csv;
+log: the table, the points whose stages disagree, the points left unchecked.
 """
 import sys
 from pathlib import Path
@@ -12,8 +12,13 @@ from radpano import validation  # noqa: E402
 
 if "snakemake" in globals():
     sm = snakemake  # noqa: F821
-    problems = validation.summarise(list(sm.input), sm.output[0], sm.params.spread)
+    problems, notes = validation.summarise(list(sm.input), sm.output[0], sm.params.spread,
+                                           sm.params.flatness)
     with open(sm.log[0], "w") as log:
         print(Path(sm.output[0]).read_text(), file=log)
-        print("\n".join(problems) or "stages agree", file=log)
-    validation.check_one_solution(problems)
+        print("\n".join([*problems, *notes]) or "stages agree", file=log)
+    try:
+        validation.check_one_solution(problems)
+    except validation.ValidationFailed as exc:
+        Path(sm.output[0]).unlink(missing_ok=True)
+        sys.exit(str(exc))

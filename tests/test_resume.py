@@ -25,7 +25,9 @@ from conftest import ROOT
 from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 
 # 32 x 32, three tiles per render (A, os1, os2, os3: twelve tile jobs)
-CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1})
+# not calibrated: the model reads too dark (stage V's model check, not what is tested here)
+CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1},
+             validation={"max_rmse": 1000.0})
 RES = "results/office"
 FINAL = ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "E.exr"]
 # the pictures' date (the workflow's default is the project's last commit time, which moves

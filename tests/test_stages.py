@@ -42,7 +42,7 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
         "luminaires": 2, "octree": 2, "plan": 1, "photon_map": 2, "scene_check": 1, "calibrate": 1,
         "overture": 1, "trace_points": 1,
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
-        "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 6,
+        "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 6, "trace_footprints": 6,
         "validation_summary": 1, "provenance": 1, "viewer_page": 1, "all": 1,
         # stage F: the first pass, 3 refinement passes, each traced in the tiles
         "adaptive_first": 1, "adaptive_mark": 3, "adaptive_trace": 4 * tiles,
@@ -89,9 +89,10 @@ def test_radius_change_reruns_only_e_and_what_follows(staged):
     p = smk(staged, cfg, "all", extra=("-n",))
     assert p.returncode == 0, p.out[-3000:]
     counts = job_counts(p.out)
-    # F reconstructs with E's radius: its splat follows (its passes do not)
+    # F reconstructs with E's radius: its splat follows (its passes do not); stage V traces
+    # E's and F's footprints again (their Gaussian changed), no other stage's
     assert counts == {"filter": 1, "tonemap": 1, "export_png": 1, "export_exr": 1,
-                      "validate": 2, "validation_summary": 1, "provenance": 1,
+                      "validate": 2, "trace_footprints": 2, "validation_summary": 1, "provenance": 1,
                       "viewer_page": 1, "all": 1, "adaptive_splat": 1, "stage_adaptive": 1}
     assert "results/office/E.hdr" in p.out and "results/office/D.hdr" not in \
         p.out.split("rule filter")[1].split("\n\n")[0]
@@ -118,7 +119,8 @@ def test_tiles_assemble_to_the_single_run_picture(tmp_path, rad_env, render):
     of the pixel). (rtrace's random choices — which sources to test under -dt, ambient
     sampling — follow its ray counter, which restarts in each tile: that is why tiles
     with ambient bounces are close to, not equal to, a single run; see test_no_tile_seams.)"""
-    cfg = merged(rtrace={"ab": 0, "dt": 0}, calibration={"enabled": False, "samples": 1})
+    cfg = merged(rtrace={"ab": 0, "dt": 0}, calibration={"enabled": False, "samples": 1},
+                 validation={"max_rmse": 1000.0})     # no interreflection: a dark model
     one = run_ok(tmp_path / "one", {**cfg, "tiles": 1}, f"{RES}/{render}.hdr")
     four = run_ok(tmp_path / "four", {**cfg, "tiles": 4}, f"{RES}/{render}.hdr")
     np.testing.assert_array_equal(pixels(four / RES / f"{render}.hdr", rad_env),
@@ -163,7 +165,8 @@ def test_left_eye_on_top(tmp_path, rad_env):
     view direction), and every later artifact keeps that order."""
     ipd = 0.3
     cfg = merged(view={"ipd": ipd, "ex": 0.0, "ez": 0.0}, rtrace={"ab": 0},
-                 calibration={"enabled": False, "samples": 1})
+                 calibration={"enabled": False, "samples": 1},
+                 validation={"max_rmse": 1000.0})     # no interreflection: a dark model
     wd = run_ok(tmp_path, cfg, "all")
     res = wd / RES
     a = pixels(res / "A.hdr", rad_env)

@@ -40,20 +40,41 @@ def test_flux_factor_recovers_a_scale_and_minimises():
         validation.fit_flux_factor([1, 2], [0, 0])
 
 
+def flat(values: dict[str, float], rel: float = 0.01) -> dict[str, dict[str, float]]:
+    """Footprints traced flat round each value (spread rel), 64 rays, 17 a pixel."""
+    return {n: {"mean": v, "std": rel * v, "min": v * (1 - 2 * rel), "max": v * (1 + 2 * rel),
+                "samples": 64, "n_eff": 17.0} for n, v in values.items()}
+
+
 def test_table_and_threshold(tmp_path):
+    """The model's check is the traced points' RMSE against the measured (the paper's
+    table: 15.65 cd/m²), whatever the picture; the picture's RMSE is reported."""
     meas = dict(validation.PAPER_MEASURED)
     sim = dict(validation.PAPER_SIMULATED)
     csv_p, json_p = tmp_path / "v.csv", tmp_path / "v.json"
-    summary = validation.write_table(csv_p, json_p, "A", meas, sim, None, max_rmse=16)
-    assert summary["passed"] and json.loads(json_p.read_text())["rmse"] == pytest.approx(15.645,
-                                                                                       abs=1e-3)
+    summary = validation.write_table(csv_p, json_p, "A", meas, sim, sim, flat(sim), 16,
+                                     0.03, 4, "results/x/A.hdr")
+    doc = json.loads(json_p.read_text())
+    assert summary["passed"] and doc["rmse_traced"] == pytest.approx(15.645, abs=1e-3)
+    assert doc["rmse"] == pytest.approx(15.645, abs=1e-3) and doc["picture"] == "results/x/A.hdr"
     lines = csv_p.read_text().splitlines()
-    assert lines[0] == "point,measured,simulated,error"
-    assert lines[1] == "A,112.00,87.20,-24.80"
+    assert lines[0] == "point,measured,traced,footprint,footprint_std,simulated,difference," \
+                       "limit,agrees"
+    assert lines[1] == "A,112.00,87.20,87.20,0.87,87.20,0.00,2.62,yes"
     validation.check(summary)
-    failing = validation.write_table(csv_p, json_p, "A", meas, sim, None, max_rmse=15)
-    with pytest.raises(validation.ValidationFailed, match="RMSE 15.65 cd/m² exceeds"):
+    failing = validation.write_table(csv_p, json_p, "A", meas, sim, sim, flat(sim), 15,
+                                     0.03, 4)
+    with pytest.raises(validation.ValidationFailed,
+                       match="the model's luminances traced at the points: RMSE 15.65 cd/m² "
+                             "exceeds validation.max_rmse = 15 cd/m²"):
         validation.check(failing)
+    # a picture 5 % off its footprints at a point fails there, naming it and its values
+    off = dict(sim, C=sim["C"] * 1.05)
+    bad = validation.write_table(csv_p, json_p, "B", meas, off, sim, flat(sim), 16, 0.03, 4)
+    assert bad["model_passed"] and bad["disagree"] == ["C"]
+    with pytest.raises(validation.ValidationFailed, match=r"stage B: point C: the pixel reads "
+                                                          r"134 cd/m² .* is 128 ± 1.3"):
+        validation.check(bad)
 
 
 def test_spot_directions():
@@ -97,19 +118,28 @@ def test_points_csv_errors(tmp_path):
 
 
 def test_stage_summary_checks_one_lighting_solution(tmp_path):
-    """validation.csv lists every stage; a point whose stages disagree is reported."""
-    def stage(name, c_value):
+    """validation.csv lists every stage; at points flat over every stage's footprint, a
+    point whose pixel/footprint ratios spread across the stages is reported; a point not
+    flat in some stage is left unchecked, said so."""
+    def stage(name, c_value, c_rel=0.01):
         sim = dict(validation.PAPER_SIMULATED, C=c_value)
+        fps = flat(validation.PAPER_SIMULATED)
+        fps["C"] = flat({"C": 128.0}, c_rel)["C"]
         p = tmp_path / f"v_{name}.json"
         validation.write_table(tmp_path / f"v_{name}.csv", p, name, validation.PAPER_MEASURED,
-                               sim, sim, max_rmse=100)
+                               sim, validation.PAPER_SIMULATED, fps, 100, 0.5, 4)
         return str(p)
 
-    paths = [stage(s, 128.0 + i) for i, s in enumerate("ABCDE")]       # 3 % apart
+    paths = [stage(s, 128.0 + i) for i, s in enumerate("ABCDEF")]      # 4 % apart at most
     out = tmp_path / "validation.csv"
-    assert validation.summarise(paths, str(out), spread=0.1) == []
+    assert validation.summarise(paths, str(out), spread=0.1) == ([], [])
     rows = out.read_text().splitlines()
-    assert rows[0] == "stage,rmse,rmse_traced,A,B,C,D,E" and [r[0] for r in rows[1:]] == list("ABCDE")
-    paths[2] = stage("C", 64.0)                                         # C halves at stage C
-    problems = validation.summarise(paths, str(out), spread=0.1)
-    assert len(problems) == 1 and problems[0].startswith("point C:") and "64.0" in problems[0]
+    assert rows[0] == "stage,rmse,rmse_traced,A,B,C,D,E"
+    assert [r[0] for r in rows[1:]] == list("ABCDEF")
+    paths[2] = stage("C", 100.0)                                       # C 22 % low at stage C
+    problems, notes = validation.summarise(paths, str(out), spread=0.1)
+    assert len(problems) == 1 and problems[0].startswith("point C:") and "100.0" in problems[0]
+    assert notes == []
+    paths[2] = stage("C", 100.0, c_rel=0.3)                            # C not flat at stage C
+    problems, notes = validation.summarise(paths, str(out), spread=0.1, flatness=0.1)
+    assert problems == [] and len(notes) == 1 and notes[0].startswith("point C: not flat")

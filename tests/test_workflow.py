@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from radpano import hdrio
+from radpano import hdrio, validation
 from conftest import ROOT
 
 from wfutil import SNAKEMAKE, TINY, merged, run_ok, smk  # noqa: F401 (re-exported)
@@ -39,18 +39,36 @@ def test_stage_a_picture(tiny_run, rad_env):
     assert r < 8
 
 
-@pytest.mark.parametrize("stage", ["A", "B", "C", "D", "E"])
-def test_validation_outputs(tiny_run, stage):
-    rows = list(csv.DictReader(open(tiny_run / f"results/office/validation_{stage}.csv")))
+@pytest.mark.parametrize("stage", ["A", "B", "C", "D", "E", "F"])
+def test_validation_outputs(tiny_run, stage, rad_env):
+    """Each stage's table at 32² with the default validation (no threshold loosened): the
+    measured, the traced, the footprint's traced luminance and the pixel, which is the
+    stage's own picture's pixel at the point (read back here); the model's RMSE is the
+    traced points' against the measured ones."""
+    from radpano import points as pts
+    res = tiny_run / "results/office"
+    rows = list(csv.DictReader(open(res / f"validation_{stage}.csv")))
     assert [r["point"] for r in rows] == ["A", "B", "C", "D", "E"]
     assert [float(r["measured"]) for r in rows] == [112, 108, 120, 161, 80]
+    traced = json.loads((res / "points_traced.json").read_text())
     for r in rows:
-        assert float(r["simulated"]) > 0 and float(r["traced"]) > 0
-        assert float(r["error"]) == pytest.approx(float(r["simulated"]) - float(r["measured"]),
-                                                  abs=0.011)
-    summary = json.loads((tiny_run / f"results/office/validation_{stage}.json").read_text())
-    assert summary["passed"] and summary["rmse"] > 0
-    cal = json.loads((tiny_run / "results/office/calibration.json").read_text())
+        assert float(r["simulated"]) > 0 and float(r["footprint"]) > 0
+        assert float(r["traced"]) == pytest.approx(traced[r["point"]], abs=0.006)
+        assert float(r["difference"]) == pytest.approx(
+            float(r["simulated"]) - float(r["footprint"]), abs=0.011)
+        assert r["agrees"] == "yes"
+    summary = json.loads((res / f"validation_{stage}.json").read_text())
+    assert summary["passed"] and summary["model_passed"] and summary["rmse"] > 0
+    assert summary["picture"] == f"results/office/{stage}.hdr"
+    sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
+    plist = pts.load_points(ROOT / "scenes/office/points.csv")
+    own = pts.image_luminance(res / f"{stage}.hdr", plist, sc["viewpoint"], 0.06, 0, 0,
+                              rad_env)
+    assert {n: round(v, 2) for n, v in own.items()} == {
+        r["point"]: float(r["simulated"]) for r in rows}
+    model = validation.rmse([112, 108, 120, 161, 80], [traced[n] for n in "ABCDE"])
+    assert summary["rmse_traced"] == pytest.approx(model)
+    cal = json.loads((res / "calibration.json").read_text())
     assert cal["k"] > 0 and cal["rmse_fit"] <= cal["rmse_nominal"] + 1e-9
 
 
@@ -89,11 +107,15 @@ def test_threshold_fails_the_workflow(tmp_path):
 
 
 def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
-    """The validation checks end to end, at thresholds placed between the values this run
-    measured (whatever the lighting makes of them): a max_rmse between two stages' RMSEs
-    fails exactly the stages above it; a stage_spread between the two largest spreads of a
-    point across A-F fails the summary naming only the worst point; just above every
-    measured value, everything passes. Only validation reruns (a copy of the tiny run)."""
+    """Stage V's checks end to end, at thresholds placed between the values this run
+    measured (whatever the lighting makes of them): a max_rmse just below the model's
+    traced RMSE fails every stage naming the model, just above passes; a footprint floor
+    between two stages' largest relative differences from their footprints (sigmas 0,
+    so the floor alone decides where a pixel averages many rays) fails exactly the
+    stages footprint.within says fail; a stage_spread between the two largest spreads of
+    a flat point's pixel/footprint ratios across A-F fails the summary naming only the
+    worst point. Only validation reruns (a copy of the tiny run)."""
+    from radpano import footprint as fpm
     wd = tmp_path / "wd"
     shutil.copytree(tiny_run, wd, symlinks=True)
     res = wd / "results/office"
@@ -102,33 +124,51 @@ def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
         return {s: json.loads((res / f"validation_{s}.json").read_text()) for s in "ABCDEF"}
 
     first = runs()
-    rmse = sorted(r["rmse"] for r in first.values())
-    gap = int(np.argmax(np.diff(rmse)))
-    assert rmse[gap + 1] > rmse[gap], rmse                  # the stages differ at all
-    cut = (rmse[gap] + rmse[gap + 1]) / 2
-    p = smk(wd, merged(validation={"max_rmse": cut}), "all", extra=("--keep-going",))
+    model = first["A"]["rmse_traced"]
+    assert all(r["rmse_traced"] == model for r in first.values())
+    p = smk(wd, merged(validation={"max_rmse": model * (1 - 1e-6)}), "all",
+            extra=("--keep-going",))
     assert p.returncode != 0
-    for s, r in first.items():
-        failed = f"validation of stage {s}: RMSE {r['rmse']:.2f}" in p.out
-        assert failed == (r["rmse"] > cut), (s, r["rmse"], cut, p.out[-3000:])
-        assert (res / f"validation_{s}.json").exists() == (r["rmse"] <= cut), s
+    for s in first:
+        assert f"validation of stage {s}: the model's luminances traced at the points: " \
+               f"RMSE {model:.2f}" in p.out, (s, p.out[-3000:])
 
-    names = list(first["A"]["points"])
+    # each stage's need: the floor its worst point needs, with sigmas 0
+    need = {s: max(abs(v["simulated"] - v["footprint"]) / v["footprint"]
+                   for v in r["points"].values()) for s, r in first.items()}
+    ranked = sorted(set(need.values()))
+    assert len(ranked) > 2 and ranked[-1] > ranked[-2] > 0, need
+    cut = (ranked[-1] + ranked[-2]) / 2
+    p = smk(wd, merged(validation={"footprint_floor": cut, "footprint_sigmas": 0}), "all",
+            extra=("--keep-going",))
+    for s, r in first.items():
+        fails = any(not fpm.within(v["simulated"], {"mean": v["footprint"],
+                                                     "std": v["footprint_std"],
+                                                     "min": v["footprint_min"],
+                                                     "max": v["footprint_max"],
+                                                     "n_eff": v["n_eff"], "samples": 64},
+                                   cut, 0) for v in r["points"].values())
+        said = f"validation of stage {s}: point" in p.out
+        assert said == fails, (s, need[s], cut, p.out[-3000:])
+        assert (res / f"validation_{s}.json").exists() == (not fails), s
+    assert (p.returncode != 0) == any(f"validation of stage {s}: point" in p.out for s in first)
+
+    names = [n for n in first["A"]["points"]
+             if all(r["points"][n]["footprint_std"] <= 0.1 * r["points"][n]["footprint"]
+                    for r in first.values())]
     spread = {}
     for n in names:
-        v = [r["points"][n]["simulated"] for r in first.values()]
-        spread[n] = (max(v) - min(v)) / (sum(v) / len(v))
+        v = [r["points"][n]["simulated"] / r["points"][n]["footprint"] for r in first.values()]
+        spread[n] = max(v) - min(v)
     top = sorted(spread.values())
-    assert top[-1] > top[-2] > 0, spread
-    validation = {"max_rmse": rmse[-1] * (1 + 1e-9), "stage_spread": top[-1] * (1 + 1e-6)}
-    p = smk(wd, merged(validation=validation), "all")
+    assert len(top) >= 2 and top[-1] > top[-2] > 0, spread
+    validation_ = {"stage_spread": top[-1] * (1 + 1e-6)}
+    p = smk(wd, merged(validation=validation_), "all")
     assert p.returncode == 0, p.out[-3000:]
-    assert all(r["passed"] and r["max_rmse"] == validation["max_rmse"] for r in runs().values())
     table = {r["stage"]: r["rmse"] for r in csv.DictReader(open(res / "validation.csv"))}
     assert table == {s: f"{r['rmse']:.2f}" for s, r in first.items()}
-
-    validation["stage_spread"] = (top[-1] + top[-2]) / 2
-    p = smk(wd, merged(validation=validation), "all")
+    validation_["stage_spread"] = (top[-1] + top[-2]) / 2
+    p = smk(wd, merged(validation=validation_), "all")
     assert p.returncode != 0
     assert "do not share one lighting solution" in p.out, p.out[-3000:]
     for n, v in spread.items():

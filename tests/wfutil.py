@@ -20,8 +20,6 @@ TINY = {
     "output": {"width": 32, "height": 32},
     "rtrace": {"ab": 1, "aa": 0.25, "ar": 32, "ad": 128, "as": 64, "lr": 6, "lw": 0.01},
     "calibration": {"enabled": True, "samples": 2},
-    # at 32 x 32 a pixel is 11°: a point near an edge reads differently once filtered
-    "validation": {"max_rmse": 1000.0, "stage_spread": 100.0},
 }
 
 
