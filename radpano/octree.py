@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Mapping
 
 from radpano import radenv, scenefiles
-from radpano.radscene import PlanError, parse
+from radpano.radscene import PlanError, parse, run_xform
 
 
 class OctreeError(RuntimeError):
@@ -33,8 +33,7 @@ class OctreeError(RuntimeError):
 def expand_checked(lum: str, files: list[str], scene_dir: str,
                    env: Mapping[str, str]) -> tuple[str, list[str], str]:
     """(expanded text, messages of what is missing, xform's stderr)."""
-    p = subprocess.run(["xform", str(Path(lum).resolve()), *files], cwd=scene_dir,
-                       env=dict(env), capture_output=True, text=True)
+    p = run_xform([str(Path(lum).resolve()), *files], scene_dir, dict(env))
     if p.returncode != 0:
         raise OctreeError(f"scene: xform (in {scene_dir}) failed on "
                           f"{' '.join(files)}: {radenv.radiance_error(p.stderr)}")

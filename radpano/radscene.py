@@ -9,6 +9,7 @@ bad word or count.
 """
 from __future__ import annotations
 
+import shlex
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,6 +56,26 @@ def tokenize(text: str) -> list[tuple[str, int]]:
     return out
 
 
+# Radiance's primitive types (an alias's reference is told from the next primitive's
+# modifier by the word after it: a type name follows a modifier)
+TYPES = frozenset("""
+source sphere bubble polygon cone cup cylinder tube ring instance mesh light illum glow
+spotlight mirror mist prism1 prism2 plastic metal trans plastic2 metal2 trans2 dielectric
+interface glass plasfunc metfunc transfunc BRTDfunc plasdata metdata transdata BSDF aBSDF
+antimatter ashik2 WGMDfunc texfunc texdata colorfunc brightfunc colordata brightdata
+colorpict colortext brighttext mixfunc mixdata mixpict mixtext alias spectrum specfile
+specfunc specdata specpict
+""".split())
+
+
+def _alias_reference(tok: list[tuple[str, int]], i: int) -> bool:
+    """Whether tok[i] is an alias's reference (`mod alias name reference`) rather than the
+    next primitive's modifier: a modifier is followed by a type name."""
+    if i + 1 < len(tok) and tok[i + 1][0] in TYPES:
+        return False
+    return not tok[i][0].startswith(("#", "!"))
+
+
 def parse(text: str, where: str = "scene") -> list[Primitive]:
     """Primitives of an expanded scene description (no `!` commands left).
 
@@ -84,8 +105,9 @@ def parse(text: str, where: str = "scene") -> list[Primitive]:
         mod, typ, name = word, tok[i + 1][0], tok[i + 2][0]
         i += 3
         if typ == "alias":                      # mod alias name [original]
-            orig = tok[i][0] if i < len(tok) and tok[i][1] == tok[i - 1][1] else mod
-            if orig != mod:
+            orig = mod
+            if i < len(tok) and _alias_reference(tok, i):
+                orig = tok[i][0]
                 i += 1
             prims.append(Primitive(mod, typ, name, [orig], []))
             continue
@@ -107,15 +129,30 @@ def parse(text: str, where: str = "scene") -> list[Primitive]:
     return prims
 
 
+def run_xform(files: Iterable[Path | str], cwd: Path | str,
+              env: dict[str, str]) -> subprocess.CompletedProcess:
+    """xform over the scene's files from `cwd` (inline commands run there). An argument
+    that starts with '!' is a command, as oconv and rad take one; xform does not, so then
+    every argument goes to xform's standard input as an inline command (a file as
+    `!xform file`), in order."""
+    files = [str(f) for f in files]
+    if not any(f.startswith("!") for f in files):
+        return subprocess.run(["xform", *files], cwd=cwd, env=env, capture_output=True,
+                              text=True)
+    text = "".join(f"{f}\n" if f.startswith("!") else f"!xform {shlex.quote(f)}\n"
+                   for f in files)
+    return subprocess.run(["xform"], cwd=cwd, env=env, input=text, capture_output=True,
+                          text=True)
+
+
 def expand(files: Iterable[Path | str], cwd: Path | str, env: dict[str, str]) -> str:
     """The scene files through xform (inline commands run from `cwd`), concatenated."""
     files = [str(f) for f in files]
-    p = subprocess.run(["xform", *files], cwd=cwd, env=env, capture_output=True, text=True)
+    p = run_xform(files, cwd, env)
     if p.returncode != 0:
         raise PlanError(f"xform {' '.join(files)} (in {cwd}) failed ({p.returncode}): "
                         f"{radiance_error(p.stderr)}")
     return p.stdout
-
 
 
 def inline_commands(files: Iterable[Path | str], cwd: Path | str,
@@ -149,5 +186,13 @@ def inline_commands(files: Iterable[Path | str], cwd: Path | str,
                         scan(w, level + 1)
 
     for f in files:
+        if str(f).startswith("!"):               # a command given as oconv's argument
+            out.append({"file": "(oconv's arguments)", "line": 0, "command": str(f)[1:]})
+            words = str(f)[1:].split()
+            if words and words[0] == "xform" and depth > 0:
+                for w in words[1:]:
+                    if w.endswith(".rad") and (cwd / w).is_file():
+                        scan(w, 1)
+            continue
         scan(f, 0)
     return out

@@ -31,9 +31,13 @@ an exterior zone), looking at the centre (up +Y for a view along Z alone).
 
 A VR panorama is always level with Z up: a view's tilted, sideways or upside-down -vu or
 a -vd with a vertical part is levelled (forward: -vd's horizontal part) with a note, and
-a vertical -vd faces +X. UP= other than Z is refused (radpano does not rotate models);
-the error gives the xform rotation that makes the model Z up. An error in an option read
-from an @include or a -vf file names the .rif's line and that file's line.
+a vertical -vd faces +X. A model whose UP= is another axis (X, Y, -X, -Y, -Z) is turned Z
+up as a whole: every scene file through `!xform <rotation> file` (a command through
+`| xform <rotation>`), its views and ZONE turned the same way before the view is
+levelled (`Rif.turn`, noted). scene= words that start with '!' are commands oconv runs,
+as rad allows (`'!gensky 7 12 17 | xform -rx -90'`); `Rif.inputs` are the files. An error
+in an option read from an @include or a -vf file names the .rif's line and that file's
+line.
 """
 from __future__ import annotations
 
@@ -127,9 +131,6 @@ VIEW_PROGRAMS = ("VIEW=", "rpict", "rvu", "rpiece", "rxpiece", "pinterp", "rview
 MAX_DEPTH = 8          # nested @includes or -vf files: deeper is taken as a cycle
 MAX_HEADER = 1 << 20   # bytes of a view file or picture header read at most
 
-# the rotation that turns a model with another up axis Z up (xform's options)
-TO_Z_UP = {"X": "-ry -90", "-X": "-ry 90", "Y": "-rx 90", "-Y": "-rx -90", "-Z": "-rx 180"}
-
 Word = tuple[str, str]   # a word and where it was read ("model.rif: line 5", ...)
 
 
@@ -142,7 +143,8 @@ class Rif:
     """What radpano takes from a .rif (see the module's docstring)."""
     path: Path
     name: str
-    files: list[str]                       # in oconv's order, relative to the .rif's folder
+    files: list[str]                       # oconv's arguments in its order (relative to the
+                                           # .rif's folder; a '!command' is run there)
     illum: list[str]                       # the illum= files among them
     zone: dict[str, Any] | None            # {"kind": "interior"|"exterior", "box": [...]}
     view_name: str
@@ -151,6 +153,8 @@ class Rif:
     render: dict[str, Any]                 # rtrace options pinned by render=
     quality: dict[str, Any]                # QUALITY, INDIRECT, VARIABILITY, DETAIL, PENUMBRAS
     notes: list[str] = field(default_factory=list)
+    inputs: list[str] = field(default_factory=list)   # the files read (no commands)
+    turn: str = ""                         # xform's rotation that made a model Z up
 
 
 def match_variable(word: str) -> tuple[str, bool] | None:
@@ -431,9 +435,11 @@ def _view_type(t: str, where: str, label: str, notes: list[str]) -> None:
 
 
 def parse_view(path: Path, n: int, value: str, zone: dict[str, Any] | None,
-               notes: list[str]) -> tuple[str, list[float] | None, list[float] | None]:
+               notes: list[str], rot: Any = None
+               ) -> tuple[str, list[float] | None, list[float] | None]:
     """A view= line: (name, -vp, forward); @includes and -vf files are read in place, the
-    view is levelled and options a panorama cannot use are noted."""
+    view is turned by `rot` (a model whose UP= is not Z), levelled, and options a
+    panorama cannot use are noted. `zone` is the model's own (not turned)."""
     words = _rif_words(path, n, value)
     name = ""
     vp: list[float] | None = None
@@ -469,7 +475,8 @@ def parse_view(path: Path, n: int, value: str, zone: dict[str, Any] | None,
             i += 2
             continue
         raise RifError(f"{where}: view option '{t}' unknown")
-    return name, vp, level_view(label, vd, vu, notes)
+    rot = rot or (lambda v: v)
+    return name, (None if vp is None else rot(vp)), level_view(label, rot(vd), rot(vu), notes)
 
 
 def _switch(k: str, out: dict[str, Any], notes: list[str]) -> bool:
@@ -570,33 +577,60 @@ def _quality(path: Path, n: int, var: str, value: str) -> str:
 
 
 def _scene_files(path: Path, vals: dict[str, Any],
-                 each: dict[str, list[int]]) -> tuple[list[str], list[str]]:
-    """materials=, scene= and illum= files in oconv's order, and the illum ones."""
+                 each: dict[str, list[int]]) -> tuple[list[str], list[str], list[str]]:
+    """materials=, scene= and illum= in oconv's order, the illum ones, and the files
+    among them: a word that starts with '!' (rad's quoted '!gensky ... | xform ...') is a
+    command oconv runs from the .rif's folder, not a file."""
     got = {var: [f for v, n in zip(vals.get(var, []), each.get(var, []))
                  for f in _words(path, n, v)] for var in ("materials", "scene", "illum")}
     if not got["scene"]:
         raise RifError(f"{path}: no scene= files")
     files = [*got["materials"], *got["scene"], *got["illum"]]
-    for f in files:
+    inputs = [f for f in files if not f.startswith("!")]
+    for f in inputs:
         if not (path.parent / f).is_file():
             raise RifError(f"{path}: file '{f}' (materials=/scene=/illum=) does not exist "
                            f"({path.parent / f})")
-    return files, got["illum"]
+    return files, got["illum"], inputs
 
 
-def check_up(path: Path, n: int, value: str) -> None:
-    """UP= must be Z (or +Z): a model with another up axis cannot be levelled without
-    turning it, which radpano does not do; the error says how to turn it."""
+# UP= axis -> (xform's rotation that turns it to +Z, the same on a point or direction)
+TURNS: dict[str, tuple[str, Any]] = {
+    "Z": ("", lambda v: [v[0], v[1], v[2]]),
+    "Y": ("-rx 90", lambda v: [v[0], -v[2], v[1]]),
+    "-Y": ("-rx -90", lambda v: [v[0], v[2], -v[1]]),
+    "X": ("-ry -90", lambda v: [-v[2], v[1], v[0]]),
+    "-X": ("-ry 90", lambda v: [v[2], v[1], -v[0]]),
+    "-Z": ("-rx 180", lambda v: [v[0], -v[1], -v[2]]),
+}
+
+
+def up_axis(path: Path, n: int, value: str) -> str:
+    """UP= as one of TURNS' keys; RifError naming the value otherwise."""
     up = value.strip().upper()
     up = up[1:] if up.startswith("+") else up
-    if up == "Z":
-        return
-    turn = TO_Z_UP.get(up[:2] if up.startswith("-") else up[:1])
-    fix = (f"turn the model Z up in a wrapper scene file (e.g. a line '!xform {turn} "
-           "scene.rad' for each scene file, and the views' -vp/-vd/-vu and ZONE turned the "
-           "same way), then give UP=Z" if turn else "UP must name an axis: X, Y or Z")
-    raise RifError(f"{path}: line {n}: UP={value.strip()}: radpano's panoramas are Z up "
-                   f"(only UP=Z) and it does not rotate models: {fix}")
+    if up not in TURNS:
+        raise RifError(f"{path}: line {n}: UP={value.strip()}: UP must name an axis "
+                       "(X, Y, Z, -X, -Y or -Z)")
+    return up
+
+
+def turned_files(files: list[str], turn: str) -> list[str]:
+    """oconv's arguments with each file and command turned by xform (`turn`)."""
+    if not turn:
+        return list(files)
+    return [f"{f} | xform {turn}" if f.startswith("!") else f"!xform {turn} {f}"
+            for f in files]
+
+
+def turned_zone(zone: dict[str, Any] | None, rot: Any) -> dict[str, Any] | None:
+    """A ZONE's box turned (its corners, sorted again per axis)."""
+    if zone is None:
+        return None
+    b = zone["box"]
+    lo, hi = rot([b[0], b[2], b[4]]), rot([b[1], b[3], b[5]])
+    box = [v for k in range(3) for v in (min(lo[k], hi[k]), max(lo[k], hi[k]))]
+    return {**zone, "box": box}
 
 
 def _quality_vars(path: Path, vals: dict[str, Any], lines: dict[str, int]) -> dict[str, Any]:
@@ -638,17 +672,17 @@ def load_rif(path: Path | str, view: str | None = None) -> Rif:
     vals, lines, each = read_variables(path)
     notes: list[str] = []
     zone = parse_zone(path, lines["ZONE"], vals["ZONE"]) if "ZONE" in vals else None
-    files, illum = _scene_files(path, vals, each)
+    files, illum, inputs = _scene_files(path, vals, each)
     if illum:
         notes.append(f"illum= {' '.join(illum)}: mkillum is not run; their surfaces are "
                      "traced as their own materials (after the scene, as rad's pre-mkillum "
                      "octree has them)")
-    if "UP" in vals:
-        check_up(path, lines["UP"], vals["UP"])
+    up = up_axis(path, lines["UP"], vals["UP"]) if "UP" in vals else "Z"
+    turn, rot = TURNS[up]
     quality = _quality_vars(path, vals, lines)
     views = list(zip(vals["view"], each["view"])) if "view" in vals else [("X", 0)]
     chosen, n = _choose_view(path, views, view)
-    vn, vp, vd = parse_view(path, n, chosen, zone, notes)
+    vn, vp, vd = parse_view(path, n, chosen, zone, notes, rot)
     if vp is None:
         raise RifError(f"{path}: line {n}: view '{vn or chosen}' has no -vp (viewpoint)")
     if len(views) > 1:
@@ -659,4 +693,9 @@ def load_rif(path: Path | str, view: str | None = None) -> Rif:
     for var, why in IGNORED.items():
         if var in vals:
             notes.append(f"{var}= ignored: {why}")
-    return Rif(path, path.stem, files, illum, zone, vn, vp, vd, render, quality, notes)
+    if turn:
+        notes.append(f"UP={vals['UP'].strip()}: the model is turned Z up (xform {turn}: "
+                     "every scene file and command, the views and the ZONE), as a VR "
+                     "panorama is Z up")
+    return Rif(path, path.stem, turned_files(files, turn), illum, turned_zone(zone, rot),
+               vn, vp, vd, render, quality, notes, inputs, turn)

@@ -149,7 +149,7 @@ def _rif_scene(spec: str, path: Path, view: str | None) -> dict[str, Any]:
     return {"name": name, "description": f"imported from {path}", "files": r.files,
             "viewpoint": r.viewpoint, "points": None, "luminaire": None,
             "forward": r.forward, "dir": str(path.parent),
-            "paths": [str(path.parent / f) for f in r.files], "zone": r.zone,
+            "paths": [str(path.parent / f) for f in r.inputs], "zone": r.zone,
             "rif": {"path": str(path), "view": r.view_name, "render": r.render,
                     "quality": r.quality, "illum": r.illum, "notes": r.notes},
             "source": str(path)}

@@ -9,6 +9,7 @@ import math
 import os
 import re
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +71,7 @@ def test_unknown_variables_are_named_and_abbreviations_work(tmp_path):
                                    "vi= -vp 0 0 1 -vd 0 1 0\n")
     r = rif.load_rif(ok)
     assert r.quality == {"QUALITY": "HIGH", "INDIRECT": 2, "PENUMBRAS": True}
-    for text, match in [("scene= a.rad\nUP= Y\n", "Z up"),
+    for text, match in [("scene= a.rad\nUP= W\nview= -vp 0 0 1\n", "UP must name an axis"),
                         ("scene= a.rad\nZONE= I 0 1 0 1\n", "ZONE must be"),
                         ("scene= a.rad\nview= -vp 0 0 1\nrender= -zz 3\n", "-zz"),
                         ("scene= missing.rad\n", "missing.rad"),
@@ -178,15 +179,44 @@ def test_view_files_and_picture_headers_in_order():
     assert any("-vh 60" in n for n in rif.load_rif(VFILES, "pic").notes)
 
 
-def test_up_other_than_z_says_how_to_turn_the_model(tmp_path):
-    write(tmp_path, "a.rad", "void plastic p 0 0 5 .5 .5 .5 0 0\n")
+def test_a_model_with_another_up_axis_is_turned_z_up(tmp_path, rad_env):
+    """UP=Y (and X, -Y, -Z): every scene file goes to oconv through `!xform <rotation>`,
+    a scene= command through `| xform <rotation>`, the views and the ZONE turned alike,
+    then the view is levelled: a Y-up model's viewpoint, looking along its horizon (-vu
+    0 1 0), faces the same thing once turned. Checked by tracing: from the turned
+    viewpoint along the turned forward, the ray meets the red wall it met in the model."""
+    write(tmp_path, "a.rad", "void plastic red 0 0 5 .9 .1 .1 0 0\n"
+                             "red polygon wall 0 0 12  5 -1 -1  5 1 -1  5 1 1  5 -1 1\n")
     for up, turn in [("Y", "-rx 90"), ("+X", "-ry -90"), ("-Y", "-rx -90"), ("-Z", "-rx 180")]:
-        m = write(tmp_path, "m.rif", f"scene= a.rad\nUP= {up}\nview= -vp 0 0 1\n")
-        with pytest.raises(rif.RifError, match=rf"line 2: UP={re.escape(up)}: .*Z up.*"
-                                               rf"!xform {turn} scene.rad"):
-            rif.load_rif(m)
+        # in the model's own axes: the viewpoint at the origin, looking at the wall (+X)
+        # along the horizon, up the model's UP axis
+        axis = {"Y": "0 1 0", "+X": "1 0 0", "-Y": "0 -1 0", "-Z": "0 0 -1"}[up]
+        look = "1 0 0" if "X" not in up else "0 1 0"
+        m = write(tmp_path, "m.rif", f"scene= a.rad '!echo void plastic g 0 0 5 .5 .5 .5 0 0'"
+                                     f"\nUP= {up}\nZONE= I -1 6 -2 2 -2 2\n"
+                                     f"view= -vp 0 0 0 -vd {look} -vu {axis}\n")
+        r = rif.load_rif(m)
+        assert r.turn == turn and r.inputs == ["a.rad"]
+        assert r.files == [f"!xform {turn} a.rad",
+                           f"!echo void plastic g 0 0 5 .5 .5 .5 0 0 | xform {turn}"]
+        assert any("turned Z up" in n for n in r.notes) and not any(
+            "levelled" in n for n in r.notes), r.notes
+        assert r.forward[2] == pytest.approx(0, abs=1e-12)
+        box = r.zone["box"]
+        assert all(box[2 * k] < box[2 * k + 1] for k in range(3))
+        oct_ = tmp_path / "m.oct"
+        with open(oct_, "wb") as fo:
+            subprocess.run(["oconv", "-f", *r.files], cwd=tmp_path, env=rad_env, stdout=fo,
+                           check=True)
+        ray = " ".join(map(str, [*r.viewpoint, *r.forward])) + "\n"
+        if "X" in up:                              # the wall is along the model's X = up
+            continue
+        out = subprocess.run(["rtrace", "-h", "-oL", str(oct_)], input=ray, env=rad_env,
+                             capture_output=True, text=True, check=True).stdout
+        assert float(out.split()[0]) == pytest.approx(5, rel=1e-6), (up, r.forward, out)
     for up in ("Z", "+Z", "z"):
-        rif.load_rif(write(tmp_path, "m.rif", f"scene= a.rad\nUP= {up}\nview= -vp 0 0 1\n"))
+        r = rif.load_rif(write(tmp_path, "m.rif", f"scene= a.rad\nUP= {up}\nview= -vp 0 0 1\n"))
+        assert r.turn == "" and r.files == ["a.rad"]
 
 
 def test_rtraces_whole_option_set_in_render():
@@ -563,12 +593,20 @@ def test_points_without_measured_luminances_are_traced_not_fitted(tmp_path):
                               str(tmp_path / "c.json"), str(tmp_path / "c.csv"))
     assert r["k"] == 1.0 and not r["enabled"] and "not fitted" in r["method"]
     measured = {p.name: p.measured for p in plist}
+    flat = {"p1": {"mean": 10.0, "std": 0.1, "min": 9.8, "max": 10.2, "samples": 64,
+                   "n_eff": 20.0},
+            "p2": {"mean": 20.0, "std": 0.2, "min": 19.6, "max": 20.4, "samples": 64,
+                   "n_eff": 20.0}}
+    traced = {"p1": 10.1, "p2": 19.9}
     ok = validation.write_table(tmp_path / "v.csv", tmp_path / "v.json", "E", measured,
-                                {"p1": 10.5, "p2": 19.0}, {"p1": 10.0, "p2": 20.0}, 25.0, 0.25)
-    assert ok["passed"] and ok["rmse"] is None
-    assert ok["relative_rms"] == pytest.approx(((0.05 ** 2 + 0.05 ** 2) / 2) ** 0.5)
-    assert (tmp_path / "v.csv").read_text().splitlines()[1] == "p1,,10.50,10.00,0.50"
+                                {"p1": 10.2, "p2": 19.7}, traced, flat, 25.0, 0.03, 4)
+    assert ok["passed"] and ok["rmse"] is None and ok["rmse_traced"] is None
+    assert ok["relative_rms"] == pytest.approx(((0.02 ** 2 + 0.015 ** 2) / 2) ** 0.5)
+    assert (tmp_path / "v.csv").read_text().splitlines()[1] == \
+        "p1,,10.10,10.00,0.10,10.20,0.20,0.30,yes"
     bad = validation.write_table(tmp_path / "v.csv", tmp_path / "v.json", "E", measured,
-                                 {"p1": 20.0, "p2": 20.0}, {"p1": 10.0, "p2": 20.0}, 25.0, 0.25)
-    with pytest.raises(validation.ValidationFailed, match="relative RMS 70.7% against direct"):
+                                 {"p1": 12.0, "p2": 20.0}, traced, flat, 25.0, 0.03, 4)
+    with pytest.raises(validation.ValidationFailed,
+                       match="point p1: the pixel reads 12 cd/m² where the luminance traced "
+                             "over stage E's footprint is 10 ± 0.1"):
         validation.check(bad)

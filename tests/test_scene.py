@@ -207,3 +207,26 @@ def test_points_visible_from_viewpoint(rad_env, scene, octree):
         want = np.linalg.norm(np.array([float(p[c]) for c in "xyz"]) - v)
         assert float(dist) == pytest.approx(want, abs=1e-3), f"point {p['point']} occluded"
         assert mod == p["surface"].split(":")[0], f"point {p['point']} hits {mod}"
+
+
+def test_scene_arguments_that_are_commands_and_aliases_across_lines(tmp_path, rad_env):
+    """rad's scene= may hold a quoted command ('!gensky ... | xform ...'): oconv runs it,
+    xform does not take one as an argument, so the scene reader hands every argument to
+    xform as an inline command, in order. An alias's reference may stand on the next
+    line (Radiance's own test models write `inherit alias base_mat1` then `base_mat`)."""
+    from radpano import radscene
+    (tmp_path / "a.rad").write_text(
+        "void plastic base_mat\n0\n0\n5 .5 .5 .5 0 0\n"
+        "inherit alias base_mat1\n\tbase_mat\n"
+        "void alias red_mat base_mat\n"
+        "base_mat1 sphere ball\n0\n0\n4 0 0 0 1\n")
+    text = radscene.expand(["a.rad", "!genbox base_mat box 1 2 3"], tmp_path, rad_env)
+    prims = radscene.parse(text)
+    assert [(p.modifier, p.type, p.name) for p in prims[:4]] == [
+        ("void", "plastic", "base_mat"), ("inherit", "alias", "base_mat1"),
+        ("void", "alias", "red_mat"), ("base_mat1", "sphere", "ball")]
+    assert prims[1].sargs == ["base_mat"] and prims[2].sargs == ["base_mat"]
+    assert [p.type for p in prims[4:]] == ["polygon"] * 6        # genbox's box, after a.rad
+    # without the reference on either line, the alias refers to its modifier
+    alone = radscene.parse("mat alias copy\nmat sphere s\n0\n0\n4 0 0 0 1\n")
+    assert alone[0].sargs == ["mat"] and alone[1].type == "sphere"
