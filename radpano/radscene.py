@@ -155,6 +155,12 @@ def expand(files: Iterable[Path | str], cwd: Path | str, env: dict[str, str]) ->
     return p.stdout
 
 
+def _xform_files(words: list[str], cwd: Path) -> list[str]:
+    """The scene files an `xform ...` command reads: its words that name a file in `cwd`
+    (not an option, nor an option's value that happens to be one)."""
+    return [w for w in words[1:] if not w.startswith("-") and (cwd / w).is_file()]
+
+
 def inline_commands(files: Iterable[Path | str], cwd: Path | str,
                     depth: int = 4) -> list[dict[str, object]]:
     """Every inline `!command` a scene's files hold, in order: {"file", "line", "command"}
@@ -181,18 +187,16 @@ def inline_commands(files: Iterable[Path | str], cwd: Path | str,
             out.append({"file": str(f), "line": start, "command": line[1:].strip()})
             words = line[1:].split()
             if words and words[0] == "xform" and level < depth:
-                for w in words[1:]:
-                    if w.endswith(".rad") and (cwd / w).is_file():
-                        scan(w, level + 1)
+                for w in _xform_files(words, cwd):
+                    scan(w, level + 1)
 
     for f in files:
         if str(f).startswith("!"):               # a command given as oconv's argument
             out.append({"file": "(oconv's arguments)", "line": 0, "command": str(f)[1:]})
             words = str(f)[1:].split()
             if words and words[0] == "xform" and depth > 0:
-                for w in words[1:]:
-                    if w.endswith(".rad") and (cwd / w).is_file():
-                        scan(w, 1)
+                for w in _xform_files(words, cwd):
+                    scan(w, 1)
             continue
         scan(f, 0)
     return out

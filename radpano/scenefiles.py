@@ -132,9 +132,10 @@ def resolve(name: str, model_dir: Path | str, raypath: Iterable[str],
 def where_named(word: str, files: Iterable[str], model_dir: Path) -> str:
     """'materials.rad line 12' for the first scene file (or file an inline xform reads)
     whose line holds `word` as a word; '' when none does (a generator's output)."""
-    seen: list[str] = list(files)
-    seen += [w for c in inline_commands(seen, model_dir) for w in str(c["command"]).split()
-             if w.endswith(".rad") or w.endswith(".mat")]
+    seen: list[str] = [f for f in files if not f.startswith("!")]
+    seen += [w for c in inline_commands(list(files), model_dir)
+             for w in str(c["command"]).split()
+             if not w.startswith(("-", "!")) and (model_dir / w).is_file()]
     pattern = re.compile(rf"(^|\s|[\"']){re.escape(word)}($|\s|[\"'])")
     for f in dict.fromkeys(seen):
         path = Path(f) if os.path.isabs(f) else model_dir / f

@@ -185,3 +185,13 @@ def test_radiances_fatal_line_is_kept_whole_behind_warnings():
     msg = radenv.radiance_error(err)
     assert msg.startswith(fatal) and "50 warning(s)" in msg
     assert "non-planar" not in msg
+
+
+def test_a_name_is_found_in_files_a_command_reads(tmp_path):
+    """A file a scene= command turns (`!xform -rx 90 picture`, as a Y-up model is read)
+    is searched for the line that names a missing file, extension or none."""
+    (tmp_path / "picture").write_text("void colorpict p\n7 red green blue pine.pic "
+                                      "picture.cal pic_u pic_v\n0\n0\n")
+    assert scenefiles.where_named("pine.pic", ["!xform -rx 90 picture"], tmp_path) == \
+        "picture line 2"
+    assert scenefiles.where_named("pine.pic", ["!genbox m b 1 1 1"], tmp_path) == ""
