@@ -48,6 +48,7 @@ class Analysis:
     media: list[dict[str, Any]] = field(default_factory=list)     # mist regions
     windows: list[dict[str, Any]] = field(default_factory=list)   # transmitting surfaces
     bbox: list[list[float]] = field(default_factory=list)         # [lo, hi] of every surface
+    view: dict[str, Any] | None = None     # the region the viewpoint sees (guards.view_region)
 
 
 Modifiers = dict[str, "Material | Primitive"]   # latest definition of each name

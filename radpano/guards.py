@@ -65,6 +65,35 @@ def _trace(octree: str, rays: Sequence[Sequence[float]], opts: Sequence[str],
     return rows
 
 
+VIEW_RAYS = 1024      # probe rays of the region the viewpoint sees
+FAR_M = 20.0          # nearest surface farther than this from the viewpoint: a warning
+
+
+def view_region(octree: str, viewpoint: Sequence[float],
+                env: Mapping[str, str] | None = None, n: int = VIEW_RAYS) -> dict[str, Any]:
+    """The region the viewpoint sees: n rays spread over the sphere (direct only), the
+    fraction that meets a surface, the nearest and median distance, and the box of the
+    hit points (their 2nd to 98th percentile on each axis), its sizes and mean size."""
+    env = dict(os.environ if env is None else env)
+    vp = np.asarray(viewpoint, dtype=float)
+    dirs = sphere_directions(n)
+    rows = _trace(octree, [(*vp, *d) for d in dirs], ["-ab", "0", "-ds", "0", "-dr", "0"], env)
+    dist = np.array([float(r[3]) for r in rows])
+    hit = (dist > 0) & (dist < 1e10)
+    out: dict[str, Any] = {"rays": n, "hit_fraction": round(float(hit.mean()), 4)}
+    if not hit.any():
+        return {**out, "nearest_m": None, "median_m": None, "box": None, "size_m": None,
+                "mean_size_m": None}
+    pts = vp + dirs[hit] * dist[hit][:, None]
+    lo, hi = np.percentile(pts, 2, axis=0), np.percentile(pts, 98, axis=0)
+    size = np.maximum(hi - lo, 1e-6)
+    return {**out, "nearest_m": round(float(dist[hit].min()), 4),
+            "median_m": round(float(np.median(dist[hit])), 4),
+            "box": [[round(float(x), 4) for x in lo], [round(float(x), 4) for x in hi]],
+            "size_m": [round(float(x), 4) for x in size],
+            "mean_size_m": round(float(size.mean()), 4)}
+
+
 def check_scene(octree: str, viewpoint: Sequence[float], plan: Mapping[str, Any],
                 zone: Mapping[str, Any] | None, rtrace_opts: Sequence[str],
                 env: Mapping[str, str] | None = None) -> dict[str, Any]:
@@ -102,6 +131,13 @@ def check_scene(octree: str, viewpoint: Sequence[float], plan: Mapping[str, Any]
     back = hit & ((normals * dirs).sum(axis=1) > 0)
     probe = {"rays": PROBE_RAYS, "hit": int(hit.sum()), "back_faces": int(back.sum()),
              "nearest_m": float(dist[hit].min()) if hit.any() else None}
+    if not hit.any():
+        warnings.append(f"the viewpoint {list(viewpoint)} sees no surface in any of "
+                        f"{PROBE_RAYS} directions: is -vp in the model's units and place?")
+    elif probe["nearest_m"] > FAR_M:
+        warnings.append(f"the viewpoint {list(viewpoint)} is {probe['nearest_m']:.3g} m from "
+                        f"the nearest surface it sees ({int(hit.sum())} of {PROBE_RAYS} "
+                        "directions meet one): is -vp in the model's units and place?")
     bbox = an.get("bbox") or []
     if hit.all() and back.mean() >= BACK_FRACTION and len(bbox) == 2:
         pts = vp + dirs * dist[:, None]

@@ -70,7 +70,8 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
                user: dict[str, Any] | None = None, target_accuracy: float = 0.05,
                max_bounces: int = 8, extra: Iterable[Path | str] = (),
                mode: str = "auto", photon_map: dict[str, Any] | None = None,
-               model: dict[str, Any] | None = None) -> dict[str, Any]:
+               model: dict[str, Any] | None = None,
+               octree: Path | str | None = None) -> dict[str, Any]:
     """Expand, analyse and plan; the dict written to plan.json.
 
     files: scene files (relative to scene_dir or absolute); extra: generated files (the
@@ -79,7 +80,9 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
     mode "off": the plan is base + user, every option reported as such.
     photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks).
     model: what a .rif gives the plan (policy.make_plan's `model`: name, render, quality,
-    zone, notes); its QUALITY sets the target accuracy (QUALITY_TARGET)."""
+    zone, notes); its QUALITY sets the target accuracy (QUALITY_TARGET). octree: the
+    nominal octree, to probe the region the viewpoint sees (guards.view_region: the
+    plan's "view"; a .rif's DETAIL sets -ar from it, an open view takes no windows)."""
     base = {**rtrace_defaults(env), **(base or {})}
     user = dict(user or {})
     model = dict(model or {})
@@ -94,6 +97,9 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
     prims = parse(text, "xform output")
     a = analyse(prims, tuple(float(x) for x in viewpoint))
     zone_enclosure(a, model.get("zone"))
+    if octree is not None:
+        from radpano.guards import view_region
+        a.view = view_region(str(octree), viewpoint, env)
     extras: dict[str, Any] = {}
     pinned = dict(model.get("render", {}))
     if mode == "off":
@@ -142,6 +148,7 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
             "pure_specular_materials": a.pure_specular,
             "specular_or_transmitting_surfaces": a.specular_surfaces,
             "sky": a.sky,
+            "view": a.view,
             "materials": a.materials,
             "notes": a.notes,
         },

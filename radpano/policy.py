@@ -409,6 +409,7 @@ def make_plan(a: Analysis, base: dict[str, Any], user: dict[str, Any],
 VARIABILITY_SAMPLES = {"LOW": 1, "MEDIUM": 2, "HIGH": 4}
 # A .rif's DETAIL: -ar as rad sets it, this x (scene cube / the zone's mean size)
 DETAIL_AR = {"LOW": 8, "MEDIUM": 16, "HIGH": 32}
+OPEN_VIEW = 0.95      # a viewpoint whose rays meet a surface less often than this is outdoors
 # A .rif's QUALITY: the plan's target accuracy (interreflected light left out)
 QUALITY_TARGET = {"LOW": 0.1, "MEDIUM": 0.03, "HIGH": 0.01}
 PENUMBRA_JITTER = 0.65           # -dj with PENUMBRAS=True
@@ -434,12 +435,17 @@ def model_base(a: Analysis, base: dict[str, Any], quality: dict[str, Any],
         cube = max(hi[k] - lo[k] for k in range(3))
         dims = ([zone["box"][2 * k + 1] - zone["box"][2 * k] for k in range(3)] if zone
                 else [hi[k] - lo[k] for k in range(3)])
-        mean = sum(dims) / 3
+        mean, what = sum(dims) / 3, "zone mean size" if zone else "scene mean size"
+        seen = (a.view or {}).get("mean_size_m")
+        if seen and seen < mean:
+            # a panorama is of what its viewpoint sees: an exterior ZONE of a city round a
+            # 10 m room would put ambient values a hundred metres apart inside the room
+            mean, what = seen, "the mean size of the region the viewpoint sees"
         if cube > 0 and mean > 0:
             ar = max(1, int(DETAIL_AR[d] * cube / mean))
             base["ar"] = ar
             why["ar"] = (f"the .rif's DETAIL={d}: -ar {DETAIL_AR[d]} x scene size {cube:.3g} m "
-                         f"/ {'zone' if zone else 'scene'} mean size {mean:.3g} m, as rad sets it "
+                         f"/ {what} {mean:.3g} m, as rad sets it from its ZONE "
                          f"(ambient values {mean / DETAIL_AR[d]:.3g} m apart at the finest)")
     return base, why
 
@@ -549,7 +555,11 @@ def _daylight(a: Analysis, put: Put, base: dict[str, Any], extras: dict[str, Any
     suns = [s for s in a.sources if s["distant"] and s["kind"] == "light"
             and math.degrees(s["angular_size_rad"]) <= SUN_MAX_DEG]
     illum = [s for s in a.sources if s["kind"] == "illum"]
-    if not (skies or suns or illum):
+    if not (skies or suns):
+        if illum:                     # mkillum's output of electric light: not daylight
+            a.notes.append(f"illum {', '.join(s['surface'] for s in illum)}: secondary "
+                           "sources (mkillum's output) and no sky or sun: electric light, "
+                           "shadow-tested like any source")
         return
     day: dict[str, Any] = {
         "skies": [s["surface"] for s in skies], "suns": [s["surface"] for s in suns],
@@ -569,7 +579,12 @@ def _daylight(a: Analysis, put: Put, base: dict[str, Any], extras: dict[str, Any
         day["reasons"].append(f"illum {', '.join(day['illum'])}: secondary sources (mkillum): "
                               "the light through them is shadow-tested, not left to -ad")
     area = sum(w["area_m2"] for w in a.windows)
-    if skies and area > 0 and not illum and a.mean_free_path > 0:
+    view = a.view or {}
+    if skies and view.get("hit_fraction", 1.0) < OPEN_VIEW:
+        day["reasons"].append(
+            f"the viewpoint sees the sky directly in {1 - view['hit_fraction']:.0%} of "
+            "directions: an exterior view, lit by the sky itself, not through windows")
+    elif skies and area > 0 and not illum and a.mean_free_path > 0:
         omega = min(2 * math.pi, area / a.mean_free_path ** 2)
         need = math.ceil(WINDOW_SAMPLES * math.pi / omega)
         b = int(base.get("ad", 512))

@@ -10,6 +10,7 @@ rule plan:
     input:
         scene=SC["paths"],
         lum=f"{RES}/scene/luminaires_nominal.rad",
+        oct=f"{RES}/scene/nominal.oct",      # the region the viewpoint sees
     output:
         f"{RES}/plan.json",
     params:

@@ -1,6 +1,7 @@
 """Rule script: the scene's simulation plan (plan.json and its table in the log).
 
-input: lum (the nominal luminaires, planned after the scene's files); params: files,
+input: lum (the nominal luminaires, planned after the scene's files), oct (the nominal
+octree, for the region the viewpoint sees); params: files,
 scene_dir, viewpoint, base, user (config rtrace), target_accuracy, max_bounces, mode,
 photon_map; output: plan.json; log: the table.
 """
@@ -21,7 +22,7 @@ def main(sm) -> None:
             plan = build_plan(p.files, p.scene_dir, tuple(p.viewpoint), dict(os.environ),
                               dict(p.base), dict(p.user), float(p.target_accuracy),
                               int(p.max_bounces), [sm.input.lum], p.mode,
-                              dict(p.photon_map), dict(p.model))
+                              dict(p.photon_map), dict(p.model), sm.input.oct)
         except PlanError as exc:
             print(f"plan: {exc}", file=log)
             sys.exit(f"plan: {exc}")
