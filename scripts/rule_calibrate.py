@@ -10,10 +10,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from radpano import calibration  # noqa: E402
+from radpano import calibration, rulerun  # noqa: E402
 
-if "snakemake" in globals():
-    sm = snakemake  # noqa: F821
+def main(sm) -> None:
     p = sm.params
     with open(sm.log[0], "w") as log:
         r = calibration.calibrate(sm.input.oct, sm.input.get("points"), p.viewpoint, p.rtrace,
@@ -21,3 +20,7 @@ if "snakemake" in globals():
                                   p.get("reason"),
                                   json.loads(Path(sm.input.plan).read_text()).get("lighting"))
         print(calibration.summary(r), file=log)
+
+
+if "snakemake" in globals():
+    rulerun.run(lambda: main(snakemake), "calibration")  # noqa: F821

@@ -12,6 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano import luminaire  # noqa: E402
+from radpano import rulerun  # noqa: E402
 
 
 def main(sm) -> None:
@@ -28,4 +29,4 @@ def main(sm) -> None:
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    rulerun.run(lambda: main(snakemake), "luminaires")  # noqa: F821

@@ -11,6 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano.plan import uses_photon_map  # noqa: E402
+from radpano import rulerun  # noqa: E402
 from radpano.pmap import build  # noqa: E402
 
 
@@ -35,4 +36,4 @@ def main(sm) -> None:
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    rulerun.run(lambda: main(snakemake), "photon map")  # noqa: F821

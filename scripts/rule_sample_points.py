@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 
 from radpano import footprint as fpm  # noqa: E402
 from radpano import points as pts  # noqa: E402
+from radpano import rulerun  # noqa: E402
 
 if "snakemake" in globals():
     sm = snakemake  # noqa: F821
@@ -23,10 +24,10 @@ if "snakemake" in globals():
     reach = max(float(np.percentile(np.hypot(*fp.offsets.T), 95)) for fp in
                 (fpm.stage_footprint(s, int(f), r, float(j), 256, 1, bool(o))
                  for s, (f, r, j, o) in p.stages.items()))
-    plist, skipped = pts.sample_points(Path(sm.input.oct), tuple(p.viewpoint), list(p.rtrace),
-                                       dict(os.environ), tuple(p.grid), float(p.flat),
-                                       tuple(p.size), float(p.azimuth),
-                                       spot_px=max(reach, 0.5))
+    plist, skipped = rulerun.run(lambda: pts.sample_points(
+        Path(sm.input.oct), tuple(p.viewpoint), list(p.rtrace), dict(os.environ),
+        tuple(p.grid), float(p.flat), tuple(p.size), float(p.azimuth),
+        spot_px=max(reach, 0.5)), "sample points")
     with open(sm.log[0], "w") as log:
         print(f"{len(plist)} sample point(s) kept of {p.grid[0] * p.grid[1]}, flat over "
               f"{reach:.2f} pixels round them", file=log)

@@ -8,13 +8,14 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from radpano import guards  # noqa: E402
+from radpano import guards, rulerun  # noqa: E402
 
 if "snakemake" in globals():
     sm = snakemake  # noqa: F821
     plan = json.loads(Path(sm.input.plan).read_text())
-    r = guards.check_scene(sm.input.oct, sm.params.viewpoint, plan, sm.params.zone,
-                           sm.params.rtrace)
+    r = rulerun.run(lambda: guards.check_scene(sm.input.oct, sm.params.viewpoint, plan,
+                                               sm.params.zone, sm.params.rtrace),
+                    "scene check")
     lines = [*(f"ERROR: {e}" for e in r["errors"]), *(f"WARNING: {w}" for w in r["warnings"])]
     Path(sm.log[0]).write_text("\n".join(lines or ["scene check: nothing to report"]) + "\n")
     for line in lines:

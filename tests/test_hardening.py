@@ -732,11 +732,13 @@ def oconv_rejects(d: Path):
 ], ids=["bad IES file", "scene oconv rejects"])
 def test_broken_scene_fails_its_rule(tmp_path, scratch_scene, edit, target, rule, log,
                                      needles):
-    """The rule that meets the problem fails, its log names it, its output is removed."""
+    """The rule that meets the problem fails with one message, no Python traceback, its
+    log names it, its output is removed."""
     name = scratch_scene(edit)
     p = smk(tmp_path, merged(scene=name), f"results/{name}/{target}")
     assert p.returncode != 0
     assert f"Error in rule {rule}" in p.out, p.out[-2000:]
+    assert "Traceback (most recent call last)" not in p.out, p.out[-3000:]
     text = (tmp_path / f"results/{name}/logs/{log}.log").read_text()
     assert all(n in text for n in needles), text
     assert not (tmp_path / f"results/{name}/{target}").exists(), "a failed job's output survived"

@@ -195,3 +195,19 @@ def test_a_name_is_found_in_files_a_command_reads(tmp_path):
     assert scenefiles.where_named("pine.pic", ["!xform -rx 90 picture"], tmp_path) == \
         "picture line 2"
     assert scenefiles.where_named("pine.pic", ["!genbox m b 1 1 1"], tmp_path) == ""
+
+
+def test_an_expected_failure_ends_a_rule_with_one_line():
+    """rulerun: radpano's errors (RuntimeError, ValueError, OSError and theirs) end the job
+    with one message naming what failed; anything else is a bug and keeps its traceback."""
+    from radpano import rulerun
+
+    def fail():
+        raise octree.OctreeError("scene: picture './x.hdr' does not exist")
+
+    with pytest.raises(SystemExit) as exc:
+        rulerun.run(fail, "octree")
+    assert exc.value.code == "octree: scene: picture './x.hdr' does not exist"
+    with pytest.raises(KeyError):
+        rulerun.run(lambda: {}["bug"], "octree")
+    assert rulerun.run(lambda: 3, "octree") == 3
