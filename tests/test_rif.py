@@ -564,10 +564,13 @@ def test_workflow_renders_a_rif_where_it_lies(tmp_path, rad_env):
         "model.rif")
     cal = json.loads((res / "calibration.json").read_text())
     assert cal["k"] == 1.0 and "no reference points" in cal["method"]
-    for stage in "ABCDE":
+    for stage in "ABCDEF":
         v = json.loads((res / f"validation_{stage}.json").read_text())
-        assert v["passed"] and v["rmse"] is None and v["relative_rms"] <= 0.25
-        assert v["reference"].startswith("direct traces")
+        # nothing measured: no model check; every self-picked point's pixel agrees with
+        # the luminance traced over its stage's footprint
+        assert v["passed"] and v["rmse"] is None and v["rmse_traced"] is None
+        assert v["disagree"] == [] and all(p["agrees"] for p in v["points"].values())
+        assert v["reference"].startswith("direct traces over each pixel's footprint")
     assert len((res / "sample_points.csv").read_text().splitlines()) >= 3
     viewer = json.loads((res / "viewer" / "viewer.json").read_text())
     assert viewer["forward_azimuth_deg"] == pytest.approx(-90)
