@@ -159,6 +159,7 @@ def image_luminance(picture: Path, points: list[Point], viewpoint, ipd: float, e
 
 
 MIN_SAMPLE_POINTS = 3     # fewer flat directions than this: the flattest are kept too
+SKY_DISTANCE_M = 1e6      # where a direction that meets no surface has its point
 
 
 def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_opts: list[str],
@@ -167,7 +168,8 @@ def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_op
                   samples: int = 24, spot_px: float = 1.0) -> tuple[list[Point], list[str]]:
     """Reference points for a scene that has none: n_az x n_alt directions from the
     viewpoint (altitudes -60..60 deg), each moved to the nearest pixel centre of the left
-    eye of a `size` panorama facing azimuth_deg, and placed where its ray hits; kept where
+    eye of a `size` panorama facing azimuth_deg, and placed where its ray hits (or, where it
+    meets no surface but a distant source shines, a sky, SKY_DISTANCE_M out); kept where
     the luminance over a spot of `spot_px` pixels round it (the widest stage footprint)
     varies by at most `flatness` (max - min over the mean). Where fewer than
     MIN_SAMPLE_POINTS directions are that flat (a textured interior), the flattest lit ones
@@ -212,15 +214,16 @@ def sample_points(octree: Path, viewpoint: tuple[float, float, float], rtrace_op
         dist = float(block[0, 3])
         lum = hdrio.luminance(block[1:, :3])
         mean = float(lum.mean())
-        if not (math.isfinite(dist) and 0 < dist < 1e10):
-            skipped.append(f"{name}: no surface hit (distance {dist:g})")
-            continue
+        distant = not (math.isfinite(dist) and 0 < dist < 1e10)
         if not mean > 0:
-            skipped.append(f"{name}: black ({mean:g} cd/m2)")
+            skipped.append(f"{name}: black ({mean:g} cd/m2)" if not distant else
+                           f"{name}: no surface hit and nothing shines there")
             continue
-        pos = vp + d * dist
+        # a direction that meets no surface sees a distant source (a sky, a ground glow):
+        # its point is placed far out along the ray, where both eyes see the same thing
+        pos = vp + d * (SKY_DISTANCE_M if distant else dist)
         point = Point(name, (float(pos[0]), float(pos[1]), float(pos[2])), None,
-                      "sample direction")
+                      "distant source (sky)" if distant else "sample direction")
         spread = float(lum.max() - lum.min()) / mean
         if spread > flatness:
             skipped.append(f"{name}: not flat (spot varies {spread:.1%} > {flatness:.0%})")

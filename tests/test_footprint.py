@@ -174,3 +174,23 @@ def test_limits():
     assert not fpm.within(11.0, many, 0.03, 4)       # 16 samples cannot all sit on one side
     flat = {**fp, "std": 0.0, "min": 100.0, "max": 100.0, "n_eff": 16.0}
     assert fpm.within(103.0, flat, 0.03, 4) and not fpm.within(103.1, flat, 0.03, 4)
+
+
+def test_an_exterior_gets_sample_points_on_the_sky(tmp_path, rad_env):
+    """Outdoors most directions meet no surface: where a distant source shines (the sky)
+    the direction keeps a point far out along it, the same pixel for either eye."""
+    (tmp_path / "s.rad").write_text(
+        "void glow skyglow\n0\n0\n4 1 1 1 0\nskyglow source sky\n0\n0\n4 0 0 1 180\n"
+        "void plastic grey\n0\n0\n5 .3 .3 .3 0 0\n"
+        "grey polygon ground\n0\n0\n12 -50 -50 0  50 -50 0  50 50 0  -50 50 0\n")
+    with open(tmp_path / "s.oct", "wb") as fo:
+        subprocess.run(["oconv", "-f", "s.rad"], cwd=tmp_path, env=rad_env, stdout=fo,
+                       check=True)
+    plist, skipped = pts.sample_points(tmp_path / "s.oct", (0, 0, 1.6), ["-ab", "1"], rad_env,
+                                       (8, 5), 0.1, (64, 64))
+    sky = [p for p in plist if p.surface == "distant source (sky)"]
+    assert len(sky) >= 8 and all(p.pos[2] > 1e5 for p in sky)
+    for p in sky:
+        assert pts.eye_pixel(p.pos, (0, 0, 1.6), 64, 64, 0.06, 0, 0, "left")[1] == \
+            pts.eye_pixel(p.pos, (0, 0, 1.6), 64, 64, 0.06, 0, 0, "right")[1]
+    assert any(p.surface == "sample direction" for p in plist)       # the ground
