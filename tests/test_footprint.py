@@ -194,3 +194,64 @@ def test_an_exterior_gets_sample_points_on_the_sky(tmp_path, rad_env):
         assert pts.eye_pixel(p.pos, (0, 0, 1.6), 64, 64, 0.06, 0, 0, "left")[1] == \
             pts.eye_pixel(p.pos, (0, 0, 1.6), 64, 64, 0.06, 0, 0, "right")[1]
     assert any(p.surface == "sample direction" for p in plist)       # the ground
+
+
+TEXTURE = """void brightfunc checks
+2 "if(sin(PI*Py*16)*sin(PI*Pz*16), 1, .15)" .
+0
+0
+checks plastic tiled
+0
+0
+5 .8 .8 .8 0 0
+void plastic grey
+0
+0
+5 .5 .5 .5 0 0
+void light panel
+0
+0
+3 5 5 5
+!genbox grey room 4 3 3 -i
+tiled polygon wall
+0
+0
+12 3.99 0 0  3.99 3 0  3.99 3 3  3.99 0 3
+panel polygon ceiling_light
+0
+0
+12 1 .5 2.99  1 2.5 2.99  3 2.5 2.99  3 .5 2.99
+"""
+
+
+@pytest.mark.parametrize("size", [48, 96])
+def test_a_textured_wall_passes_where_the_stages_agree(tmp_path, rad_env, size):
+    """A wall tiled in 6 cm checks (a pattern finer than a pixel at these sizes): no point
+    on it is flat, every stage's pixel there is a mix of its footprint's checks, and every
+    stage agrees with its own footprint's trace. A 1.2 x error still fails stage A (its
+    footprint is its own centre ray); in B and E it is within what their few samples of
+    a texture this coarse can tell (their limits are the checks' spread), as it should be."""
+    d = tmp_path
+    (d / "scene.rad").write_text(TEXTURE)
+    with open(d / "scene.oct", "wb") as fo:
+        subprocess.run(["oconv", "-f", "scene.rad"], cwd=d, env=rad_env, stdout=fo, check=True)
+    plist = [pts.Point(f"t{i}", (3.99, y, z), None, "checks")
+             for i, (y, z) in enumerate([(1.1, 1.2), (1.9, 1.0), (1.4, 1.9), (2.2, 1.6)])]
+    for stage in "ABE":
+        pic = stage_picture(d, stage, size, size, rad_env)
+        pixels = {p.name: pts.eye_pixel(p.pos, VP, size, size, 0.06, 0, 0, "left")
+                  for p in plist}
+        fp = fpm.stage_footprint(stage, *FP[stage][:3], samples=64, seed=1)
+        traced = fpm.trace_footprints(str(d / "scene.oct"), None, pixels, [fp], (size, size),
+                                      VP, VIEW, 0.0, OPTS, rad_env)[stage]
+        image = pts.image_luminance(pic, plist, VP, 0.06, 0.0, 0.0, rad_env)
+        if stage != "A":
+            assert all(v["std"] > 0.2 * v["mean"] for v in traced.values()), traced
+        for scale, ok in ((1.0, True), (1.2, False)):
+            s = validation.write_table(d / "v.csv", d / "v.json", stage,
+                                       {p.name: None for p in plist},
+                                       {k: v * scale for k, v in image.items()},
+                                       {k: v["mean"] for k, v in traced.items()}, traced,
+                                       25.0, 0.03, 4)
+            if ok or stage == "A":
+                assert s["passed"] == ok, (stage, size, scale, s["points"])
