@@ -52,7 +52,7 @@ tools: libtiff
 asan: libtiff
 	$(MAKE) -C tools asan
 
-run: setup tools
+run: setup tools radiance-if-available
 	$(SMK) --cores $(CORES) all
 
 test: setup tools asan chromium radiance-if-available

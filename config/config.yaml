@@ -6,8 +6,9 @@ scene: office                 # a bundled scene (scenes/<scene>/scene.yaml), or 
                               # the working directory: a folder with a scene.yaml, a
                               # scene.yaml, or a Radiance .rif (results/<scene name>/)
 device: quest2                # config/devices/<device>.yaml: panorama size, gamut, Lmax, gamma
-radiance: pyradiance          # pyradiance (the pinned wheel) | source (make radiance's
-                              # build/radiance/) | system (rtrace on your PATH)
+radiance: auto                # auto (make radiance's build where there is one, else the
+                              # wheel) | pyradiance (the pinned wheel) | source (make
+                              # radiance's build/radiance/) | system (rtrace on your PATH)
 
 # The toolchain. The second choice of each is the paper's exact Radiance path.
 raygen: eqrays                # eqrays (exact eye split, pole-safe jitter) | cal (cnt | rcalc)

@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 CAL_DIR = ROOT / "cal"
 SOURCE_PREFIX = ROOT / "build" / "radiance"   # make radiance's install (radbuild.PREFIX)
-SOURCES = ("pyradiance", "source", "system")
+SOURCES = ("auto", "pyradiance", "source", "system")
 
 
 class RadianceNotFound(RuntimeError):
@@ -49,6 +49,16 @@ def source_dirs(prefix: Path = SOURCE_PREFIX) -> tuple[Path, Path]:
     return prefix / "bin", prefix / "lib"
 
 
+def chosen_source(prefix: Path = SOURCE_PREFIX) -> str:
+    """What `radiance: auto` runs: "source" when make radiance built one at `prefix`,
+    else "pyradiance"."""
+    try:
+        source_dirs(prefix)
+    except RadianceNotFound:
+        return "pyradiance"
+    return "source"
+
+
 def source_build(prefix: Path = SOURCE_PREFIX) -> dict[str, object] | None:
     """What `make radiance` recorded of its build (build.json), or None."""
     try:
@@ -60,11 +70,14 @@ def source_build(prefix: Path = SOURCE_PREFIX) -> dict[str, object] | None:
 def radiance_env(source: str = "pyradiance", base: dict[str, str] | None = None) -> dict[str, str]:
     """Environment with Radiance's bin/ on PATH and cal/ + Radiance's lib/ on RAYPATH.
 
-    source: "pyradiance" (the wheel), "source" (make radiance's build/radiance/) or
-    "system" (whatever `rtrace` is on PATH; its lib/ is taken from RAYPATH if set, else
-    from ../lib/ray beside the binary).
+    source: "auto" (the source build where `make radiance` made one, else the wheel),
+    "pyradiance" (the wheel), "source" (make radiance's build/radiance/) or "system"
+    (whatever `rtrace` is on PATH; its lib/ is taken from RAYPATH if set, else from
+    ../lib/ray beside the binary).
     """
     env = dict(os.environ if base is None else base)
+    if source == "auto":
+        source = chosen_source()
     if source in ("pyradiance", "source"):
         bindir, libdir = pyradiance_dirs() if source == "pyradiance" else source_dirs()
         env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"

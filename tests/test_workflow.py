@@ -239,3 +239,21 @@ def test_a_users_raypath_is_searched_after_radiances_library(tmp_path):
     again = radenv.with_scene_dir(radenv.workflow_env(env, ROOT, tmp_path, "pyradiance"),
                                   "/some/scene")
     assert again["RAYPATH"] == env["RAYPATH"]
+
+
+def test_auto_takes_the_source_build_where_there_is_one(tmp_path):
+    """`radiance: auto` (the default): make radiance's build when build/radiance holds
+    one (its rtrace and build.json), else the pinned wheel."""
+    from radpano import radenv
+    assert radenv.chosen_source(tmp_path / "none") == "pyradiance"
+    prefix = tmp_path / "built"
+    (prefix / "bin").mkdir(parents=True)
+    (prefix / "bin" / "rtrace").write_text("#!/bin/sh\n")
+    assert radenv.chosen_source(prefix) == "pyradiance"      # no build.json: not a build
+    (prefix / "build.json").write_text("{}\n")
+    assert radenv.chosen_source(prefix) == "source"
+    env = radenv.radiance_env("auto", {"PATH": "/usr/bin"})
+    want = "source" if radenv.chosen_source() == "source" else "pyradiance"
+    first = env["PATH"].split(os.pathsep)[0]
+    assert (str(radenv.SOURCE_PREFIX) in first) == (want == "source")
+    assert yaml.safe_load((ROOT / "config/config.yaml").read_text())["radiance"] == "auto"

@@ -27,7 +27,10 @@ def smk(workdir: Path, config: dict, *targets: str, extra: tuple[str, ...] = (),
         env: dict | None = None) -> subprocess.CompletedProcess:
     workdir.mkdir(parents=True, exist_ok=True)
     cfg = workdir / "test-config.yaml"
-    cfg.write_text(yaml.safe_dump(config))
+    # the wheel unless a test names another Radiance: the tests compare the workflow's
+    # pictures with the wheel's own tools (conftest.rad_env); the default `auto` would take
+    # make radiance's build where CI made one (the source-built tests name `source`)
+    cfg.write_text(yaml.safe_dump({"radiance": "pyradiance", **config}))
     # targets first: --configfile takes every argument after it
     cmd = [SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--cores",
            "2", *extra, "--configfile", str(cfg)]
