@@ -214,8 +214,11 @@ def test_both_methods_meet_the_closed_form(sph, sphere_oct, rad_env, tmp_path, m
 
 
 def sphere_config(tmp: Path, size: int = 32, tiles: int = 2, per_m2: int = 10000) -> Path:
+    # the wheel, as wfutil.smk's runs: with make radiance's build (radiance: auto in CI)
+    # the sphere's photon map is another set of photons, and at these few photons a point
+    # of the closed-form checks lands 1.1 % off (their limit 1 %) and a pixel 5.2 % (5 %)
     cfg = {"scene": "hard/integrating_sphere", "output": {"width": size, "height": size},
-           "tiles": tiles, "rtrace": {"u": False},
+           "radiance": "pyradiance", "tiles": tiles, "rtrace": {"u": False},
            "plan": {"base": FAST, "photon_map": {"photons_per_m2": per_m2}},
            # stage V reads a point's pixel, whose centre looks up to 5.6° away from the
            # point at 32 x 32: ~2 % off where the lamp's direct light varies (the pixels
