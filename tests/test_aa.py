@@ -319,6 +319,13 @@ def test_every_subpixel_traced_equals_gaussfilt_bit_for_bit(tmp_path, W, H, stac
     assert pixel_bytes(out) == expect
 
 
+def rgbe_grey(v: float) -> float:
+    """A grey value through RGBE and back: mantissa truncated to 8 bits, read at the
+    middle of its step (Radiance's setcolr and colr_color)."""
+    f, e = math.frexp(v)
+    return (math.floor(f * 256) + 0.5) * 2.0 ** (e - 8)
+
+
 def read_pixels(path: Path, shape) -> np.ndarray:
     b = np.frombuffer(pixel_bytes(path), dtype=np.uint8).reshape(*shape, 4).astype(float)
     scale = np.where(b[..., 3] > 0, np.ldexp(1.0, (b[..., 3] - 136).astype(int)), 0)
@@ -333,7 +340,9 @@ def test_sparse_samples_keep_a_constant_and_normalise(tmp_path):
     run(["sh", "-c", f"{tool('aasplat')} -x {W} -y {H} -stack 2 -wrap {' '.join(files)} "
          f"> {out}"])
     px = read_pixels(out, (H, W))
-    assert np.allclose(px, 0.75, rtol=1 / 128)                # no darkening: normalised
+    # no darkening: normalised. RGBE keeps 8 bits of the largest channel (mantissa m >= 128)
+    # and decodes at the step's middle: within half a step, 0.5 / 128 = 1/256 relative
+    assert np.allclose(px, 0.75, rtol=1 / 256, atol=0)
 
 
 def test_splat_weights_follow_the_subpixel_place(tmp_path):
@@ -342,13 +351,17 @@ def test_splat_weights_follow_the_subpixel_place(tmp_path):
     W, H = 5, 2
     g = Grid(W, H)
     g.rgb[1, 7] = 1.0                           # pixel (0, 2), subpixel (1, 1): its centre
-    g.rgb[1, 9] = 3.0                           # pixel (0, 3), subpixel (1, 0)
+    g.rgb[1, 9] = 30.0                          # pixel (0, 3), subpixel (1, 0)
     files = g.files(tmp_path, [(1, 7), (1, 9)], "two")
     out = tmp_path / "F.hdr"
     run(["sh", "-c", f"{tool('aasplat')} -x {W} -y {H} {' '.join(files)} > {out}"])
     px = read_pixels(out, (H, W))[0, 2, 0]
     w1, w2 = 1.0, math.exp(-(2 / 3) ** 2 / 0.55 ** 2)   # distances 0 and 2/3 output px
-    assert px == pytest.approx((w1 * 1.0 + w2 * 3.0) / (w1 + w2), rel=1 / 128)
+    # the store keeps each sample as RGBE, as a render's picture would (1 -> 1.0039,
+    # 30 -> 30.0625); the output is within RGBE's half step, 1/256 relative. With the
+    # samples 30 x apart a radius error e moves this pixel by 2 e (d ln px / d ln R)
+    want = (w1 * rgbe_grey(1.0) + w2 * rgbe_grey(30.0)) / (w1 + w2)
+    assert px == pytest.approx(want, rel=1 / 256)
 
 
 def test_splat_refuses_a_window_without_samples(tmp_path):

@@ -65,9 +65,15 @@ def test_closed_form_balances_the_flux(sph):
     absorbed = (1 - sph.rho) * e.mean() * 4 * math.pi * sph.radius ** 2
     f = sph.intercepted()
     reflected = sph.rho * e.mean() * 4 * math.pi * sph.radius ** 2
-    # what the wall absorbs plus what the lamp swallows of the reflected light = the flux
-    assert absorbed + f * reflected == pytest.approx(sph.flux, rel=2e-3)
-    assert 0 < f < 1e-3
+    # f by hand: light leaving a sphere's wall evenly fills it with one radiance L, so the
+    # lamp (radius r, anywhere inside) takes 4 pi r^2 x pi L of the pi L x 4 pi R^2 that
+    # leaves the wall: f = (r / R)^2, here 1.5625e-4, whatever the lamp's place
+    assert f == pytest.approx((sph.lamp_radius / sph.radius) ** 2, rel=1e-6)
+    # what the wall absorbs plus what the lamp swallows of the reflected light = the flux;
+    # the lattice's 40000 points integrate this smooth E to ~2e-9, and the lamp's term is
+    # 6e-4 of the flux, so 1e-6 holds the balance and fails without that term
+    assert absorbed + f * reflected == pytest.approx(sph.flux, rel=1e-6)
+    assert absorbed != pytest.approx(sph.flux, rel=1e-4)
 
 
 def test_a_bad_scene_is_refused(tmp_path):

@@ -92,6 +92,31 @@ def test_old_style_rle(tmp_path, rad_env):
     assert ours[266][0] != ours[0][0]
 
 
+def test_old_style_repeat_after_a_literal_restarts_its_count(tmp_path, rad_env):
+    """A repeat that follows a literal pixel counts from shift 0 again: (1,1,1,9) after a
+    repeat run and a literal is 9 more pixels, not 9 << 16 (Radiance's old-style rule:
+    only consecutive repeat pixels make one count, each 8 bits higher)."""
+    a, b, c = bytes([100, 50, 25, 130]), bytes([200, 10, 10, 129]), bytes([7, 90, 33, 131])
+    body = a + bytes([1, 1, 1, 4])            # columns 0..4: a
+    body += bytes([1, 1, 1, 1])               # consecutive: + 1 << 8 = 256 more → 260
+    body += b + bytes([1, 1, 1, 9])           # a literal, then a fresh count: 261..270
+    body += c + bytes([1, 1, 1, 2]) * 2       # 271, then 2 + (2 << 8) = 514 more: ..785
+    body += a * 14                            # 786..799
+    w = 800
+    f = tmp_path / "old2.hdr"
+    f.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2 +X 800\n" + body * 2)
+    r = rgbecat(["-t", str(f)], rad_env, check=False)
+    assert r.returncode == 0, r.stderr.decode()
+    ours = np.loadtxt(r.stdout.decode().splitlines())
+    theirs = read_hdr(f, rad_env).reshape(-1, 3)
+    assert ours.shape == (2 * w, 3)
+    np.testing.assert_array_equal(ours.astype(np.float32), theirs.astype(np.float32))
+    row = ours[:w]
+    assert (row[:261] == row[0]).all() and (row[261:271] == row[261]).all()
+    assert (row[271:786] == row[271]).all() and (row[786:] == row[0]).all()
+    assert row[261][0] != row[0][0] and row[271][0] != row[261][0]
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.floats(min_value=0, max_value=1.0, allow_subnormal=False, width=32), min_size=3 * 64, max_size=3 * 64),
        st.sampled_from([1e-30, 1e-6, 1.0, 1e6, 1e30]))
