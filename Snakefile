@@ -17,6 +17,7 @@ from radpano import workflow_config as wc  # noqa: E402
 from radpano import plan as planner  # noqa: E402
 from radpano import snakemake_lock  # noqa: E402
 from radpano import cliconfig  # noqa: E402
+from radpano import poles  # noqa: E402
 
 # After a crash the same command resumes: a lock left by a run that is gone is removed, a
 # live run's never (one line either way; radpano/snakemake_lock.py). While the Snakefile is
@@ -68,6 +69,11 @@ try:
 except wc.SceneError as exc:
     raise WorkflowError(str(exc))
 AZIMUTH = wc.forward_azimuth(FORWARD)    # degrees from +X; 0 = today's +X
+# the eyes' separation faded toward zenith and nadir (view.pole_merge: radpano/poles.py)
+try:
+    POLE = poles.pole_range(config["view"])
+except ValueError as exc:
+    raise WorkflowError(str(exc))
 MODEL = wc.plan_model(SC)                # what a .rif gives the plan ({} for a scene.yaml)
 # the scene's own folder is on RAYPATH too (its cal files, data files)
 os.environ.update(radenv.with_scene_dir(os.environ, SC["dir"]))

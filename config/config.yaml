@@ -58,6 +58,9 @@ view:
                               # (counter-clockwise seen from above) or [x, y, z]; null:
                               # the scene's (a .rif view's -vd, scene.yaml forward), else +X
   name: null                  # a .rif's view= by name (null: its first view)
+  pole_merge:                 # the eyes' separation faded to 0 toward zenith and nadir
+    from_deg: 60              # (smoothstep of |latitude|: full up to 60°, none from 75°),
+    to_deg: 75                # as Blender's stereo panoramas do; null: full everywhere
 
 # rtrace options you pin: they always win over the plan (and are reported as yours).
 # Keys are rtrace option names without the dash; true/false give -x+ / -x-.

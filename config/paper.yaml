@@ -4,6 +4,8 @@ device: quest2
 output:
   scale: 1                    # the Quest 2 profile: 5760 x 5760
 tiles: 64
+view:
+  pole_merge: null            # the paper's method: the full eye separation at the poles
 rtrace:
   dt: 0.05
   dj: 0

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from radpano import poles
+
 
 @dataclass(frozen=True)
 class Footprint:
@@ -72,14 +74,16 @@ def stage_footprint(stage: str, factor: int, radius: float | None, jitter: float
 
 
 def pixel_ray(row: float, col: float, width: int, height: int, viewpoint, ipd: float,
-              ex: float, ez: float, azimuth_deg: float, eye: str) -> tuple[np.ndarray, np.ndarray]:
+              ex: float, ez: float, azimuth_deg: float, eye: str,
+              pole: poles.Pole = None) -> tuple[np.ndarray, np.ndarray]:
     """Origin and direction of the ray through the continuous position (row, col) of an
-    eye's half (row 0 its top, col 0 the left edge's pixel centre), as eqrays traces it."""
+    eye's half (row 0 its top, col 0 the left edge's pixel centre), as eqrays traces it
+    (with -pole: the eye offset faded, radpano/poles.py)."""
     half = height // 2
     az = 2 * math.pi * ((width - 1) / 2 - col) / width + math.radians(azimuth_deg)
     alt = ((half - 0.5 - row) / half - 0.5) * math.pi
     d = np.array([math.cos(az) * math.cos(alt), math.sin(az) * math.cos(alt), math.sin(alt)])
-    ey = ipd / 2 if eye == "left" else -ipd / 2
+    ey = (ipd / 2 if eye == "left" else -ipd / 2) * poles.fade(alt, pole)
     o = (np.asarray(viewpoint, dtype=float) + ex * d
          + ey * np.array([-math.sin(az), math.cos(az), 0.0])
          + ez * np.array([-math.cos(az) * math.sin(alt), -math.sin(az) * math.sin(alt),
@@ -89,7 +93,7 @@ def pixel_ray(row: float, col: float, width: int, height: int, viewpoint, ipd: f
 
 def footprint_rays(pixel: tuple[int, int], fp: Footprint, width: int, height: int,
                    viewpoint, ipd: float, ex: float, ez: float,
-                   azimuth_deg: float) -> list[str]:
+                   azimuth_deg: float, pole: poles.Pole = None) -> list[str]:
     """rtrace's input lines for a footprint round an over-under pixel (row, col): the
     eye by the row's half, rows kept inside the half (jitter never crosses a pole)."""
     half = height // 2
@@ -100,7 +104,7 @@ def footprint_rays(pixel: tuple[int, int], fp: Footprint, width: int, height: in
     for dr, dc in fp.offsets:
         r = min(max(r_in + dr, -0.5), half - 0.5)
         o, d = pixel_ray(r, (c0 + dc) % width, width, height, viewpoint, ipd, ex, ez,
-                         azimuth_deg, eye)
+                         azimuth_deg, eye, pole)
         out.append(" ".join(f"{x:.9g}" for x in (*o, *d)))
     return out
 
@@ -147,7 +151,7 @@ def trace_footprints(octree: str, ambient: str | None, pixels: dict[str, tuple[i
     for fp in footprints:
         for name, px in pixels.items():
             lines = footprint_rays(px, fp, w, h, viewpoint, view["ipd"], view["ex"],
-                                   view["ez"], azimuth_deg)
+                                   view["ez"], azimuth_deg, poles.pole_range(view))
             spans.append((fp.stage, name, len(rays), len(rays) + len(lines), fp.n_eff))
             rays += lines
     with tempfile.TemporaryDirectory() as tmp:

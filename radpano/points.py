@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radpano import hdrio
+from radpano import hdrio, poles
 from radpano.radenv import radiance_error
 
 FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
@@ -110,9 +110,11 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
 
 def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, float],
               width: int, height: int, ipd: float, ex: float = 0.0, ez: float = 0.0,
-              eye: str = "left", azimuth_deg: float = 0.0) -> tuple[int, int]:
+              eye: str = "left", azimuth_deg: float = 0.0,
+              pole: poles.Pole = None) -> tuple[int, int]:
     """(row, column) of the over-under picture whose ray passes closest to the point, in a
-    panorama whose centre column faces azimuth_deg (0: +X).
+    panorama whose centre column faces azimuth_deg (0: +X), its eye offset faded toward
+    the poles by `pole` (view.pole_merge, radpano/poles.py) as eqrays fades it.
 
     The eye position depends on the ray's direction (it sits on a circle round the neck),
     so the direction is found by fixed-point iteration from the neck's.
@@ -125,7 +127,8 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
         d /= np.linalg.norm(d)
         az = math.atan2(d[1], d[0])
         alt = math.asin(max(-1.0, min(1.0, d[2])))
-        origin = (vp + ex * d + ey * np.array([-math.sin(az), math.cos(az), 0])
+        origin = (vp + ex * d + ey * poles.fade(alt, pole) * np.array([-math.sin(az),
+                                                                       math.cos(az), 0])
                   + ez * np.array([-math.cos(az) * math.sin(alt), -math.sin(az) * math.sin(alt),
                                    math.cos(alt)]))
         d = p - origin
@@ -140,20 +143,54 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
     # within a half: alt = ((half − 0.5 − r_in)/half − 0.5)·π  →  r_in = half − 0.5 − (alt/π + .5)·half
     r_in = round(half - 0.5 - (alt / math.pi + 0.5) * half)
     r_in = min(max(r_in, 0), half - 1)
+    r_in, col = _seeing_pixel(p, r_in, col, width, height, vp, ipd, ex, ez, eye,
+                              azimuth_deg, pole)
     return (r_in if eye == "left" else half + r_in), col
+
+
+def _cell(v: np.ndarray, width: int, half: int, azimuth_deg: float) -> tuple[float, float]:
+    """The continuous (row in the half, column) a direction v falls on."""
+    v = v / np.linalg.norm(v)
+    az = math.atan2(v[1], v[0]) - math.radians(azimuth_deg)
+    alt = math.asin(max(-1.0, min(1.0, v[2])))
+    return half - 0.5 - (alt / math.pi + 0.5) * half, (width - 1) / 2 - az * width / (2 * math.pi)
+
+
+def _seeing_pixel(p: np.ndarray, r_in: int, col: int, width: int, height: int, vp, ipd: float,
+                  ex: float, ez: float, eye: str, azimuth_deg: float,
+                  pole: poles.Pole) -> tuple[int, int]:
+    """Of the estimate and its eight neighbours, the pixel that sees p from its own eye
+    position (each pixel's origin is set by its centre's angles, as eqrays sets it: with
+    a pole merge the offset changes along a column, by up to a pixel's worth at a close
+    ceiling): the one whose direction to p lies most nearly inside it."""
+    from radpano.footprint import pixel_ray
+
+    half = height // 2
+    best, score = (r_in, col), math.inf
+    for dr in (0, -1, 1):
+        for dc in (0, -1, 1):
+            r, c = r_in + dr, (col + dc) % width
+            if not 0 <= r < half:
+                continue
+            o, _ = pixel_ray(r, c, width, height, vp, ipd, ex, ez, azimuth_deg, eye, pole)
+            fr, fc = _cell(p - o, width, half, azimuth_deg)
+            off = max(abs(fr - r), abs((fc - c + width / 2) % width - width / 2))
+            if off < score - 1e-12:
+                best, score = (r, c), off
+    return best
 
 
 def image_luminance(picture: Path, points: list[Point], viewpoint, ipd: float, ex: float,
                     ez: float, env: dict[str, str], eye: str = "left",
-                    azimuth_deg: float = 0.0) -> dict[str, float]:
+                    azimuth_deg: float = 0.0, pole: poles.Pole = None) -> dict[str, float]:
     """Luminance (cd/m²) of each point's pixel in a stage picture (EXPOSURE undone) whose
-    centre column faces azimuth_deg."""
+    centre column faces azimuth_deg, its eye offset faded by `pole` (eye_pixel)."""
     info = hdrio.header_info(picture, env)
     rgb = hdrio.read_with_pvalue(picture, env)
     h, w, _ = rgb.shape
     out = {}
     for p in points:
-        r, c = eye_pixel(p.pos, viewpoint, w, h, ipd, ex, ez, eye, azimuth_deg)
+        r, c = eye_pixel(p.pos, viewpoint, w, h, ipd, ex, ez, eye, azimuth_deg, pole)
         out[p.name] = float(hdrio.luminance(rgb[r, c], info["exposure"]))
     return out
 

@@ -9,6 +9,8 @@ from typing import Any
 
 import yaml
 
+from radpano import poles
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENE_KEYS = {"name", "description", "files", "viewpoint"}
 # luminaire: without it the scene's own files hold every source; points: without them
@@ -262,7 +264,7 @@ def follow_forward(areas: dict[str, list[float]],
 
 def ray_command(raygen: str, tools: str, w: int, h: int, y0: int, y1: int, jitter: float,
                 vp: list[float], view: dict[str, Any], seed: int,
-                azimuth: float = 0.0) -> tuple[str, str]:
+                azimuth: float = 0.0, pole: poles.Pole = None) -> tuple[str, str]:
     """The shell command of the rays for rows y0..y1-1 of a w x h stereo picture from vp,
     and their format letter for rtrace's -f option (f: binary float, a: text).
 
@@ -271,11 +273,14 @@ def ray_command(raygen: str, tools: str, w: int, h: int, y0: int, y1: int, jitte
     cal/view360stereo_jitter.cal), rcalc's `cond` keeping the tile's rows. A forward
     azimuth other than 0 (+X) turns the panorama about Z on both: eqrays' -az, the cal
     files' azimuth redefined with AZ0 added (the same double operations, so eqrays -compat
-    -az gives the cal's rays exactly); with 0 the commands are as they always were."""
+    -az gives the cal's rays exactly); with 0 the commands are as they always were. A pole
+    merge (view.pole_merge, radpano/poles.py): eqrays' -pole, the cal files' EY redefined
+    as that times FADE (eqrays -compat -pole gives the same rays)."""
     if raygen == "eqrays":
         az = f" -az {azimuth:.17g}" if azimuth else ""
         cmd = (f"{tools}/eqrays -x {w} -y {h} -vp {vp[0]} {vp[1]} {vp[2]}{az} "
-               f"-ipd {view['ipd']} -ex {view['ex']} -ez {view['ez']} -rows {y0} {y1}")
+               f"-ipd {view['ipd']} -ex {view['ex']} -ez {view['ez']} -rows {y0} {y1}"
+               f"{poles.eqrays_option(pole)}")
         jit = f" -j {jitter} -seed {seed}" if jitter else ""
         return f"{cmd}{jit} -ff", "f"
     cal = "view360stereo_jitter.cal" if jitter else "view360stereo.cal"
@@ -285,6 +290,7 @@ def ray_command(raygen: str, tools: str, w: int, h: int, y0: int, y1: int, jitte
         e += f";J:{jitter / 2}"
     if azimuth:
         e += f";AZ0:{azimuth:.17g}*PI/180;{'az' if jitter else 'azimut'}=2*PI/XD*px+AZ0"
+    e += poles.cal_expressions(pole, "alt" if jitter else "altitude")
     if (y0, y1) != (0, h):
         e += f";cond=if($1-{y0}+.5,{y1}-.5-$1,-1)"
     return f"cnt {h} {w} | rcalc -f {cal} -e '{e}'", "a"

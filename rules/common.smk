@@ -93,7 +93,7 @@ def ray_command(w, h, y0, y1, jitter):
     """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
     rtrace's -f option (f: binary float, a: text): workflow_config.ray_command."""
     return wc.ray_command(config["raygen"], TOOLS, w, h, y0, y1, jitter, VP, VIEW,
-                          config["seed"], AZIMUTH)
+                          config["seed"], AZIMUTH, POLE)
 
 
 def tiles_of(name):
@@ -141,13 +141,13 @@ def f_criterion(variant):
 def f_ray_command(listfile, y0, y1):
     """The listed subset of D's rays (its render's rows y0..y1-1), and rtrace's input
     format letter: eqrays -list with D's options; for raygen cal, eqrays -compat -fa, which
-    prints the cnt | rcalc rays number for number (with the forward azimuth as -az, as
-    ray_command turns D's render)."""
+    prints the cnt | rcalc rays number for number (with the forward azimuth as -az and the
+    pole merge as -pole, as ray_command turns and fades D's render)."""
     w, h = W * F_FACTOR, H * F_FACTOR
     az = f"-az {AZIMUTH:.17g} " if AZIMUTH else ""
     cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} {az}"
            f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1} "
-           f"-list {listfile}")
+           f"-list {listfile}{poles.eqrays_option(POLE)}")
     if config["raygen"] == "eqrays":
         jit = f" -j {JITTER} -seed {config['seed']}" if JITTER else ""
         return f"{cmd}{jit} -ff", "f"

@@ -14,6 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano import footprint as fpm  # noqa: E402
 from radpano import points as pts  # noqa: E402
+from radpano import poles  # noqa: E402
 
 if "snakemake" in globals():
     sm = snakemake  # noqa: F821
@@ -21,7 +22,8 @@ if "snakemake" in globals():
     w, h = p.size
     plist = pts.load_points(Path(sm.input.points))
     pixels = {q.name: pts.eye_pixel(q.pos, p.viewpoint, w, h, p.view["ipd"], p.view["ex"],
-                                    p.view["ez"], "left", float(p.azimuth)) for q in plist}
+                                    p.view["ez"], "left", float(p.azimuth),
+                                    poles.pole_range(p.view)) for q in plist}
     fps = [fpm.stage_footprint(stage, int(f), r, float(j), int(p.samples), int(p.seed), bool(one))
            for stage, (f, r, j, one) in p.stages.items()]
     amb = sm.input.amb if Path(sm.input.amb).stat().st_size else None

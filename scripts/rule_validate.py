@@ -9,6 +9,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano import points as pts  # noqa: E402
 from radpano import validation  # noqa: E402
+from radpano import poles  # noqa: E402
 
 
 def message(stage: str, s: dict) -> str:
@@ -30,7 +31,8 @@ def run(sm) -> None:
     v = sm.params.view
     image = pts.image_luminance(Path(sm.input.picture), plist, sm.params.viewpoint, v["ipd"],
                                 v["ex"], v["ez"], env, eye="left",
-                                azimuth_deg=float(sm.params.azimuth))
+                                azimuth_deg=float(sm.params.azimuth),
+                                pole=poles.pole_range(v))
     traced = json.loads(Path(sm.input.traced).read_text())
     fps = json.loads(Path(sm.input.footprints).read_text())["stages"][sm.params.stage]
     summary = validation.write_table(Path(sm.output.csv), Path(sm.output.json),

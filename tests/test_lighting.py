@@ -17,7 +17,7 @@ from conftest import ROOT, radiance_or_skip
 from wfutil import SNAKEMAKE
 
 from fixtures import build_office
-from radpano import hdrio, pmap, sphere
+from radpano import hdrio, pmap, poles, sphere
 from radpano import policy, plan as pl
 from radpano import points as pts
 from radpano.lighting import setting_options
@@ -246,8 +246,12 @@ def sphere_run(tmp_path_factory) -> Path:
     return wd / "results/hard/integrating_sphere"
 
 
+DEFAULT_POLE = poles.pole_range(yaml.safe_load((ROOT / "config/config.yaml").read_text())["view"])
+
+
 def pixel_rays(w: int, h: int, ipd: float) -> tuple[np.ndarray, np.ndarray]:
-    """Each pixel centre's ray of an over-under picture (view360stereo's geometry)."""
+    """Each pixel centre's ray of an over-under picture (view360stereo's geometry, the
+    eye offset faded toward the poles as the default config's view.pole_merge asks)."""
     half = h // 2
     o = np.zeros((h, w, 3))
     d = np.zeros((h, w, 3))
@@ -258,7 +262,8 @@ def pixel_rays(w: int, h: int, ipd: float) -> tuple[np.ndarray, np.ndarray]:
             az = 2 * math.pi * ((w - 1) / 2 - c) / w
             d[r, c] = [math.cos(az) * math.cos(alt), math.sin(az) * math.cos(alt),
                        math.sin(alt)]
-            o[r, c] = [-ey * math.sin(az), ey * math.cos(az), 0]
+            f = poles.fade(alt, DEFAULT_POLE)
+            o[r, c] = [-ey * f * math.sin(az), ey * f * math.cos(az), 0]
     return o, d
 
 
@@ -266,7 +271,8 @@ def traced_rays(w: int, h: int, bin_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """The jittered rays stage B traced: eqrays with the run's size, jitter and seed."""
     r = subprocess.run([str(bin_dir / "eqrays"), "-x", str(w), "-y", str(h), "-vp", "0", "0",
                         "0", "-ipd", "0.06", "-ex", "0", "-ez", "0", "-j", "1.2", "-seed",
-                        "1"], capture_output=True, check=True)
+                        "1", *poles.eqrays_option(DEFAULT_POLE).split()],
+                       capture_output=True, check=True)
     v = np.frombuffer(r.stdout, dtype=np.float32).astype(float).reshape(h, w, 6)
     return v[..., :3], v[..., 3:]
 

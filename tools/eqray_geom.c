@@ -43,7 +43,8 @@ static double hash_uniform(uint64_t seed, long row, long col, unsigned axis)
 
 /* --------------------------------------------------------------- the rays */
 
-/* smoothstep fade of the eye offset between |latitude| a0 and a1 (degrees) */
+/* smoothstep fade of the eye offset between |latitude| a0 and a1 (degrees); the same
+ * double operations as the cal path's FADE (rcalc: LAT = |alt|*(180/PI), T, 1-T*T*(3-2*T)) */
 static double pole_fade(const eqray_options *o, double alt)
 {
     double lat = fabs(alt) * (180.0 / RCALC_PI);
@@ -106,8 +107,11 @@ static double eye_offset(const eqray_options *o, long row, double alt)
 {
     if (o->mono) return 0;
     double rr = (double)row, YD = (double)o->height;
-    if (o->compat)  /* the cal's test: row H/2 still gets the left eye */
-        return (rr - YD / 2 > 0) ? -0.5 * o->ipd : 0.5 * o->ipd;
+    if (o->compat) {  /* the cal's test: row H/2 still gets the left eye */
+        double ey = (rr - YD / 2 > 0) ? -0.5 * o->ipd : 0.5 * o->ipd;
+        /* the cal path's EY redefined as that times FADE (workflow_config.pole_cal) */
+        return o->pole ? ey * pole_fade(o, alt) : ey;
+    }
     double ey = (row >= o->height / 2 ? -0.5 : 0.5) * o->ipd;
     if (o->pole) ey *= pole_fade(o, alt);
     return ey;

@@ -156,9 +156,7 @@ static int check_eyes(const eqray_options *o, char *err)
         }
     }
     const char *why = NULL;
-    if (o->compat && o->pole)
-        why = "-pole: not available with -compat (the cal files have no pole merge)";
-    else if (o->compat && o->seed_set)
+    if (o->compat && o->seed_set)
         why = "-seed: not available with -compat (the cal's rand() jitter has no seed)";
     else if (o->mono && o->pole)
         why = "-pole: a mono picture has no eye offset to fade";

@@ -36,7 +36,9 @@
  * (cal/view360stereo_jitter.cal with J = P/2; P = 1.2 is the paper's ±0.6): px and py
  * get J·(1 − 2·rand(3.5381·recno + 17.385)) and J·(1 − 2·rand(−1.568·recno + 4.2874))
  * with rcalc's chaotic rand() and recno = row·W + col + 1, and py still passes through
- * frac(), so the first rows of each half can wrap to the opposite pole. -m -compat is
+ * frac(), so the first rows of each half can wrap to the opposite pole. -compat -pole A0
+ * A1 is that path with its EY multiplied by the same fade of its own altitude (the cal's
+ * EY redefined by -e, as radpano's workflow does). -m -compat is
  * cal/view360mono.cal (alt = (py/H − ½)·π, no frac, no IPD).
  *
  * -list FILE: only the pixels FILE lists, one "row col" a line, strictly increasing in
@@ -80,7 +82,8 @@ static const char usage[] =
     "                 row by row): each the same ray as in the whole picture\n"
     "  -fa | -ff | -fd  text (%.9g) | native floats (default) | doubles\n"
     "  -compat        exactly cnt H W | rcalc -f view360stereo.cal (with -j: the paper's\n"
-    "                 jitter; with -m: view360mono.cal); no -pole, no -seed\n";
+    "                 jitter; with -m: view360mono.cal; with -pole: its EY times the\n"
+    "                 fade); no -seed\n";
 
 static int parse(int argc, char **argv, void *o, char err[CLI_ERRLEN])
 {
