@@ -61,3 +61,13 @@ def test_tiles_give_the_single_run(all_marked, tmp_path, rad_env):
         seen |= set(lines)
     rays = int((four / RES / "F/t64/rays.txt").read_text())
     assert rays == len(seen) and 32 * 32 < rays < 9 * 32 * 32
+    # a refined pixel gets all its 9 subpixels, an unrefined one keeps its first: the
+    # count is exactly 32 x 32 + 8 per refined pixel (a pass tracing part of a pixel's
+    # window, or a pixel twice, breaks it)
+    per_pixel: dict[tuple[int, int], int] = {}
+    for line in seen:
+        r, c = map(int, line.split())
+        per_pixel[(r // 3, c // 3)] = per_pixel.get((r // 3, c // 3), 0) + 1
+    assert len(per_pixel) == 32 * 32 and set(per_pixel.values()) <= {1, 9}
+    refined = sum(1 for n in per_pixel.values() if n == 9)
+    assert rays == 32 * 32 + 8 * refined and refined > 0

@@ -268,7 +268,8 @@ def pixel_rays(w: int, h: int, ipd: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def traced_rays(w: int, h: int, bin_dir: Path) -> tuple[np.ndarray, np.ndarray]:
-    """The jittered rays stage B traced: eqrays with the run's size, jitter and seed."""
+    """The jittered rays a render of w x h traced: eqrays with the run's jitter and seed
+    (B's at the output size; C-E's renders at their factor)."""
     r = subprocess.run([str(bin_dir / "eqrays"), "-x", str(w), "-y", str(h), "-vp", "0", "0",
                         "0", "-ipd", "0.06", "-ex", "0", "-ez", "0", "-j", "1.2", "-seed",
                         "1", *poles.eqrays_option(DEFAULT_POLE).split()],
@@ -277,36 +278,86 @@ def traced_rays(w: int, h: int, bin_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     return v[..., :3], v[..., 3:]
 
 
+def closed_form_along(sph, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """cd/m² along rays: the wall's closed form, or the lamp's own luminance where a ray
+    meets the lamp (C-E's Gaussians reach it from pixels near it)."""
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    lum = sph.ray_luminance(o, d)
+    oc = o - np.asarray(sph.lamp)
+    b = (oc * d).sum(-1)
+    disc = b * b - ((oc * oc).sum(-1) - sph.lamp_radius ** 2)
+    hit = (disc > 0) & (-b - np.sqrt(np.maximum(disc, 0)) > 0)
+    lum[hit] = sphere.LM_PER_W * sph.lamp_radiance
+    return lum
+
+
+def gaussian_axis(n_out: int, factor: int, radius: float, wrap: bool) -> np.ndarray:
+    """The stage's Gaussian as a matrix from factor x n_out subpixels to n_out pixels:
+    exp(-rho^2/R^2), rho in output pixels between centres, |rho| <= 4R (wrapping at the
+    seam, clipped at an eye's poles), each row normalised. Written here from the
+    definition (docs/DESIGN.md), not from gaussfilt."""
+    m = np.zeros((n_out, n_out * factor))
+    for i in range(n_out):
+        rho = (np.arange(n_out * factor) + 0.5) / factor - (i + 0.5)
+        if wrap:
+            rho = (rho + n_out / 2) % n_out - n_out / 2
+        m[i] = np.where(np.abs(rho) <= 4 * radius, np.exp(-(rho / radius) ** 2), 0.0)
+        m[i] /= m[i].sum()
+    return m
+
+
+def ideal_stage(sph, size: int, factor: int, radius: float, bin_dir: Path) -> np.ndarray:
+    """What a filtered stage must be where the render is exact: the closed form along
+    each subpixel ray its render traced, through the stage's Gaussian, each eye apart."""
+    o, d = traced_rays(size * factor, size * factor, bin_dir)
+    sub = closed_form_along(sph, o, d)
+    half, fh = size // 2, size * factor // 2
+    wy, wx = gaussian_axis(half, factor, radius, False), gaussian_axis(size, factor, radius, True)
+    return np.concatenate([wy @ sub[e * fh:(e + 1) * fh] @ wx.T for e in range(2)])
+
+
 def test_every_stage_meets_the_closed_form(sphere_run, sph, rad_env, bin_dir):
-    """Stages A-E of the workflow on the integrating sphere against the closed form along
-    each pixel's ray (A: its centre; B: the jittered ray eqrays traced; C-E, filtered: the
-    centre): the mean over the picture (pixels more than 20° from the lamp, weighted by
-    solid angle) within 1 % (the filters keep energy); for A and B, whose rays are exact,
-    the pixels' relative RMS within 2 % and none off by more than 5 % (the final gather's
-    noise at this test's -ad 256 -aa .2); C-E's Gaussians of 11° pixels blur the lamp's
-    gradient, so their RMS against the centre's value only within 5 %."""
+    """Stages A-E of the workflow on the integrating sphere against the closed form
+    along the rays each traced (pixels more than 20 deg from the lamp, weighted by solid
+    angle): A its pixel centres', B its jittered rays', C-E the closed form along every
+    subpixel ray of their render through their Gaussian (tests/README: an independent
+    Gaussian from the definition). What is left is the render's own noise (the final
+    gather at -ad 256, the photon map), the same in every stage: A's per-ray error
+    (measured: mean +0.13 %, RMS 0.65 %, max 4.7 %) is the yardstick.
+    - A and B: RMS within 1 %, no pixel off by more than 5 %;
+    - C-E: RMS no more than A's (each averages A-like rays), no pixel off by more than
+      2.5 % (measured <= 1.3 %; a Gaussian 10 % too wide or 9 % too narrow puts pixels
+      near the lamp 9-40 % off), and each stage's mean within 0.1 % of A's (the filters
+      keep energy: a 4-sigma bound on the difference of two means over ~700 pixels whose
+      rays share the lighting solution; measured 0.015-0.03 %)."""
     plan = json.loads((sphere_run / "plan.json").read_text())
     assert plan["lighting"]["method"] == "photon_map"
     assert (sphere_run / "pmap/calibrated.gpm").stat().st_size > 1000
+    cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())["stages"]
     o, d = pixel_rays(32, 32, 0.06)
-    rays = {s: (o, d) for s in "ACDE"}
-    rays["B"] = traced_rays(32, 32, bin_dir)
+    want = {"A": closed_form_along(sph, o, d),
+            "B": closed_form_along(sph, *traced_rays(32, 32, bin_dir))}
+    for s in "CDE":
+        want[s] = ideal_stage(sph, 32, int(cfg[s]["factor"]), float(cfg[s]["radius"]), bin_dir)
     lamp = np.asarray(sph.lamp) / np.linalg.norm(sph.lamp)
     keep = (d @ lamp) < math.cos(math.radians(20))
     w = np.cos(np.arcsin(np.clip(d[..., 2], -1, 1)))[keep]
+    stats = {}
     for stage in "ABCDE":
-        want = sph.ray_luminance(*rays[stage])
         pic = sphere_run / f"{stage}.hdr"
         got = hdrio.luminance(hdrio.read_with_pvalue(pic, rad_env),
                               hdrio.header_info(pic, rad_env)["exposure"])
-        rel = (got / want - 1)[keep]
-        mean = float((w * rel).sum() / w.sum())
-        assert abs(mean) < 0.01, (stage, mean)
-        rms = math.sqrt(float((w * rel ** 2).sum() / w.sum()))
+        rel = (got / want[stage] - 1)[keep]
+        stats[stage] = (float((w * rel).sum() / w.sum()),
+                        math.sqrt(float((w * rel ** 2).sum() / w.sum())), float(np.abs(rel).max()))
+    mean_a, rms_a, _ = stats["A"]
+    assert abs(mean_a) < 0.01, stats
+    for stage, (mean, rms, worst) in stats.items():
         if stage in "AB":
-            assert rms < 0.02 and np.abs(rel).max() < 0.05, (stage, rms, np.abs(rel).max())
+            assert rms < 0.01 and worst < 0.05, (stage, stats)
         else:
-            assert rms < 0.05, (stage, rms)
+            assert rms <= rms_a and worst < 0.025, (stage, stats)
+            assert abs(mean - mean_a) < 0.001, (stage, stats)
 
 
 def test_points_traced_and_validated_against_the_closed_form(sphere_run):

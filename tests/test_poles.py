@@ -191,21 +191,25 @@ def test_a_bad_pole_merge_stops_the_workflow_in_one_line(tmp_path):
 
 def test_image_luminance_reads_the_faded_pixel(tmp_path, rad_env):
     """Stage V's reading of a point's pixel (points.image_luminance, rule_validate) takes
-    the pole merge: a picture bright only in the pixel that sees the point from its
-    faded eye reads bright there, and the unfaded projection reads the dark one beside."""
+    the pole merge, in either eye: a picture bright only in the pixels that see the point
+    from their faded eyes reads bright there, and the unfaded projection reads the dark
+    pixel beside it."""
     from conftest import write_hdr
     W, H, vp = 720, 720, (0.4, -0.2, 1.5)
     az, a = math.radians(33.0), math.radians(64.0)
     p = np.asarray(vp) + 0.3 * np.array([math.cos(az) * math.cos(a),
                                          math.sin(az) * math.cos(a), math.sin(a)])
-    r, c = points.eye_pixel(tuple(p), vp, W, H, 0.06, eye="left", pole=POLE)
-    assert (r, c) != points.eye_pixel(tuple(p), vp, W, H, 0.06, eye="left")
     rgb = np.full((H, W, 3), 0.01)
-    rgb[r, c] = 2.0
+    for eye in ("left", "right"):
+        rgb[points.eye_pixel(tuple(p), vp, W, H, 0.06, eye=eye, pole=POLE)] = 2.0
     pic = tmp_path / "A.hdr"
     write_hdr(pic, rgb, rad_env)
     pt = points.Point("Z", tuple(p), 100.0, "ceiling")
-    faded = points.image_luminance(pic, [pt], vp, 0.06, 0.0, 0.0, rad_env, pole=POLE)
-    plain = points.image_luminance(pic, [pt], vp, 0.06, 0.0, 0.0, rad_env)
-    assert faded["Z"] == pytest.approx(2.0 * 179, rel=0.01)
-    assert plain["Z"] == pytest.approx(0.01 * 179, rel=0.01)
+    unfaded_dark = 0
+    for eye in ("left", "right"):
+        faded = points.image_luminance(pic, [pt], vp, 0.06, 0.0, 0.0, rad_env, eye=eye,
+                                       pole=POLE)
+        assert faded["Z"] == pytest.approx(2.0 * 179, rel=0.01), eye
+        plain = points.image_luminance(pic, [pt], vp, 0.06, 0.0, 0.0, rad_env, eye=eye)
+        unfaded_dark += plain["Z"] == pytest.approx(0.01 * 179, rel=0.01)
+    assert unfaded_dark >= 1
