@@ -169,41 +169,63 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
     plt.close(fig)
 
 
+def _short(n: float) -> str:
+    """A photon count as a label: 200000 -> 200k, 2000000 -> 2M."""
+    for div, unit in ((1e6, "M"), (1e3, "k")):
+        if n >= div:
+            return f"{n / div:g}{unit}"
+    return f"{n:g}"
+
+
 def lighting_plot(rows: list[dict[str, Any]], path: str) -> None:
     """lighting.png: each setting's error against the converged solution and against the
-    measured points vs the CPU seconds of rtrace + mkpmap, one series per option."""
+    measured points vs the CPU seconds of rtrace + mkpmap, one series per option. Each
+    point is labelled with its setting's value; the photon maps' labels (photons/bandwidth,
+    often close together) are staggered so that none lies on another."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     colours = {"ab": "tab:blue", "ad": "tab:orange", "aa": "tab:green",
                "photons": "tab:purple", "paper": "tab:red"}
-    for ax, key, label in ((axes[0], "grid_rel_rmse", "relative RMSE, grid of directions"),
-                           (axes[1], "rmse_measured", "RMSE vs measured points, cd/m²")):
+    names = {"photons": "photon map (photons/bandwidth)", "paper": "the paper's options"}
+    conv = next(r for r in rows if r["option"] == "converged")
+    deep = next(r for r in rows if r["option"] == "deep")
+    deep_ab = deep["rtrace"].split("-ab ")[1].split()[0] if "-ab " in deep["rtrace"] else "?"
+    panels = ((axes[0], "grid_rel_rmse",
+               "relative RMSE against the converged solution\n(grid of directions, "
+               "solid-angle weighted)"),
+              (axes[1], "rmse_measured", "RMSE against the measured luminances (cd/m²)"))
+    for ax, key, ylabel in panels:
         for opt, c in colours.items():
             rs = sorted((r for r in rows if r["option"] == opt), key=lambda r: r["cpu_total_s"])
             if not rs:
                 continue
             x = [max(r["cpu_total_s"], 1e-2) for r in rs]
             style = "o" if opt in ("photons", "paper") else "o-"
-            label = {"photons": "photon map (photons/bandwidth)",
-                     "paper": "the paper's options"}.get(opt, f"-{opt}")
-            ax.plot(x, [r[key] for r in rs], style, color=c, label=label)
-            for r, xi in zip(rs, x):
-                txt = r["value"] if isinstance(r["value"], str) else f"{r['value']:g}"
-                ax.annotate(txt, (xi, r[key]), textcoords="offset points",
-                            xytext=(4, 4), fontsize=7, color=c)
-        conv = next(r for r in rows if r["option"] == "converged")
-        deep = next(r for r in rows if r["option"] == "deep")
-        ax.plot([max(conv["cpu_total_s"], 1e-2)], [conv[key]], "k*", ms=12, label="converged")
+            ax.plot(x, [r[key] for r in rs], style, color=c, label=names.get(opt, f"-{opt}"))
+            for i, (r, xi) in enumerate(zip(rs, x)):
+                if opt == "photons":
+                    txt = f"{_short(float(r['photons']))}/{float(r['bandwidth']):g}"
+                    off = (6, 10 - 11 * (i % 4))          # staggered: four rows of labels
+                elif opt == "paper":
+                    txt, off = "paper", (6, -12)
+                else:                 # each option's labels on their own side of the point
+                    txt = r["value"] if isinstance(r["value"], str) else f"{r['value']:g}"
+                    off = {"ab": (5, 5), "ad": (5, -11), "aa": (-22, 6)}[opt]
+                ax.annotate(txt, (xi, r[key]), textcoords="offset points", xytext=off,
+                            fontsize=7, color=c)
+        ax.plot([max(conv["cpu_total_s"], 1e-2)], [conv[key]], "k*", ms=12,
+                label="the converged solution")
         ax.plot([max(deep["cpu_total_s"], 1e-2)], [deep[key]], "kD", ms=7,
-                label="deep -ab (the check)")
+                label=f"path tracing (-ab {deep_ab}, no ambient cache): the check")
         ax.set_xscale("log")
         ax.set_xlabel("CPU seconds of rtrace + mkpmap (getrusage)")
-        ax.set_ylabel(label)
+        ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     axes[0].set_title("against the converged solution")
     axes[1].set_title("against the measured luminances")
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
     fig.suptitle(f"Lighting accuracy per setting (converged: {conv['rtrace']})", fontsize=7)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)

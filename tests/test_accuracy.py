@@ -325,6 +325,41 @@ def test_report_has_the_plots(reported):
         assert name in html, name
 
 
+def test_report_renders_in_chromium(reported):
+    """The report as a reader opens it: Snakemake's page renders in Chromium without a
+    script error, and each study's figure opens from its category (Results > Accuracy >
+    error vs CPU time, Results > Lighting > lighting error vs CPU time) as a picture."""
+    from test_viewer import chromium
+    sync_api = pytest.importorskip("playwright.sync_api")
+    report = reported / "report.html"
+    if not report.exists():
+        p = smk(reported, small(), "report_inputs", extra=("--report", str(report)))
+        assert p.returncode == 0, p.out[-3000:]
+    shown = {}
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=chromium(), headless=True)
+        page = b.new_page(viewport={"width": 1200, "height": 900})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(report.as_uri())
+        page.wait_for_timeout(1500)
+        for category, caption, name in (("Accuracy", "error vs CPU time", "accuracy.png"),
+                                        ("Lighting", "lighting error vs CPU time",
+                                         "lighting.png")):
+            page.get_by_text("Results", exact=True).first.click()
+            page.get_by_text(category, exact=True).first.click()
+            row = page.locator("tr").filter(has_text=caption).first
+            row.locator("a").first.click()                    # the eye: show the figure
+            found = f"Array.from(document.images).filter(i => i.src.startsWith(" \
+                    f"'data:image/png;charset=utf8;filename={name};'))"
+            page.wait_for_function(f"{found}.some(i => i.naturalWidth > 0)", timeout=10000)
+            shown[name] = page.evaluate(f"{found}.map(i => [i.naturalWidth, i.naturalHeight])")
+        b.close()
+    assert errors == [], errors
+    for name, sizes in shown.items():
+        assert sizes and all(w > 300 and h > 200 for w, h in sizes), (name, sizes)
+
+
 def test_lighting_overrides_replace_options_in_place():
     from radpano.lighting import override
     opts = ["-ab", "2", "-u-", "-av", "0", "0", "0", "-lr", "-10"]

@@ -360,6 +360,17 @@ def test_every_stage_meets_the_closed_form(sphere_run, sph, rad_env, bin_dir):
             assert abs(mean - mean_a) < 0.001, (stage, stats)
 
 
+def test_pole_rows_are_one_picture_in_both_eyes(sphere_run, rad_env):
+    """The default pole merge in the workflow: stage A's rows above 75 deg (row 0 and 15
+    of each eye's half at 32 x 32: 84 deg) are the same rays in both eyes, so the same
+    pixels, bit for bit; the rows below 60 deg keep their eyes apart (their origins 6 cm
+    apart: some pixel differs)."""
+    a = hdrio.read_with_pvalue(sphere_run / "A.hdr", rad_env)
+    np.testing.assert_array_equal(a[0], a[16])
+    np.testing.assert_array_equal(a[15], a[31])
+    assert any(not np.array_equal(a[r], a[16 + r]) for r in range(4, 12))
+
+
 def test_points_traced_and_validated_against_the_closed_form(sphere_run):
     """points.csv is the closed form: the traced points within 1 %; stage V's RMSE (each
     stage's pixel at the point, 11° pixels) under 3 cd/m², checked by the run itself."""

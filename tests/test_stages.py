@@ -162,9 +162,11 @@ def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
 def test_left_eye_on_top(tmp_path, rad_env):
     """With direct light only (-ab 0) a pixel is a pure function of its ray, so the top
     half's pixels must equal rays traced from the left eye (+IPD/2 to the left of the
-    view direction), and every later artifact keeps that order."""
+    view direction), and every later artifact keeps that order. The full separation at
+    every row (no pole merge: rows 0 and 15 sit at 84 deg, where the default merge gives
+    both eyes one ray; tests/test_poles.py has the merge)."""
     ipd = 0.3
-    cfg = merged(view={"ipd": ipd, "ex": 0.0, "ez": 0.0}, rtrace={"ab": 0},
+    cfg = merged(view={"ipd": ipd, "ex": 0.0, "ez": 0.0, "pole_merge": None}, rtrace={"ab": 0},
                  calibration={"enabled": False, "samples": 1},
                  validation={"max_rmse": 1000.0})     # no interreflection: a dark model
     wd = run_ok(tmp_path, cfg, "all")
@@ -227,18 +229,18 @@ def test_paper_toolchain_end_to_end(staged, tmp_path, rad_env):
         # the median, since at 32 x 32 a jittered sample more or less on the luminaires —
         # or wrapped through a pole by the cal — moves the mean by 10 %)
         assert abs(np.median(lo) / np.median(lp) - 1) < 0.05, s
-    # stage A: the cal renders row H/2 from the left eye, eqrays from the right; the other
-    # rows see the same rays, and differ only by rtrace's arithmetic on them (the ambient
-    # values their slightly different float origins pick up: measured ≤ 0.02 per sample,
-    # ≤ 0.0015 a row on average), while row 16's two eyes see different things (the
-    # luminaire from one: 30 per sample)
+    # stage A: the cal renders row H/2 from the left eye, eqrays from the right; every row
+    # sees the same rays but for that, and differs only by rtrace's arithmetic on them
+    # (the ambient values their slightly different float origins pick up: measured ≤ 0.02
+    # per sample, ≤ 0.0015 a row on average). Row 16 is at 84° of latitude, where the
+    # default pole merge (view.pole_merge, 60°-75°) leaves no eye offset: its two eyes are
+    # one ray, so the cal's off-by-one eye (the luminaire from one eye: 30 per sample
+    # without the merge; tests/test_poles.py::test_cal_path_fade_equals_eqrays_compat has
+    # the rays) no longer shows there
     a_ours = pixels(ours / "A.hdr", rad_env)
     a_paper = pixels(paper / "A.hdr", rad_env)
     diff = np.abs(a_ours - a_paper)
-    others = [r for r in range(32) if r != 16]
-    assert diff[others].mean(axis=(1, 2)).max() < 0.01 * a_ours.mean(), \
-        diff.mean(axis=(1, 2))
-    assert diff[16].max() > 10 * diff[others].max(), diff.max(axis=(1, 2))
+    assert diff.mean(axis=(1, 2)).max() < 0.01 * a_ours.mean(), diff.mean(axis=(1, 2))
     assert "pfilt" in hdrio.header_info(paper / "C.hdr", rad_env)["lines"][-1] or any(
         "pfilt" in line for line in hdrio.header_info(paper / "C.hdr", rad_env)["lines"])
     tif = oiio.ImageBuf(str(paper / "E_quest2.tif")).get_pixels(oiio.UINT8)
