@@ -142,7 +142,10 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
             fac = int(r["factor"])
             if r["kind"] == "stage":
                 ax.plot(xi, yi, "*", ms=16, c="tab:red", mec="k", zorder=5)
-                ax.annotate(r["name"], (xi, yi), textcoords="offset points", xytext=(7, 5),
+                # E and F often share a point (F refines little at a small size): each
+                # stage's label on its own side
+                off = {"E": (-18, -5), "F": (9, -5)}.get(r["name"], (7, 5))
+                ax.annotate(r["name"], (xi, yi), textcoords="offset points", xytext=off,
                             fontsize=12, weight="bold", color="tab:red", zorder=6)
             elif str(r["render"]).startswith("F_"):
                 ax.plot(xi, yi, "^", ms=8, c="tab:orange", mec="k", alpha=0.9)
