@@ -134,7 +134,8 @@ rule viewer:
 
 
 # The studies (none is part of `all`):
-#   snakemake --cores 2 sweep accuracy lighting      then   snakemake --report results/report.html
+#   snakemake --cores 2 sweep accuracy lighting   then   snakemake report_inputs --report results/report.html
+#   (README, "What accuracy costs in time")
 rule sweep:
     input:
         f"{RES}/sweep/sweep.csv",

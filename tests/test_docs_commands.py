@@ -228,11 +228,27 @@ def link_named_paths(words: list[str], scratch: Path) -> None:
             (scratch / top).symlink_to(ROOT / top)
 
 
+REPORT_FIGURES = ("accuracy.png", "lighting.png", "figure8.png")
+
+
 def check_snakemake(words: list[str], scratch: Path) -> None:
-    link_named_paths(words[1:], scratch)
+    """A dry run as written. A `--report FILE` command cannot write its report from a dry
+    run (the report reads the outputs): its targets are dry-run without it, and their
+    jobs must make the studies' figures, or the report would come out without them (a
+    bare `snakemake --report` reports `all`'s outputs only)."""
+    args = list(words[1:])
+    report = "--report" in args
+    if report:
+        i = args.index("--report")
+        del args[i:i + 2]
+    link_named_paths(args, scratch)
     exe = str(resolve(words[0]))
-    run([exe, "--dry-run", "-s", str(ROOT / "Snakefile"), *words[1:]], scratch,
-        "snakemake dry run")
+    p = run([exe, "--dry-run", "-s", str(ROOT / "Snakefile"), *args], scratch,
+            "snakemake dry run")
+    if report:
+        missing = [f for f in REPORT_FIGURES if f not in p.stdout + p.stderr]
+        assert not missing, (f"`{' '.join(words)}`: its targets make no {missing}: the "
+                             "report would not show the studies")
 
 
 def check_make(words: list[str]) -> None:
@@ -376,6 +392,13 @@ def test_reader_on_a_sample() -> None:
     assert simple_commands("cd d && oconv -f a.rad > out.oct") == [["cd", "d"],
                                                                    ["oconv", "-f", "a.rad"]]
     assert substitutions("x -c $(python s.py 1) y") == ("x -c SUBST y", ["python s.py 1"])
+
+
+def test_a_report_without_the_studies_fails(tmp_path: Path) -> None:
+    """The check bites: the report command the Snakefile's comment once gave (no target)
+    reports `all` only, without the studies' figures."""
+    with pytest.raises(AssertionError, match="the report would not show the studies"):
+        check_command(".venv/bin/snakemake --report results/report.html", tmp_path)
 
 
 def test_a_swallowed_target_fails(tmp_path: Path) -> None:
