@@ -142,11 +142,14 @@ def accuracy_plot(rows: list[dict[str, Any]], path: str) -> None:
             fac = int(r["factor"])
             if r["kind"] == "stage":
                 ax.plot(xi, yi, "*", ms=16, c="tab:red", mec="k", zorder=5)
-                # E and F often share a point (F refines little at a small size): each
-                # stage's label on its own side
-                off = {"E": (-18, -5), "F": (9, -5)}.get(r["name"], (7, 5))
+                # D, E and F lie together with the 3x sweep (E is D's render, F refines
+                # little at a small size): each label on its own side, with a leader line
+                off = {"D": (0, 28), "E": (-34, -26), "F": (26, -26)}.get(r["name"], (7, 5))
                 ax.annotate(r["name"], (xi, yi), textcoords="offset points", xytext=off,
-                            fontsize=12, weight="bold", color="tab:red", zorder=6)
+                            fontsize=12, weight="bold", color="tab:red", zorder=6,
+                            ha="center" if r["name"] in "DEF" else "left",
+                            arrowprops=dict(arrowstyle="-", color="tab:red", lw=0.8)
+                            if r["name"] in "DEF" else None)
             elif str(r["render"]).startswith("F_"):
                 ax.plot(xi, yi, "^", ms=8, c="tab:orange", mec="k", alpha=0.9)
             else:
@@ -180,11 +183,48 @@ def _short(n: float) -> str:
     return f"{n:g}"
 
 
+LABEL_OFFSETS = ((6, 4), (6, -11), (-8, 9), (-8, -15), (6, 15), (6, -22), (-8, 20),
+                 (-8, -26))       # points from the marker, the text left or right of it
+
+
+def place_labels(ax: Any, labels: list[tuple[float, float, str, str]], fontsize: float,
+                 size_px: float, avoid: Sequence[tuple[float, float]] = ()) -> None:
+    """Annotate each (x, y, text, colour) at the first offset whose box (estimated from
+    the text's length) meets no marker and no label placed before it: labels of points
+    that lie together go round them instead of on each other."""
+    fig = ax.figure
+    fig.canvas.draw()                        # the axes' final scales and limits
+    to_px = ax.transData.transform
+    pt = fig.dpi / 72.0
+    w_char, h = 0.6 * fontsize * pt, fontsize * pt
+    marks = [to_px((x, y)) for x, y, _, _ in labels]
+    boxes: list[tuple[float, float, float, float]] = [
+        (mx - size_px, my - size_px, mx + size_px, my + size_px)
+        for mx, my in [*marks, *(to_px(p) for p in avoid)]]
+    for (x, y, txt, colour), (mx, my) in zip(labels, marks):
+        w = w_char * len(txt)
+        choice = LABEL_OFFSETS[0]
+        for dx, dy in LABEL_OFFSETS:
+            x0 = mx + dx * pt - (w if dx < 0 else 0)
+            y0 = my + dy * pt
+            box = (x0, y0, x0 + w, y0 + h)
+            if not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3]
+                       for b in boxes):
+                choice = (dx, dy)
+                break
+        dx, dy = choice
+        x0 = mx + dx * pt - (w if dx < 0 else 0)
+        boxes.append((x0, my + dy * pt, x0 + w, my + dy * pt + h))
+        ax.annotate(txt, (x, y), textcoords="offset points", xytext=choice, fontsize=fontsize,
+                    color=colour, ha="right" if dx < 0 else "left", va="bottom")
+
+
 def lighting_plot(rows: list[dict[str, Any]], path: str) -> None:
     """lighting.png: each setting's error against the converged solution and against the
     measured points vs the CPU seconds of rtrace + mkpmap, one series per option. Each
-    point is labelled with its setting's value; the photon maps' labels (photons/bandwidth,
-    often close together) are staggered so that none lies on another."""
+    point is labelled with its setting's value (photon maps: photons/bandwidth; -ad and
+    -aa, whose few points lie together: one label a series), placed round its marker
+    where it covers no other marker or label (place_labels)."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     colours = {"ab": "tab:blue", "ad": "tab:orange", "aa": "tab:green",
@@ -193,11 +233,16 @@ def lighting_plot(rows: list[dict[str, Any]], path: str) -> None:
     conv = next(r for r in rows if r["option"] == "converged")
     deep = next(r for r in rows if r["option"] == "deep")
     deep_ab = deep["rtrace"].split("-ab ")[1].split()[0] if "-ab " in deep["rtrace"] else "?"
+    # left: log error, every point labelled; right: the converged settings all sit at the
+    # model's own error against the measurements, so only -ab and the paper's are labelled
     panels = ((axes[0], "grid_rel_rmse",
                "relative RMSE against the converged solution\n(grid of directions, "
-               "solid-angle weighted)"),
-              (axes[1], "rmse_measured", "RMSE against the measured luminances (cd/m²)"))
-    for ax, key, ylabel in panels:
+               "solid-angle weighted)", True),
+              (axes[1], "rmse_measured", "RMSE against the measured luminances (cd/m²)",
+               False))
+    for ax, key, ylabel, every in panels:
+        labels: list[tuple[float, float, str, str]] = []
+        points: list[tuple[float, float]] = []
         for opt, c in colours.items():
             rs = sorted((r for r in rows if r["option"] == opt), key=lambda r: r["cpu_total_s"])
             if not rs:
@@ -205,29 +250,46 @@ def lighting_plot(rows: list[dict[str, Any]], path: str) -> None:
             x = [max(r["cpu_total_s"], 1e-2) for r in rs]
             style = "o" if opt in ("photons", "paper") else "o-"
             ax.plot(x, [r[key] for r in rs], style, color=c, label=names.get(opt, f"-{opt}"))
-            for i, (r, xi) in enumerate(zip(rs, x)):
+            points += [(xi, r[key]) for xi, r in zip(x, rs)]
+            if not every and opt not in ("ab", "paper"):
+                continue
+            if opt in ("ad", "aa"):
+                vals = ", ".join(v if isinstance(v, str) else f"{v:g}"
+                                 for v in (q["value"] for q in rs))
+                labels.append((x[0], rs[0][key], f"-{opt} {vals}", c))
+                continue
+            for r, xi in zip(rs, x):
                 if opt == "photons":
                     txt = f"{_short(float(r['photons']))}/{float(r['bandwidth']):g}"
-                    off = (6, 10 - 11 * (i % 4))          # staggered: four rows of labels
                 elif opt == "paper":
-                    txt, off = "paper", (6, -12)
-                else:                 # each option's labels on their own side of the point
+                    txt = "paper"
+                else:
                     txt = r["value"] if isinstance(r["value"], str) else f"{r['value']:g}"
-                    off = {"ab": (5, 5), "ad": (5, -11), "aa": (-22, 6)}[opt]
-                ax.annotate(txt, (xi, r[key]), textcoords="offset points", xytext=off,
-                            fontsize=7, color=c)
-        ax.plot([max(conv["cpu_total_s"], 1e-2)], [conv[key]], "k*", ms=12,
-                label="the converged solution")
+                labels.append((xi, r[key], txt, c))
+        ys = [r[key] for r in rows if r[key] > 0]
+        floor = min(ys) / 2 if ys else 1e-3
+        # the converged solution is 0 against itself: drawn on the log axis's floor
+        ax.plot([max(conv["cpu_total_s"], 1e-2)], [conv[key] if conv[key] > 0 else floor],
+                "k*", ms=12, label="the converged solution")
         ax.plot([max(deep["cpu_total_s"], 1e-2)], [deep[key]], "kD", ms=7,
                 label=f"path tracing (-ab {deep_ab}, no ambient cache): the check")
         ax.set_xscale("log")
+        if every:
+            ax.set_yscale("log")       # the settings span two decades of error
+        else:
+            ax.annotate("photon maps, -ad, -aa, path tracing\nand the converged solution: "
+                        "all at\nthe model's own error (values: left)",
+                        (0.03, 0.3), xycoords="axes fraction", fontsize=8.5, color="0.3")
         ax.set_xlabel("CPU seconds of rtrace + mkpmap (getrusage)")
         ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    axes[0].set_title("against the converged solution")
-    axes[1].set_title("against the measured luminances")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_title("against the converged solution (its own star: 0, on the floor)" if every
+                     else "against the measured luminances")
+        labels.sort(key=lambda q: (q[0], q[1]))
+        points += [(max(r["cpu_total_s"], 1e-2), r[key]) for r in (deep,)]
+        place_labels(ax, labels, 8.5, 5.0, points)
+    handles, names_ = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names_, loc="lower center", ncol=4, fontsize=9.5, frameon=False)
     fig.suptitle(f"Lighting accuracy per setting (converged: {conv['rtrace']})", fontsize=7)
     fig.tight_layout(rect=(0, 0.09, 1, 1))
     fig.savefig(path, dpi=110)
