@@ -132,24 +132,19 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
                   + ez * np.array([-math.cos(az) * math.sin(alt), -math.sin(az) * math.sin(alt),
                                    math.cos(alt)]))
         d = p - origin
-    d /= np.linalg.norm(d)
-    az = math.atan2(d[1], d[0])
-    alt = math.asin(max(-1.0, min(1.0, d[2])))
     half = height // 2
-    # az = 2π((W−1)/2 − c)/W + A  →  c = (W−1)/2 − (az − A)·W/2π  (wraps at the seam)
-    if azimuth_deg:
-        az -= math.radians(azimuth_deg)
-    col = round((width - 1) / 2 - az * width / (2 * math.pi)) % width
-    # within a half: alt = ((half − 0.5 − r_in)/half − 0.5)·π  →  r_in = half − 0.5 − (alt/π + .5)·half
-    r_in = round(half - 0.5 - (alt / math.pi + 0.5) * half)
-    r_in = min(max(r_in, 0), half - 1)
+    fr, fc = _cell(d, width, half, azimuth_deg)
+    col = round(fc) % width                     # wraps at the seam
+    r_in = min(max(round(fr), 0), half - 1)
     r_in, col = _seeing_pixel(p, r_in, col, width, height, vp, ipd, ex, ez, eye,
                               azimuth_deg, pole)
     return (r_in if eye == "left" else half + r_in), col
 
 
 def _cell(v: np.ndarray, width: int, half: int, azimuth_deg: float) -> tuple[float, float]:
-    """The continuous (row in the half, column) a direction v falls on."""
+    """The continuous (row in the half, column) a direction v falls on: eqrays' angles
+    inverted, az = 2π((W−1)/2 − c)/W + A  →  c = (W−1)/2 − (az − A)·W/2π, and within a
+    half alt = ((half − 0.5 − r)/half − 0.5)·π  →  r = half − 0.5 − (alt/π + .5)·half."""
     v = v / np.linalg.norm(v)
     az = math.atan2(v[1], v[0]) - math.radians(azimuth_deg)
     alt = math.asin(max(-1.0, min(1.0, v[2])))
