@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import run, tool
+from radpano import hdrio
 
 F = 3
 
@@ -320,10 +321,10 @@ def test_every_subpixel_traced_equals_gaussfilt_bit_for_bit(tmp_path, W, H, stac
 
 
 def rgbe_grey(v: float) -> float:
-    """A grey value through RGBE and back: mantissa truncated to 8 bits, read at the
-    middle of its step (Radiance's setcolr and colr_color)."""
-    f, e = math.frexp(v)
-    return (math.floor(f * 256) + 0.5) * 2.0 ** (e - 8)
+    """A grey value through RGBE and back: hdrio.to_rgbe's bytes (mantissa truncated to
+    8 bits), read at the middle of their step (Radiance's colr_color)."""
+    b = hdrio.to_rgbe(np.array([[[v, v, v]]]))[0, 0]
+    return (int(b[0]) + 0.5) * 2.0 ** (int(b[3]) - 136)
 
 
 def read_pixels(path: Path, shape) -> np.ndarray:

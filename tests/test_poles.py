@@ -16,16 +16,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run, tool
+from test_eqrays import rays_fd
 from radpano import footprint, points, poles
 from radpano import workflow_config as wc
 
 POLE = (60.0, 75.0)
 VIEW = {"ipd": 0.06, "ex": 0.0, "ez": 0.0}
-
-
-def rays_fd(*args) -> np.ndarray:
-    out = run([tool("eqrays"), *map(str, args), "-fd"]).stdout
-    return np.frombuffer(out, dtype=np.float64).reshape(-1, 6)
 
 
 # ---------------------------------------------------------------- the cal path
