@@ -139,19 +139,18 @@ def trace_footprints(octree: str, ambient: str | None, pixels: dict[str, tuple[i
     round the point's pixel, all in one rtrace run from a private copy of `ambient` (the
     overture's frozen ambient file, so the traces share the stages' lighting solution)."""
     import shutil
-    import subprocess
     import tempfile
 
-    from radpano import hdrio
-    from radpano.radenv import radiance_error
+    from radpano.points import trace_rays
 
     w, h = size
+    pole = poles.pole_range(view)
     rays: list[str] = []
     spans: list[tuple[str, str, int, int, float]] = []
     for fp in footprints:
         for name, px in pixels.items():
             lines = footprint_rays(px, fp, w, h, viewpoint, view["ipd"], view["ex"],
-                                   view["ez"], azimuth_deg, poles.pole_range(view))
+                                   view["ez"], azimuth_deg, pole)
             spans.append((fp.stage, name, len(rays), len(rays) + len(lines), fp.n_eff))
             rays += lines
     with tempfile.TemporaryDirectory() as tmp:
@@ -160,17 +159,7 @@ def trace_footprints(octree: str, ambient: str | None, pixels: dict[str, tuple[i
             copy = f"{tmp}/footprints.amb"
             shutil.copyfile(ambient, copy)
             amb_opts = ["-af", copy]
-        p = subprocess.run(["rtrace", "-h", "-ov", "-faa", *rtrace_opts, *amb_opts, octree],
-                           input="\n".join(rays) + "\n", env=env, capture_output=True,
-                           text=True)
-    if p.returncode != 0:
-        raise RuntimeError(f"rtrace failed ({p.returncode}) on {octree}: "
-                           f"{radiance_error(p.stderr)}")
-    vals = np.array([[float(t) for t in ln.split()] for ln in p.stdout.splitlines()
-                     if ln.strip()])
-    if vals.shape != (len(rays), 3):
-        raise RuntimeError(f"rtrace returned {vals.shape} values for {len(rays)} rays")
-    lum = hdrio.luminance(vals)
+        lum = trace_rays(octree, rays, [*rtrace_opts, *amb_opts], env)
     out: dict[str, dict[str, dict[str, float]]] = {}
     for stage, name, a, b, n_eff in spans:
         out.setdefault(stage, {})[name] = summarise(lum[a:b], n_eff)

@@ -94,6 +94,16 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
     for p in points:
         for d in spot_directions(np.asarray(p.pos) - vp, spot_deg, samples):
             rays.append(f"{vp[0]:.9g} {vp[1]:.9g} {vp[2]:.9g} {d[0]:.9g} {d[1]:.9g} {d[2]:.9g}")
+    lum = trace_rays(octree, rays, rtrace_opts, env, cwd)
+    return {p.name: float(lum[i * samples:(i + 1) * samples].mean())
+            for i, p in enumerate(points)}
+
+
+def trace_rays(octree: Path | str, rays: list[str], rtrace_opts: list[str],
+               env: dict[str, str], cwd: Path | None = None) -> np.ndarray:
+    """The luminance (cd/m²) along each ray ("x y z dx dy dz" lines), all through one
+    rtrace process (they share its ambient cache); RuntimeError with Radiance's fatal
+    line if rtrace fails or returns another count."""
     out = subprocess.run(["rtrace", "-h", "-ov", "-faa", *rtrace_opts, str(octree)],
                          input="\n".join(rays) + "\n", env=env, capture_output=True,
                          text=True, cwd=cwd)
@@ -103,9 +113,7 @@ def trace_luminance(octree: Path, viewpoint: tuple[float, float, float], points:
                      if line.strip()])
     if vals.shape != (len(rays), 3):
         raise RuntimeError(f"rtrace returned {vals.shape} values for {len(rays)} rays")
-    lum = hdrio.luminance(vals)
-    return {p.name: float(lum[i * samples:(i + 1) * samples].mean())
-            for i, p in enumerate(points)}
+    return hdrio.luminance(vals)
 
 
 def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, float],
