@@ -1,6 +1,7 @@
 # radpano — the workflow. This file only sets up, includes rules/*.smk and defines targets.
 #   snakemake --cores 2 all                          default config (small, minutes)
 #   snakemake --cores 2 all --configfile config/paper.yaml   the paper's size and quality
+#   snakemake --cores 2 headset                      the study picture at the device's size
 import json
 import os
 import sys
@@ -23,7 +24,7 @@ from radpano import poles  # noqa: E402
 # live run's never (one line either way; radpano/snakemake_lock.py). While the Snakefile is
 # read, because Snakemake stops on a held lock before any `onstart`; the onstart below notes
 # the lock's owner (host, pid) for the next run to check. Not in jobs (they take no lock).
-if workflow.is_main_process:
+if workflow.is_main_process and config.get("run", {}).get("folder") is None:
     _lock_kept, _lock_msg = snakemake_lock.clear_stale_lock(Path.cwd())
     if _lock_msg:
         print(_lock_msg, file=sys.stderr)
@@ -77,7 +78,9 @@ except ValueError as exc:
 MODEL = wc.plan_model(SC)                # what a .rif gives the plan ({} for a scene.yaml)
 # the scene's own folder is on RAYPATH too (its cal files, data files)
 os.environ.update(radenv.with_scene_dir(os.environ, SC["dir"]))
-RES = f"results/{SC['name']}"
+# config run.folder: a run of its own beside the default one (the headset target's)
+RUN_FOLDER = config["run"]["folder"]
+RES = f"results/{SC['name']}" + (f"/{RUN_FOLDER}" if RUN_FOLDER else "")
 TOOLS = str(BASE / "build" / "bin")
 DEVICE = config["device"]
 try:
@@ -108,7 +111,7 @@ include: "rules/report.smk"      # the report's previews and tables (preview/, r
 include: "rules/viewer.smk"      # viewer/: the WebXR headset page, its libraries, T.png, A–E.hdr
 
 # cheap bookkeeping runs where snakemake runs, never as a cluster job
-localrules: all, stage_unfiltered, validation_summary, provenance, export_png, export_exr,
+localrules: all, study, stage_unfiltered, validation_summary, provenance, export_png, export_exr,
     viewer_page, viewer, stage_adaptive, adaptive_samples
 
 
@@ -119,12 +122,26 @@ rule all:
         expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
         expand(f"{RES}/validation_{{stage}}.csv", stage=STAGES),
         f"{RES}/validation.csv",
-        f"{RES}/E_{DEVICE}.tif",
-        f"{RES}/E_{DEVICE}.png",
-        f"{RES}/E.exr",
+        f"{RES}/{FINAL}_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{DEVICE}.png",
+        f"{RES}/{FINAL}.exr",
         f"{RES}/provenance.json",
         VIEWER_DIR,
-    default_target: True
+    default_target: RUN_FOLDER is None    # not the headset run's `all` (below)
+
+
+# What a study shows in the headset, at this run's size: the final stage, its validation,
+# stage T of it and its exports, provenance, the viewer (A-E only where the final stage
+# needs them). The headset target below is this at the device's size.
+rule study:
+    input:
+        f"{RES}/{FINAL}.hdr",
+        f"{RES}/validation_{FINAL}.csv",
+        f"{RES}/{FINAL}_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{DEVICE}.png",
+        f"{RES}/{FINAL}.exr",
+        f"{RES}/provenance.json",
+        VIEWER_DIR,
 
 
 # The headset viewer alone (part of `all`): serve it with bin/serve (make view)
@@ -163,3 +180,23 @@ rule report_inputs:
         expand(f"{RES}/preview/{{stage}}.png", stage=[*STAGES, "reference"]),
         f"{RES}/report/validation.csv",
         f"{RES}/report/timings.csv",
+
+
+# ---------------------------------------------------------------- the headset target
+# `snakemake --cores 2 headset`: rule study in a run of its own at the device's full size
+# (config headset: its stage, size, tiles and folder, results/<scene>/headset/). That run
+# is this workflow again as a Snakemake module with workflow_config.headset_config's
+# config, its rules named headset_<rule>; its outputs share nothing with the default run's
+# (a size of their own), so the two never overwrite each other.
+if RUN_FOLDER is None:
+    module headset_run:
+        snakefile: str(BASE / "Snakefile")
+        config: wc.headset_config(config)
+
+    use rule * from headset_run as headset_*
+
+    localrules: headset
+
+    rule headset:
+        input:
+            rules.headset_study.input,

@@ -21,6 +21,26 @@ tonemap: devtone              # devtone (solid-angle weighted histogram) | normt
 output:
   scale: 0.0222222222         # 5760 x 5760 for the Quest 2 -> 128 x 128
 
+# The headset target (`snakemake --cores 2 headset`, the command a study uses): only what
+# the headset needs, at the device's full size, in results/<scene>/<folder>/ — the final
+# stage, its validation, stage T of it (TIFF, PNG), its EXR, provenance and the viewer.
+# `output` as above (scale 1: the device's own size, 5760 x 5760 for the Quest 2); tiles
+# null: the `tiles` below.
+headset:
+  stage: F                    # F (adaptive) | E (the paper's)
+  output:
+    scale: 1
+  tiles: null
+  folder: headset
+
+# What this run makes besides the stages: where, which stage T tone-maps (and the EXR
+# exports), which linear stages the viewer shows. The headset target's run sets these to
+# headset.folder, headset.stage and that stage alone.
+run:
+  folder: null                # results/<scene>/<folder>/ (null: results/<scene>/)
+  final_stage: E
+  viewer_stages: [A, B, C, D, E]
+
 # Stages (docs/DESIGN.md): A pixel centres; B jittered; C, D, E jittered at `factor` x the
 # output size, reduced by a Gaussian of `radius` output pixels. E reuses D's render.
 jitter: 1.2                   # box width in pixels (rpict -pj meaning): the paper's +-0.6

@@ -4,6 +4,8 @@ device: quest2
 output:
   scale: 1                    # the Quest 2 profile: 5760 x 5760
 tiles: 64
+headset:
+  stage: E                    # the paper's study picture: jittered, x3, Gaussian .55
 view:
   pole_merge: null            # the paper's method: the full eye separation at the poles
 rtrace:

@@ -1,6 +1,7 @@
 """Helpers the Snakefile uses to turn the config and a scene description into rule inputs."""
 from __future__ import annotations
 
+import copy
 import math
 import os
 import re
@@ -220,6 +221,21 @@ def output_size(output: dict[str, Any], dev: dict[str, Any]) -> tuple[int, int]:
     w2 = max(2, round(w * scale / 2) * 2)
     h2 = max(2, round(h * scale / 2) * 2)
     return w2, h2
+
+
+def headset_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The config of the headset target's run (the Snakefile's module of itself): this one
+    at headset.output's size and headset.tiles (null: the same tiles), in
+    results/<scene>/<headset.folder>/, stage T, the EXR and the viewer of headset.stage
+    alone."""
+    hs = config["headset"]
+    out = copy.deepcopy(config)
+    out["output"] = copy.deepcopy(hs["output"])
+    if hs["tiles"] is not None:
+        out["tiles"] = hs["tiles"]
+    out["run"] = {"folder": hs["folder"], "final_stage": hs["stage"],
+                  "viewer_stages": [hs["stage"]]}
+    return out
 
 
 def tile_ranges(height: int, tiles: int) -> list[tuple[int, int]]:

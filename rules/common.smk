@@ -44,7 +44,10 @@ def plan_list(wildcards, input):
 # size, reduced by a Gaussian of that stage's radius; F adaptive (a subset of D's rays,
 # E's Gaussian; rules/adaptive.smk). The render each of A-E is made from:
 STAGES = ["A", "B", "C", "D", "E", "F"]
-VIEWER_STAGES = ["A", "B", "C", "D", "E"]  # what the headset viewer shows (rules/viewer.smk)
+# config run: the stage T tone-maps and the EXR exports (rules/tonemap.smk), and the
+# linear stages the headset viewer shows (rules/viewer.smk)
+FINAL = config["run"]["final_stage"]
+VIEWER_STAGES = list(config["run"]["viewer_stages"])
 STAGE_RENDER = {"A": "A", "B": "os1"}
 STAGE_RENDER.update({s: f"os{config['stages'][s]['factor']}" for s in "CDE"})
 

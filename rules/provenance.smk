@@ -3,7 +3,9 @@
 
 rule provenance:
     input:
-        expand(f"{RES}/{{stage}}.hdr", stage=STAGES),
+        # after the pictures it describes: the viewer's and the final stage (the headset
+        # target's run makes no other)
+        expand(f"{RES}/{{stage}}.hdr", stage=sorted({*VIEWER_STAGES, FINAL})),
     output:
         f"{RES}/provenance.json",
     params:

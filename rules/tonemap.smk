@@ -1,13 +1,13 @@
-# Stage T: stage E tone-mapped to the device (gamut, Lmax, gamma) as a TIFF, and the
+# Stage T: the final stage (config run.final_stage: E, or the headset target's) tone-mapped to the device (gamut, Lmax, gamma) as a TIFF, and the
 # exports: PNG of it for Unity's Skybox/Panoramic (3D layout Over-Under, tint white) and
-# web viewers, and stage E as linear EXR (cd/m² / 179 per channel) for HDR skyboxes.
+# web viewers, and the final stage as linear EXR (cd/m² / 179 per channel) for HDR skyboxes.
 
 
 rule tonemap:
     input:
-        f"{RES}/E.hdr",
+        f"{RES}/{FINAL}.hdr",
     output:
-        f"{RES}/E_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{DEVICE}.tif",
     params:
         cmd=tonemap_command(),
     log:
@@ -22,9 +22,9 @@ rule tonemap:
 
 rule export_png:
     input:
-        f"{RES}/E_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{DEVICE}.tif",
     output:
-        f"{RES}/E_{DEVICE}.png",
+        f"{RES}/{FINAL}_{DEVICE}.png",
     log:
         f"{RES}/logs/export_png.log",
     shell:
@@ -33,9 +33,9 @@ rule export_png:
 
 rule export_exr:
     input:
-        f"{RES}/E.hdr",
+        f"{RES}/{FINAL}.hdr",
     output:
-        f"{RES}/E.exr",
+        f"{RES}/{FINAL}.exr",
     log:
         f"{RES}/logs/export_exr.log",
     script:

@@ -15,7 +15,7 @@ import yaml
 from radpano import hdrio, validation
 from conftest import ROOT
 
-from wfutil import SNAKEMAKE, TINY, merged, run_ok, smk  # noqa: F401 (re-exported)
+from wfutil import SNAKEMAKE, TINY, job_counts, merged, run_ok, smk  # noqa: F401 (re-exported)
 
 
 @pytest.fixture(scope="module")
@@ -257,3 +257,77 @@ def test_auto_takes_the_source_build_where_there_is_one(tmp_path):
     first = env["PATH"].split(os.pathsep)[0]
     assert (str(radenv.SOURCE_PREFIX) in first) == (want == "source")
     assert yaml.safe_load((ROOT / "config/config.yaml").read_text())["radiance"] == "auto"
+
+
+# ---------------------------------------------------------------- the headset target
+HEADSET_32 = {"output": {"width": 32, "height": 32}}
+
+
+def test_headset_target_is_the_study_picture_alone(tiny_run, rad_env):
+    """`snakemake headset` at the tiny run's size: the final stage (F), its validation,
+    stage T of it, its EXR, provenance and a viewer of F alone, in results/office/headset/,
+    the same bytes as the default run's F (one workflow), nothing of A-E made, nothing of
+    the default run's touched."""
+    res = tiny_run / "results/office"
+    before = {p: p.stat().st_mtime_ns for p in res.rglob("*") if p.is_file()}
+    p = smk(tiny_run, merged(headset=HEADSET_32), "headset")
+    assert p.returncode == 0, p.out[-4000:]
+    hs = res / "headset"
+    for name in ["F.hdr", "validation_F.csv", "F_quest2.tif", "F_quest2.png", "F.exr",
+                 "provenance.json", "viewer/viewer.json"]:
+        assert (hs / name).is_file(), name
+    assert not [s for s in "ABCDE" if (hs / f"{s}.hdr").exists()]
+    # the same bytes but for the folder the header's commands name
+    assert ((hs / "F.hdr").read_bytes().replace(b"results/office/headset/", b"results/office/")
+            == (res / "F.hdr").read_bytes())
+    rows = list(csv.DictReader(open(hs / "validation_F.csv")))
+    assert rows and all(r["agrees"] == "yes" for r in rows)
+    info = hdrio.header_info(hs / "F.hdr", rad_env)
+    assert (info["width"], info["height"]) == (32, 32)
+    manifest = json.loads((hs / "viewer/viewer.json").read_text())
+    assert [(e["name"], e.get("linear")) for e in manifest["stages"]] == [("T", "F"), ("F", None)]
+    assert sorted(f.name for f in (hs / "viewer").glob("*.hdr")) == ["F.hdr"]
+    after = {p: p.stat().st_mtime_ns for p in res.rglob("*")
+             if p.is_file() and hs not in p.parents}
+    assert after == before
+
+
+def _headset_dry_run(tmp_path, config, extra=()):
+    p = smk(tmp_path, config, "headset", extra=("-n", "-p", *extra))
+    assert p.returncode == 0, p.out[-3000:]
+    return p.out, job_counts(p.out)
+
+
+def test_headset_target_at_the_devices_size_by_default(tmp_path):
+    out, jobs = _headset_dry_run(tmp_path, TINY)
+    # the Quest 2's 5760 x 5760, whatever the default run's size (TINY: 32 x 32)
+    assert "aamark -x 5760 -y 5760 -f 3" in out
+    assert "results/office/headset/F.hdr" in out
+    # only the headset run's jobs, and no render of A-E (F traces its own rays)
+    assert jobs and all(r == "headset" or r.startswith("headset_") for r in jobs), jobs
+    assert "headset_render_tile" not in jobs and "headset_filter" not in jobs, jobs
+    assert jobs["headset_adaptive_trace"] == 4 * 4          # 4 passes x the config's 4 tiles
+
+
+def test_headset_stage_e_is_the_papers_picture(tmp_path):
+    cfg = merged(headset={**HEADSET_32, "stage": "E", "tiles": 3})
+    out, jobs = _headset_dry_run(tmp_path, cfg)
+    assert "results/office/headset/E_quest2.tif" in out
+    assert not any(r.startswith("headset_adaptive") for r in jobs), jobs
+    assert jobs["headset_render_tile"] == 3 and jobs["headset_filter"] == 1, jobs
+    # config/paper.yaml names E, at the device's size
+    paper = yaml.safe_load((ROOT / "config/paper.yaml").read_text())
+    out, jobs = _headset_dry_run(tmp_path / "paper", paper)
+    assert "results/office/headset/E_quest2.tif" in out and "-x 17280 -y 17280" in out
+    assert jobs["headset_render_tile"] == 64, jobs
+
+
+@pytest.mark.parametrize("over,needle", [
+    ({"stage": "D"}, "stage"),
+    ({"output": {"width": 32, "height": 33}}, "height"),
+    ({"folder": "../elsewhere"}, "folder"),
+])
+def test_headset_config_errors_name_the_key(tmp_path, over, needle):
+    p = smk(tmp_path, merged(headset=over), "headset", extra=("-n",))
+    assert p.returncode != 0
+    assert needle in p.out and "ValidationError" in p.out, p.out[-2000:]
