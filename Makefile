@@ -13,7 +13,7 @@ NPM_STAMP := viewer/node_modules/.installed
 PORT    ?= 8017
 VIEWDIR ?= results/office/viewer
 
-.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium radiance radiance-if-available
+.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium radiance radiance-if-available headset view-headset
 
 help:
 	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
@@ -22,6 +22,8 @@ help:
 	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
 	@echo "make hard   the workflow on the hard-case scenes (scenes/hard/) at a small size"
 	@echo "make view   the headset viewer (snakemake viewer), served on localhost:$(PORT) (LAN=1: HTTPS on the LAN)"
+	@echo "make headset  the study picture at the device's full size (snakemake --cores $(CORES) headset; 5760 x 5760 for the Quest 2)"
+	@echo "make view-headset  its viewer, served as make view serves the default one"
 	@echo "make radiance  Radiance built from source into build/radiance/ (RADIANCE_SRC=dir|tarball; config radiance: source)"
 	@echo "make clean  remove build/, results/ and .snakemake/ (keeps .venv/)"
 
@@ -71,6 +73,12 @@ radiance-if-available: $(STAMP)
 view: setup tools
 	$(SMK) --cores $(CORES) viewer
 	$(VPY) bin/serve $(VIEWDIR) --port $(PORT) $(if $(LAN),--lan)
+
+headset: setup tools radiance-if-available
+	$(SMK) --cores $(CORES) headset
+
+view-headset: headset
+	$(VPY) bin/serve $(dir $(VIEWDIR))headset/viewer --port $(PORT) $(if $(LAN),--lan)
 
 hard: setup tools
 	$(VPY) bin/run_hard.py

@@ -2,10 +2,10 @@
 
 `build` assembles the folder from the workflow's outputs, which it only reads: the page
 (viewer/index.html, viewer/viewer.js), the three.js files it imports (from
-viewer/node_modules, installed by `npm ci`), copies of the device-mapped PNG and of the
-linear stage pictures, and `viewer.json`, the manifest the page reads (the stages, each
-picture's EXPOSURE, the exposure that makes the linear view look like the device mapping,
-the false-colour range). `serve` is bin/serve's server: 127.0.0.1 unless told otherwise,
+viewer/node_modules, installed by `npm ci`), the device-mapped PNG and the linear stage
+pictures (hard links where the file system allows, else copies), and `viewer.json`, the
+manifest the page reads (the stages, each picture's EXPOSURE, the exposure that makes
+the linear view look like the device mapping, the false-colour range). `serve` is bin/serve's server: 127.0.0.1 unless told otherwise,
 HTTPS with a self-signed certificate on the LAN.
 """
 from __future__ import annotations
@@ -98,6 +98,16 @@ def false_colour_range(lum: np.ndarray) -> tuple[float, float]:
     return lo, max(hi, lo * 10)
 
 
+def link_or_copy(src: Path, dst: Path) -> None:
+    """dst as a hard link to src (no second copy of a headset-size picture on disk), or a
+    copy where the two cannot share one file (another file system)."""
+    dst.unlink(missing_ok=True)
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copyfile(src, dst)
+
+
 def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage: str,
           gamma: float, title: str, env: dict[str, str],
           node_modules: Path = PAGE_DIR / "node_modules", forward_deg: float = 0.0) -> dict:
@@ -119,9 +129,9 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
                                     f"{node_modules.parent}")
         shutil.copyfile(node_modules / src, out_dir / dst)
     entries = [{"name": "T", "kind": "device", "file": "T.png", "linear": source_stage}]
-    shutil.copyfile(device_png, out_dir / "T.png")
+    link_or_copy(device_png, out_dir / "T.png")
     for name, pic in stages.items():
-        shutil.copyfile(pic, out_dir / f"{name}.hdr")
+        link_or_copy(pic, out_dir / f"{name}.hdr")
         entries.append({"name": name, "kind": "linear", "file": f"{name}.hdr",
                         "exposure": float(hdrio.header_info(Path(pic), env)["exposure"])})
     src_cd = hdrio.read_cd(stages[source_stage], env)

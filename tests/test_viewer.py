@@ -263,6 +263,81 @@ def test_stage_switcher_loads_each_stage(site, browser):
     page.close()
 
 
+def local_range(img: np.ndarray) -> np.ndarray:
+    """Each pixel's largest step to a pixel of its 3 x 3 neighbourhood, over the channels."""
+    p = np.pad(img, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    h, w, _ = img.shape
+    near = np.stack([p[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] for dy in (-1, 0, 1) for dx in (-1, 0, 1)])
+    return (near.max(axis=0) - near.min(axis=0)).max(axis=2)
+
+
+def test_the_folder_links_the_pictures_rather_than_copying_them(site):
+    """A headset-size stage is hundreds of MB: the folder holds a second name for it."""
+    for name, pic in site["stages"].items():
+        assert os.path.samefile(site["dir"] / f"{name}.hdr", pic), name
+    assert (site["dir"] / "T.png").stat().st_nlink == 2
+
+
+def test_tiles_show_the_same_picture_as_one_texture(site, browser):
+    """A picture larger than the GPU's texture limit is cut into tiles (forced here: 40
+    texels a side, 7 x 4 tiles an eye): the same pixels on screen as one texture — ahead,
+    across the 360° seam, near the zenith and the nadir, both eyes, stage T, a linear
+    stage, false colour — and the same luminance readings (the probe reads the picture)."""
+    one = open_page(browser, site["url"] + "?stage=T")
+    tiled = open_page(browser, site["url"] + "?stage=T&maxtex=40")
+    assert tiled.evaluate("window.radpano.tiles") == {"limit": 40, "nx": 7, "ny": 4}
+    assert one.evaluate("window.radpano.tiles")["nx"] == 1
+    for page in (one, tiled):
+        page.select_option("#eye", "sbs")
+    for stage, fc in (("T", False), ("E", False), ("E", True)):
+        for page in (one, tiled):
+            page.evaluate(f"window.radpano.showStage('{stage}')")
+            page.wait_for_function(f"window.radpano.state.stage === '{stage}'")
+            if page.evaluate("window.radpano.state.fc") != fc:
+                page.click("#fc")
+        for yaw, pitch in ((0, 0), (180, 0), (93, 10), (30, 80), (-100, -75)):
+            shots = []
+            for page in (one, tiled):
+                page.evaluate(f"Object.assign(window.radpano.state, {{yaw: {yaw}, pitch: {pitch}}})")
+                page.wait_for_timeout(120)
+                shots.append(canvas_rgb(page))
+            # the same but for bilinear filtering's rounding: a level or two, and at a sharp
+            # edge a few per cent of the step across it (the filter's subtexel weights round
+            # by where the texel sits in its texture); a tile edge read wrong (a border not
+            # wrapped, a texel off) is half the step or more
+            diff = np.abs(shots[0] - shots[1]).max(axis=2)
+            # (false colour's log scale steepens the rounding at an edge's dark foot)
+            allowed = 2 + (0.25 if fc else 0.06) * local_range(shots[0])
+            assert shots[0].std() > 5, (stage, yaw, pitch)
+            # near a pole the picture is minified (no mipmaps): a rounding there picks the
+            # neighbour column at a few scattered pixels
+            bad = int((diff > allowed).sum())
+            assert bad <= (40 if abs(pitch) >= 75 else 0) and diff.mean() < 0.05, (
+                stage, fc, yaw, pitch, bad, diff.mean())
+    # and where the projection puts it: the left eye's red fiducial (columns 118..137 of
+    # 256) straight ahead spans azimuth 2π(128 - c)/256 from its edge c = 118 to c = 138, on the
+    # left half of the canvas (320 x 400, vertical field 75°)
+    for page in (one, tiled):
+        page.evaluate("window.radpano.showStage('T')")
+        page.wait_for_function("window.radpano.state.stage === 'T'")
+        if page.evaluate("window.radpano.state.fc"):
+            page.click("#fc")
+        page.evaluate("Object.assign(window.radpano.state, {yaw: 0, pitch: 0})")
+        page.wait_for_timeout(120)
+        row = canvas_rgb(page)[200, :320]
+        cols = [x for x, px in enumerate(row) if red(*px)]
+        f = 160 / (np.tan(np.radians(37.5)) * 0.8)
+        edge = [160 - f * np.tan(2 * np.pi * (128 - c) / 256) for c in (118, 138)]
+        assert cols[0] == pytest.approx(edge[0], abs=1.5) and cols[-1] + 1 == pytest.approx(
+            edge[1], abs=1.5), (cols[0], cols[-1], edge)
+    for x, y in ((50, 60), (320, 200), (600, 390)):
+        a, b = (p.evaluate(f"window.radpano.readAt({x}, {y})") for p in (one, tiled))
+        assert a == b
+    assert one.errors == [] and tiled.errors == [], (one.errors, tiled.errors)
+    one.close()
+    tiled.close()
+
+
 # iwer in the page before it loads: an emulated Quest 3, both eyes side by side on the
 # canvas. With layers, iwer's WebXR Layers polyfill: iwer 2.5 skips it where the browser
 # has XRMediaBinding (Chromium does) and then overwrites its XRWebGLBinding with its own

@@ -82,19 +82,56 @@ export function pixelRGB(pic, col, row) {
   return [(b[o] + 0.5) * f, (b[o + 1] + 0.5) * f, (b[o + 2] + 0.5) * f];
 }
 
-/** The whole picture as float RGBA (for the texture; dropped once uploaded). */
-function toFloatRGBA(pic) {
-  const n = pic.width * pic.height, out = new Float32Array(4 * n), b = pic.rgbe;
-  const scale = new Float32Array(256);
-  for (let e = 1; e < 256; e++) scale[e] = Math.pow(2, e - 136);
-  for (let i = 0; i < 4 * n; i += 4) {
-    const f = scale[b[i + 3]];
-    out[i] = f ? (b[i] + 0.5) * f : 0;
-    out[i + 1] = f ? (b[i + 1] + 0.5) * f : 0;
-    out[i + 2] = f ? (b[i + 2] + 0.5) * f : 0;
-    out[i + 3] = 1;
+// ------------------------------------------------------------------ textures in tiles
+/** How one eye's half (W x H/2 pixels) is cut into textures no side of which exceeds
+ *  maxSide: an nx x ny grid of pixel ranges, each texture one pixel larger on every side
+ *  (its neighbours' pixels, across the 360° seam by wrapping, at the poles by repeating
+ *  the edge row) so that bilinear filtering at a tile's edge reads what one texture would. */
+export function tileGrid(width, half, maxSide) {
+  const inner = maxSide - 2;
+  if (!(inner >= 1)) throw new Error(`texture limit ${maxSide} is too small`);
+  const nx = Math.ceil(width / inner), ny = Math.ceil(half / inner);
+  const cuts = (n, len) => Array.from({ length: n + 1 }, (_, i) => Math.round(i * len / n));
+  const xs = cuts(nx, width), ys = cuts(ny, half), tiles = [];
+  for (let j = 0; j < ny; j++) {
+    for (let i = 0; i < nx; i++) tiles.push({ x0: xs[i], x1: xs[i + 1], y0: ys[j], y1: ys[j + 1] });
   }
-  return out;
+  return { nx, ny, tiles };
+}
+
+/** One tile of one eye as texels: `put(out, o, col, row)` writes the picture's pixel
+ *  (col, row of the whole over-under picture) at out[o..o+3]; the border as tileGrid says. */
+function tileTexels(ArrayType, width, half, eye, tile, put) {
+  const tw = tile.x1 - tile.x0 + 2, th = tile.y1 - tile.y0 + 2, out = new ArrayType(4 * tw * th);
+  for (let r = 0; r < th; r++) {
+    const row = eye * half + Math.min(half - 1, Math.max(0, tile.y0 - 1 + r));
+    for (let c = 0; c < tw; c++) {
+      const col = ((tile.x0 - 1 + c) % width + width) % width;
+      put(out, 4 * (r * tw + c), col, row);
+    }
+  }
+  return { data: out, tw, th };
+}
+
+/** A linear picture's tile as float RGBA (Radiance's decoding, (m + ½)·2^(e−136)). */
+function floatTile(pic, eye, tile) {
+  const scale = new Float32Array(256), b = pic.rgbe, w = pic.width;
+  for (let e = 1; e < 256; e++) scale[e] = Math.pow(2, e - 136);
+  return tileTexels(Float32Array, w, pic.height / 2, eye, tile, (out, o, col, row) => {
+    const i = 4 * (row * w + col), f = scale[b[i + 3]];
+    out[o] = f ? (b[i] + 0.5) * f : 0;
+    out[o + 1] = f ? (b[i + 1] + 0.5) * f : 0;
+    out[o + 2] = f ? (b[i + 2] + 0.5) * f : 0;
+    out[o + 3] = 1;
+  });
+}
+
+/** A device picture's (8-bit RGBA, the whole picture) tile, its bytes as they are. */
+function byteTile(bytes, width, height, eye, tile) {
+  return tileTexels(Uint8Array, width, height / 2, eye, tile, (out, o, col, row) => {
+    const i = 4 * (row * width + col);
+    out[o] = bytes[i]; out[o + 1] = bytes[i + 1]; out[o + 2] = bytes[i + 2]; out[o + 3] = 255;
+  });
 }
 
 // ------------------------------------------------------------------ geometry
@@ -128,9 +165,10 @@ void main() {
 }`;
 const FRAG = `
 precision highp float;
-uniform sampler2D map;        // the stage shown: device bytes or linear radiance
-uniform sampler2D lumMap;     // the linear picture false colour reads
-uniform float eyeHalf;        // 0: top half (left eye), 1: bottom half (right eye)
+uniform sampler2D map;        // the stage shown, this patch's tile: device bytes or linear radiance
+uniform sampler2D lumMap;     // the linear picture false colour reads, the same tile
+uniform vec4 tile;            // the tile's first texel as a pixel of its eye (x, y), its texels (w, h)
+uniform vec2 eyeSize;         // one eye's half: W x H/2 pixels
 uniform bool linearMap;
 uniform bool falseColour;
 uniform float scale;          // linear: exposure k · 179 / EXPOSURE · 2^EV
@@ -147,7 +185,12 @@ void main() {
   vec3 d = normalize(vDir);
   float az = atan(-d.x, -d.z);
   float alt = asin(clamp(d.y, -1.0, 1.0));
-  vec2 uv = vec2(fract(0.5 - az / (2.0 * PI)), (eyeHalf + 0.5 - alt / PI) * 0.5);
+  // the direction's place in its eye's half, in pixels, brought within half a turn of
+  // the tile (the seam), then in the tile's texels
+  vec2 g = vec2((0.5 - az / (2.0 * PI)) * eyeSize.x, (0.5 - alt / PI) * eyeSize.y);
+  float cx = tile.x + 0.5 * tile.z;
+  g.x -= eyeSize.x * floor((g.x - cx) / eyeSize.x + 0.5);
+  vec2 uv = (g - tile.xy) / tile.zw;
   vec3 c;
   if (falseColour) {
     float L = dot(texture2D(lumMap, uv).rgb, vec3(0.265105820, 0.670105820, 0.064788360)) * lumScale;
@@ -181,54 +224,91 @@ const camera = new THREE.PerspectiveCamera(75, 1, 0.05, 200);
 camera.rotation.order = 'YXZ';
 const fcLog = [Math.log10(manifest.false_colour.min_cd_m2), Math.log10(manifest.false_colour.max_cd_m2)];
 
-function sphereFor(eye) {
+// Each eye's sphere is one patch per texture tile (tileGrid: the GPU's texture limit, or
+// ?maxtex=N), each patch half a pixel wider than its tile all round so none leaves a crack.
+const maxTexture = Math.min(renderer.capabilities.maxTextureSize, Number(params.get('maxtex')) || Infinity);
+const grid = tileGrid(manifest.width, manifest.height / 2, maxTexture);
+const eyeSize = new THREE.Vector2(manifest.width, manifest.height / 2);
+const patches = [];
+function patch(eye, k) {
+  const tl = grid.tiles[k], W_ = manifest.width, half = manifest.height / 2;
+  const u0 = (tl.x0 - 0.5) / W_, u1 = (tl.x1 + 0.5) / W_;
+  const v0 = Math.max(0, (tl.y0 - 0.5) / half), v1 = Math.min(1, (tl.y1 + 0.5) / half);
   const mat = new THREE.ShaderMaterial({
     vertexShader: VERT, fragmentShader: FRAG, side: THREE.BackSide, depthWrite: false,
     uniforms: {
-      map: { value: null }, lumMap: { value: null }, eyeHalf: { value: eye },
+      map: { value: null }, lumMap: { value: null },
+      tile: { value: new THREE.Vector4(tl.x0 - 1, tl.y0 - 1, tl.x1 - tl.x0 + 2, tl.y1 - tl.y0 + 2) },
+      eyeSize: { value: eyeSize },
       linearMap: { value: false }, falseColour: { value: false }, scale: { value: 1 },
       lumScale: { value: 179 }, gammaInv: { value: 1 / manifest.gamma },
       logMin: { value: fcLog[0] }, logMax: { value: fcLog[1] },
     },
   });
-  const mesh = new THREE.Mesh(new THREE.SphereGeometry(50, 96, 48), mat);
+  // three's sphere: azimuth atan2(-x, -z) = phi + 90°, so u = 1/4 - phi / 2π; v = theta / π
+  const geo = new THREE.SphereGeometry(50, Math.max(2, Math.ceil(96 * (u1 - u0))),
+    Math.max(2, Math.ceil(48 * (v1 - v0))), 2 * Math.PI * (0.25 - u1), 2 * Math.PI * (u1 - u0),
+    Math.PI * v0, Math.PI * (v1 - v0));
+  const mesh = new THREE.Mesh(geo, mat);
   mesh.layers.set(eye + 1);       // three's XR cameras: layer 1 left eye, 2 right eye
   mesh.renderOrder = -1;
-  scene.add(mesh);
+  mesh.userData = { eye, k };
+  patches.push(mesh);
   return mesh;
 }
+function sphereFor(eye) {
+  const group = new THREE.Group();
+  grid.tiles.forEach((_, k) => group.add(patch(eye, k)));
+  scene.add(group);
+  return group;
+}
 const spheres = [sphereFor(0), sphereFor(1)];
+window.radpano.tiles = { limit: maxTexture, nx: grid.nx, ny: grid.ny };
+
+/** A tile's texture (flipY off: row 0, the top, at v = 0 as the shader samples). */
+function tileTexture({ data, tw, th }, type) {
+  const tex = new THREE.DataTexture(data, tw, th, THREE.RGBAFormat, type);
+  if (type === THREE.FloatType) {
+    tex.internalFormat = 'RGBA16F';   // half floats on the GPU: filterable everywhere, half the memory
+    tex.onUpdate = () => { tex.image = { data: null, width: tw, height: th }; };   // let go once uploaded
+  } else {
+    tex.colorSpace = THREE.NoColorSpace;
+  }
+  tex.flipY = false;
+  tex.generateMipmaps = false;
+  tex.minFilter = tex.magFilter = THREE.LinearFilter;
+  tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;   // the tiles' borders hold the seam
+  tex.needsUpdate = true;
+  return tex;
+}
+
+/** The 8-bit pixels of a decoded picture, as they are in the file. */
+function bitmapBytes(bitmap) {
+  const c = new OffscreenCanvas(bitmap.width, bitmap.height);
+  const g = c.getContext('2d', { willReadFrequently: true });
+  g.drawImage(bitmap, 0, 0);
+  return g.getImageData(0, 0, bitmap.width, bitmap.height).data;
+}
 
 async function loadStage(name) {
   if (state.loaded[name]) return state.loaded[name];
   const entry = manifest.stages.find((s) => s.name === name);
   if (!entry) throw new Error(`no stage ${name}`);
-  let tex, pic = null;
+  let tex, pic = null, bitmap = null;
   if (entry.kind === 'device') {
     const blob = await (await fetch(entry.file)).blob();
-    const bitmap = await createImageBitmap(blob, { imageOrientation: 'none', colorSpaceConversion: 'none', premultiplyAlpha: 'none' });
-    tex = new THREE.Texture(bitmap);
-    tex.colorSpace = THREE.NoColorSpace;
-    tex.magFilter = THREE.LinearFilter;
-    tex.userData.bitmap = bitmap;
+    bitmap = await createImageBitmap(blob, { imageOrientation: 'none', colorSpaceConversion: 'none', premultiplyAlpha: 'none' });
+    const bytes = bitmapBytes(bitmap);
+    tex = [0, 1].map((eye) => grid.tiles.map((tl) =>
+      tileTexture(byteTile(bytes, bitmap.width, bitmap.height, eye, tl), THREE.UnsignedByteType)));
   } else {
     const buf = await (await fetch(entry.file)).arrayBuffer();
     pic = readRGBE(buf);
     pic.exposure = entry.exposure;       // the manifest's (getinfo's product)
-    // half floats on the GPU (filterable everywhere, half the memory), uploaded from
-    // float32, which is then let go: the luminance reading decodes pic.rgbe itself
-    tex = new THREE.DataTexture(toFloatRGBA(pic), pic.width, pic.height, THREE.RGBAFormat, THREE.FloatType);
-    tex.internalFormat = 'RGBA16F';
-    tex.magFilter = THREE.LinearFilter;
-    tex.onUpdate = () => { tex.image = { data: null, width: pic.width, height: pic.height }; };
+    // the luminance reading decodes pic.rgbe itself; the tiles are float copies let go once uploaded
+    tex = [0, 1].map((eye) => grid.tiles.map((tl) => tileTexture(floatTile(pic, eye, tl), THREE.FloatType)));
   }
-  tex.flipY = false;                      // row 0 (the top) at v = 0, as the shader samples
-  tex.generateMipmaps = false;
-  tex.minFilter = tex.magFilter;
-  tex.wrapS = THREE.RepeatWrapping;       // the 360° seam
-  tex.wrapT = THREE.ClampToEdgeWrapping;
-  tex.needsUpdate = true;
-  state.loaded[name] = { entry, tex, pic };
+  state.loaded[name] = { entry, tex, pic, bitmap };
   return state.loaded[name];
 }
 
@@ -238,7 +318,7 @@ function release() {
   const keep = new Set([manifest.default, linearOf(manifest.default), state.stage]);
   for (const name of Object.keys(state.loaded)) {
     if (keep.has(name)) continue;
-    state.loaded[name].tex.dispose();
+    for (const eyeTiles of state.loaded[name].tex) for (const tx of eyeTiles) tx.dispose();
     delete state.loaded[name];
   }
 }
@@ -251,12 +331,12 @@ function linearOf(name) {
 
 function applyUniforms() {
   const shown = state.loaded[state.stage], lum = state.loaded[linearOf(state.stage)];
-  for (const s of spheres) {
-    const u = s.material.uniforms;
-    u.map.value = shown.tex;
+  for (const s of patches) {
+    const u = s.material.uniforms, { eye, k } = s.userData;
+    u.map.value = shown.tex[eye][k];
     u.linearMap.value = shown.entry.kind === 'linear';
     u.scale.value = manifest.exposure * 179 / (shown.entry.exposure || 1) * Math.pow(2, state.ev);
-    u.lumMap.value = state.fc ? lum.tex : shown.tex;   // bound (and uploaded) when used
+    u.lumMap.value = state.fc ? lum.tex[eye][k] : shown.tex[eye][k];   // bound (and uploaded) when used
     u.lumScale.value = 179 / lum.entry.exposure;
     u.falseColour.value = state.fc;
   }
@@ -485,7 +565,7 @@ async function startLayer(session) {
   // a layer's texture is a WebGL texture (t = 0 the bottom row): the picture goes in
   // flipped, its first row at the top, so its top half (the left eye) is the upper half of
   // stereo-top-bottom (UNPACK_FLIP_Y does not apply to an ImageBitmap: flip it here)
-  xr.bitmap = await createImageBitmap(state.loaded[manifest.default].tex.userData.bitmap,
+  xr.bitmap = await createImageBitmap(state.loaded[manifest.default].bitmap,
     { imageOrientation: 'flipY' });
   xr.uploaded = false;
   updateLayer();
