@@ -5,8 +5,9 @@
 viewer/node_modules, installed by `npm ci`), the device-mapped PNG and the linear stage
 pictures (hard links where the file system allows, else copies), and `viewer.json`, the
 manifest the page reads (the stages, each picture's EXPOSURE, the exposure that makes
-the linear view look like the device mapping, the false-colour range). `serve` is bin/serve's server: 127.0.0.1 unless told otherwise,
-HTTPS with a self-signed certificate on the LAN.
+the linear view look like the device mapping, the false-colour range). `serve` is
+bin/serve's server: 127.0.0.1 unless told otherwise, HTTPS with a self-signed
+certificate on the LAN.
 """
 from __future__ import annotations
 
