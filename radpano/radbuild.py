@@ -49,12 +49,14 @@ LIBTIFF_ARCHIVE_URL = "https://download.osgeo.org/libtiff/tiff-4.5.0.tar.gz"
 # release-tag export without a configure script: libtiff is built with CMake)
 LIBTIFF_DIGEST = "a2649dc8d6263417441aeb748ceca3560895608be4be07d3fb05077a43ca7930"
 
-# What the workflow, its tests and its benchmarks run (and what the scenes' inline
-# commands and the daylight scenes call): nothing else is compiled.
+# What the workflow, its tests and its benchmarks run, and what models' inline commands
+# call (Radiance's generators, replmarks, obj2mesh, pkgBSDF; lookamb reads ambient
+# files): nothing else is compiled.
 PROGRAMS = (
     "rtrace", "oconv", "mkpmap", "rcalc", "cnt", "total", "pfilt", "pvalue", "pcomb",
     "getinfo", "normtiff", "ra_xyze", "xform", "genbox", "gensurf", "genrev", "genprism",
-    "gensky", "gendaylit", "ies2rad", "mkillum", "getbbox",
+    "gensky", "gendaylit", "ies2rad", "mkillum", "getbbox", "genblinds", "genworm",
+    "genclock", "replmarks", "obj2mesh", "pkgBSDF", "lookamb",
 )
 
 

@@ -13,7 +13,8 @@ mean "beside the model". radpano's programs run in the working directory, so:
   would from the model's folder;
 - `check` returns one message per name that cannot be found (the file, the primitive, the
   scene file and line that names it, and what to do: a name from Radiance's standard
-  library says so), and per inline command that failed (xform only warns);
+  library says so), per inline command that failed (xform only warns), and per program
+  an inline command runs that its shell did not find;
 - `relocate` rewrites the `.`-relative names of an expanded scene to absolute paths, so
   the octree's primitives name the same files from any working directory.
 
@@ -150,6 +151,11 @@ def where_named(word: str, files: Iterable[str], model_dir: Path) -> str:
     return ""
 
 
+# Radiance's picture files by their usual names (Radiance's own library renamed its .pic
+# pictures .hdr, so older models name pictures that are now there under .hdr)
+PICTURE_SUFFIXES = {".hdr", ".pic", ".rgbe", ".xyze", ".hdri"}
+
+
 def missing_message(ref: Reference, where: str, model_dir: Path,
                     raypath: list[str]) -> str:
     """One missing file, said whole: what names it, where it was looked for, what to do."""
@@ -168,6 +174,14 @@ def missing_message(ref: Reference, where: str, model_dir: Path,
                 "Radiance's source): set RAYPATH to a complete Radiance library (a "
                 "Radiance installation's lib/ray, e.g. RAYPATH=/usr/local/lib/ray), "
                 "which radpano searches after its own")
+    if ref.kind == "picture":
+        stem = Path(ref.name).stem
+        alike = sorted({str(p) for d in raypath for p in
+                        Path(d if os.path.isabs(d) else model_dir / d).glob(f"{stem}.*")
+                        if p.suffix.lower() in PICTURE_SUFFIXES and p.is_file()})
+        if alike:
+            msg += (f"; the same picture under another name is there ({', '.join(alike)}): "
+                    "name it in the model, or copy it to the name the model gives")
     return msg
 
 
@@ -176,6 +190,23 @@ def failed_commands(xform_stderr: str) -> list[str]:
     oconv and xform only warn and go on with an empty file."""
     bad = re.findall(r'bad status from "!?(.*?)"', xform_stderr)
     return list(dict.fromkeys(bad))
+
+
+# a shell's report of a program it could not run: dash "sh: 1: prog: not found", bash
+# "bash: line 1: prog: command not found"
+NOT_FOUND = re.compile(r"^(?:\S*sh: (?:line )?\d+: )?([\w.+-]+): (?:command )?not found\s*$",
+                       re.M)
+
+
+def missing_programs(xform_stderr: str) -> list[str]:
+    """The programs an inline command's shell could not find (xform then reads an empty
+    file and only warns, so the scene silently loses what the command made)."""
+    return list(dict.fromkeys(NOT_FOUND.findall(xform_stderr)))
+
+
+def _programs(command: str) -> list[str]:
+    """The program of each stage of a shell pipeline ('genblinds ... | xform ...')."""
+    return [seg.split()[0] for seg in re.split(r"[|;&]+", command) if seg.split()]
 
 
 def check(prims: list[Primitive], files: list[str], model_dir: Path | str,
@@ -200,6 +231,13 @@ def check(prims: list[Primitive], files: list[str], model_dir: Path | str,
                  if "warning" not in ln and ln.strip()]
         why = f": {'; '.join(lines)}" if lines else ""
         out.append(f"inline command '!{bad}'{f' ({at})' if at else ''} failed{why}")
+    for prog in missing_programs(xform_stderr):
+        users = [c for c in cmds if prog in _programs(str(c["command"]))]
+        where = "; ".join(f"'!{str(c['command']).strip()}' ({c['file']} line {c['line']})"
+                          for c in users) or "an inline command"
+        out.append(f"program '{prog}' not found: {where} runs it, and neither this "
+                   f"Radiance nor PATH has it, so what it makes would be left out of the "
+                   f"scene; install it (a Radiance installation's bin/ on PATH)")
     return out
 
 

@@ -115,6 +115,57 @@ def test_missing_files_stop_before_any_render_naming_file_and_line(tmp_path):
     assert not (work / "scene.oct").exists() and not list(work.glob("*.tmp"))
 
 
+def test_an_inline_commands_missing_program_stops_the_scene(tmp_path):
+    """A generator the shell cannot find (Radiance's source build once lacked genblinds):
+    xform reads an empty file and only warns, so the blinds would silently be left out;
+    the scene check names the program and the command's line instead, no octree left."""
+    model = tmp_path / "model"
+    model.mkdir()
+    (model / "materials.rad").write_text("void plastic grey 0 0 5 .5 .5 .5 0 0\n")
+    (model / "room.rad").write_text(
+        "!genbox grey box 1 1 1\n"
+        "!radpano_no_such_generator grey blind 1 48 | xform -rz -90 -t 1 2 3\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    with pytest.raises(octree.OctreeError) as exc:
+        build(model, work, workflow_env(model))
+    msg = str(exc.value)
+    assert "program 'radpano_no_such_generator' not found" in msg
+    assert "'!radpano_no_such_generator grey blind 1 48 | xform -rz -90 -t 1 2 3' (room.rad " \
+           "line 2)" in msg
+    assert "genbox" not in msg
+    assert not (work / "scene.oct").exists()
+
+
+def test_a_picture_there_under_another_extension_is_pointed_out(tmp_path):
+    """Radiance's library renamed its .pic pictures .hdr (the classic office names
+    pine.pic; the library has pine.hdr): the message names the one that is there."""
+    model, lib, work = tmp_path / "model", tmp_path / "lib", tmp_path / "work"
+    for d in (model, lib, work):
+        d.mkdir()
+    (lib / "pine.hdr").write_bytes(b"#?RADIANCE\n")
+    (model / "materials.rad").write_text(
+        "void colorpict pine 7 red green blue pine.pic . frac(Lu) frac(Lv) 0 0\n"
+        "pine plastic wood 0 0 5 .5 .5 .5 0 0\n")
+    (model / "room.rad").write_text("!genbox wood box 1 1 1\n")
+    with pytest.raises(octree.OctreeError) as exc:
+        build(model, work, workflow_env(model, str(lib)))
+    msg = str(exc.value)
+    assert "picture 'pine.pic' of colorpict 'pine' (named in materials.rad line 1)" in msg
+    assert f"the same picture under another name is there ({lib / 'pine.hdr'})" in msg
+
+
+@pytest.mark.parametrize("shell_line", [
+    "sh: 1: genblinds: not found",                    # dash, Debian's /bin/sh
+    "bash: line 1: genblinds: command not found",      # bash
+    "/bin/sh: 3: genblinds: not found",
+])
+def test_the_shells_not_found_lines_name_the_program(shell_line):
+    stderr = f"xform: warning - empty file\n{shell_line}\nxform: (!genblinds x): warning\n"
+    assert scenefiles.missing_programs(stderr) == ["genblinds"]
+    assert scenefiles.missing_programs("xform: (x.rad): warning - empty file\n") == []
+
+
 def test_a_users_raypath_supplies_the_library(tmp_path):
     """With the user's RAYPATH naming a folder that holds brick.cal and picture.cal, those
     two are found (after radpano's cal/ and Radiance's lib/); what is really missing still
