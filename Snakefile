@@ -4,6 +4,7 @@
 #   snakemake --cores 2 headset                      the study picture at the device's size
 import json
 import os
+import shlex
 import sys
 from pathlib import Path
 

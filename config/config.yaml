@@ -59,10 +59,13 @@ stages:
 
 # Rendering in row tiles (each a job: parallel here, spread on a cluster). Each tile starts
 # from its own copy of one frozen overture ambient file, traced once at `overture.factor`
-# x the output size at pixel centres, so every stage shares one lighting solution.
+# x the output size at pixel centres, so every stage shares one lighting solution; its
+# rays are split among `overture.processes` rtrace processes side by side (bands of rows,
+# the same bands of both eyes in one process), their ambient files merged into one.
 tiles: 4
 overture:
   factor: 1
+  processes: 2
 
 # Stage T: flags passed to the tone mapper before the device's -p/-u/-g (the paper's -h -s:
 # histogram adjustment, mesopic colour, human contrast sensitivity toggled off again).

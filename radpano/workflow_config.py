@@ -245,6 +245,22 @@ def tile_ranges(height: int, tiles: int) -> list[tuple[int, int]]:
     return list(zip(edges[:-1], edges[1:]))
 
 
+def overture_parts(height: int, parts: int, bands: int = 4) -> list[list[tuple[int, int]]]:
+    """The overture's rows split among `parts` rtrace processes: each eye's rows (the top
+    and bottom halves of the over-under picture) cut into `bands` x parts bands, band b of
+    either eye to part b mod parts, so each part sees the same bands from both eyes (their
+    surfaces' ambient values shared within it) and a spread of the sphere (the parts'
+    costs alike). Fewer parts where an eye has fewer rows than parts. Row ranges [y0, y1)."""
+    eye = height // 2
+    n = max(1, min(parts, eye))
+    cuts = tile_ranges(eye, n * bands)
+    out: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+    for offset in (0, eye):
+        for b, (y0, y1) in enumerate(cuts):
+            out[b % n].append((offset + y0, offset + y1))
+    return out
+
+
 def device_flags(dev: dict[str, Any]) -> str:
     """normtiff/devtone flags for a device: primaries and white, Lmax, gamma."""
     prim = " ".join(f"{v:g}" for v in [*dev["primaries"], *dev["white"]])

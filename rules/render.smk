@@ -14,19 +14,19 @@ rule overture:
         amb=f"{RES}/overture.amb",
         cpu=f"{RES}/cpu/overture.txt",
     params:
-        rays=ray_command(OW, OH, 0, OH, 0.0)[0],
-        fmt=ray_command(2, 2, 0, 2, 0.0)[1],
-        opts=plan_opts,
+        run=lambda w_, input, output: overture_shell(input, output, OVERTURE_LOG),
     log:
-        f"{RES}/logs/overture.log",
+        OVERTURE_LOG,
     benchmark:
         f"{RES}/benchmarks/overture.tsv"
-    threads: 1
+    threads: OVERTURE_PARTS
     shell:
-        # the values traced are thrown away: what is kept is the ambient cache they fill
-        timed("{params.rays} | rtrace -h -f{params.fmt}d {params.opts} "
-              "-af {output.amb} {input.oct} > /dev/null 2> {log}",
-              setup="rm -f {output.amb}; ")
+        # the values traced are thrown away: what is kept is the ambient cache they fill,
+        # in overture.processes rtrace processes side by side (bands of rows each), their
+        # ambient files merged in order into one (radpano/ambfile.py)
+        timed("{params.run}",
+              setup="rm -f {output.amb} {output.amb}.p*; : > {log}; "
+                    "trap 'kill ${{pids:-}} 2>/dev/null || true; rm -f {output.amb}.p*' EXIT; ")
 
 
 rule render_tile:
