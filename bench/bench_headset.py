@@ -3,6 +3,8 @@
 HEADSET_SIZES="1440 2880 5760" .venv/bin/python bench/run.py headset   (hours at 5760²)
 HEADSET_REUSE=1 HEADSET_SIZES="1440 2880 5760" …                       (tables and figure
                                                                         from runs kept)
+HEADSET_CONFIG='{overture: {factor: 0.5}}' HEADSET_TAG=ov05 …            (a variant beside:
+                                                                        bench/out/headset_ov05_<size>/)
 
 Each size is a fresh run of the default config's headset target at that size
 (bench/out/headset_<size>/). Measured: the run's wall time; every job's CPU (bash `time`
@@ -13,6 +15,10 @@ of one process, exact for any process alive at a reading); the disk under result
 the sizes of the files a study keeps. The poller reads every 0.25 s, so a process shorter
 than that can be missed (none of the size-bound ones is). Printed beside the paper's own
 times at 5760² (by hand, Radiance's rpict/pfilt path: A 4 h 06 min, C 5 h 11, D 6 h 06).
+Then the run's viewer in headless Chromium (SwiftShader WebGL, as the tests open it),
+served from localhost: seconds from opening the page to its first frame of stage T, the
+texture tiles it used, a screenshot (docs/viewer-headset-<size>.png), and the reticle's
+reading against the picture's own pixel.
 Writes bench/out/headset.csv (size, job, CPU, peak RSS) and docs/headset-sizes.png.
 """
 from __future__ import annotations
@@ -106,11 +112,18 @@ def label_of(cmdline: str) -> str:
     return cmdline.split("; ")[-1][:60]
 
 
+def work_dir(size: int) -> Path:
+    tag = os.environ.get("HEADSET_TAG")
+    return OUT / (f"headset_{tag}_{size}" if tag else f"headset_{size}")
+
+
 def run_size(size: int, cores: int) -> dict:
-    work = OUT / f"headset_{size}"
+    work = work_dir(size)
     work.mkdir(parents=True, exist_ok=True)
     cfg = work / "bench-config.yaml"
-    cfg.write_text(yaml.safe_dump({"headset": {"output": {"width": size, "height": size}}}))
+    extra = yaml.safe_load(os.environ.get("HEADSET_CONFIG", "{}")) or {}
+    cfg.write_text(yaml.safe_dump({**extra, "headset": {**extra.get("headset", {}),
+                                                        "output": {"width": size, "height": size}}}))
     env = dict(os.environ)
     env.setdefault("SOURCE_DATE_EPOCH", "1797510995")
     log = open(work / "snakemake.log", "w")
@@ -165,7 +178,7 @@ def group_of(job: str) -> str:
 def table(summary: dict) -> list[dict]:
     """One row per job: its CPU (exact where timed) and its peak memory (None where the
     poller never saw it: a job shorter than its period)."""
-    res = next((OUT / f"headset_{summary['size']}" / "results").glob("*/headset"))
+    res = next((work_dir(summary["size"]) / "results").glob("*/headset"))
     exact = exact_cpu(res)
     left = dict(exact)
     rows = []
@@ -211,9 +224,14 @@ def figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from matplotlib.ticker import NullFormatter
+
     sizes = sorted({r["size"] for r in rows})
-    groups = sorted({r["group"] for r in rows})
-    fig, ax = plt.subplots(figsize=(7.5, 5))
+    # the legend in the order of the largest size's CPU, the costliest first
+    groups = sorted({r["group"] for r in rows},
+                    key=lambda g: -sum(r["cpu_s"] for r in rows
+                                       if r["size"] == sizes[-1] and r["group"] == g))
+    fig, ax = plt.subplots(figsize=(8.5, 5))
     px = [s * s for s in sizes]
     for g in groups:
         ys = [sum(r["cpu_s"] for r in rows if r["size"] == s and r["group"] == g) for s in sizes]
@@ -226,11 +244,60 @@ def figure(rows: list[dict], path: Path) -> None:
     ax.set_ylabel("CPU s")
     ax.set_title("The headset target (office, default config), measured at each size")
     ax.set_xticks(px, [f"{s}²" for s in sizes])
-    ax.legend(fontsize=8, loc="upper left")
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def viewer_load(size: int, maxtex: int | None = None) -> dict | None:
+    """Open the headset run's viewer in headless Chromium: load time, tiles, a reading;
+    maxtex: the page's ?maxtex=N, a texture limit below the GPU's (a mobile GPU's 4096)."""
+    import shutil
+    import threading as th
+
+    from radpano import hdrio, radenv, viewer
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return None
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        return None
+    folder = next((work_dir(size) / "results").glob("*/headset")) / "viewer"
+    server, url = viewer.make_server(folder, 0)
+    th.Thread(target=server.serve_forever, daemon=True).start()
+    suffix = f"-maxtex{maxtex}" if maxtex else ""
+    try:
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=exe, headless=True,
+                                  args=["--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+                                        "--ignore-gpu-blocklist"])
+            page = b.new_page(viewport={"width": 1280, "height": 720})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            t0 = time.monotonic()
+            page.goto(url + (f"?maxtex={maxtex}" if maxtex else ""))
+            page.wait_for_function("window.radpano && window.radpano.ready", timeout=120000)
+            page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            load = time.monotonic() - t0
+            tiles = page.evaluate("window.radpano.tiles")
+            shot = ROOT / "docs" / f"viewer-headset-{size}{suffix}.png"
+            page.screenshot(path=str(shot))
+            got = page.evaluate("window.radpano.readAt(640, 360)")
+            b.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+    env = radenv.radiance_env()
+    stage = json.loads((folder / "viewer.json").read_text())["stages"][0]["linear"]
+    pic = folder / f"{stage}.hdr"
+    rgb = hdrio.read_with_pvalue(pic, env)[got["row"], got["col"]]
+    want = float(hdrio.luminance(rgb, hdrio.header_info(pic, env)["exposure"]))
+    return {"load_s": load, "tiles": tiles, "errors": errors, "screenshot": str(shot),
+            "probe_cd": got["L"], "picture_cd": want}
 
 
 def main() -> None:
@@ -239,17 +306,25 @@ def main() -> None:
     rows = []
     for size in sizes:
         if os.environ.get("HEADSET_REUSE") == "1":
-            summary = json.loads((OUT / f"headset_{size}" / "headset.json").read_text())
+            summary = json.loads((work_dir(size) / "headset.json").read_text())
         else:
             summary = run_size(size, cores)
         rs = table(summary)
         report(summary, rs)
         rows += rs
+        for maxtex in (None, 4096):
+            v = viewer_load(size, maxtex)
+            if v:
+                print(f"  viewer{f' ?maxtex={maxtex}' if maxtex else ''}: first frame "
+                      f"{v['load_s']:.1f} s after opening it (headless Chromium, SwiftShader), "
+                      f"tiles {v['tiles']}, probe {v['probe_cd']:.4g} cd/m² against the "
+                      f"picture's {v['picture_cd']:.4g}, errors {v['errors']}; {v['screenshot']}")
     OUT.mkdir(parents=True, exist_ok=True)
-    with open(OUT / "headset.csv", "w", newline="") as f:
+    tag = os.environ.get("HEADSET_TAG")
+    with open(OUT / (f"headset_{tag}.csv" if tag else "headset.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    if len(sizes) > 1:
+    if len(sizes) > 1 and not tag:
         figure(rows, ROOT / "docs" / "headset-sizes.png")
         print("figure: docs/headset-sizes.png")
