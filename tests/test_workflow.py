@@ -87,8 +87,12 @@ def test_calibration_scales_the_luminaire(tiny_run, rad_env):
                               samples=1, cwd=tiny_run)
     calib = pts.trace_luminance(res / "scene/calibrated.oct", sc["viewpoint"], plist, opts,
                                 env, samples=1, cwd=tiny_run)
+    # rtrace prints 7 significant digits, ies2rad the scaled output to 6 (-m k to 9 digits):
+    # the two traces agree to 2e-5, so k applied twice (or not at all) fails wherever
+    # |k - 1| is above that, as the office's is
+    assert abs(cal["k"] - 1) > 1e-3
     for n in nom:
-        assert calib[n] == pytest.approx(cal["k"] * nom[n], rel=0.01)
+        assert calib[n] == pytest.approx(cal["k"] * nom[n], rel=2e-5)
 
 
 def test_second_run_has_nothing_to_do(tiny_run):
