@@ -87,7 +87,6 @@ OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel c
 OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
 OVERTURE_BANDS = wc.overture_parts(OH, int(config["overture"]["processes"]))
 OVERTURE_PARTS = len(OVERTURE_BANDS)
-OVERTURE_LOG = f"{RES}/logs/overture.log"
 
 
 def render_size(name):
@@ -102,21 +101,22 @@ def ray_command(w, h, y0, y1, jitter):
                           config["seed"], AZIMUTH, POLE)
 
 
-def overture_shell(input, output, log):
-    """The overture's processes side by side, each its bands' rays (both eyes) into its
-    own ambient file, and the files merged in order (a process that fails fails the job)."""
+def overture_command():
+    """The overture's shell (a template for the rule's placeholders): its processes side
+    by side, each its bands' rays (both eyes) into its own ambient file, then the files
+    merged in order; a process that fails fails the job. The rays are written out here,
+    so a dry run prints them."""
     fmt = ray_command(2, 2, 0, 2, 0.0)[1]
-    opts = planner.plan_options(input.plan, getattr(input, "pmap", None))
     run = ["pids="]
     for p, bands in enumerate(OVERTURE_BANDS):
         rays = "; ".join(ray_command(OW, OH, y0, y1, 0.0)[0] for y0, y1 in bands)
-        run.append(f"{{ {rays}; }} | rtrace -h -f{fmt}d {' '.join(opts)} "
-                   f"-af {output.amb}.p{p} {input.oct} > /dev/null 2>> {log} & "
+        run.append(f"{{{{ {rays}; }}}} | rtrace -h -f{fmt}d {{params.opts}} "
+                   f"-af {{output.amb}}.p{p} {{input.oct}} > /dev/null 2>> {{log}} & "
                    f"pids=\"$pids $!\"")
     run.append("for p in $pids; do wait $p; done")
-    parts = " ".join(f"{output.amb}.p{p}" for p in range(OVERTURE_PARTS))
+    parts = " ".join(f"{{output.amb}}.p{p}" for p in range(OVERTURE_PARTS))
     run.append(f"pids=; {shlex.quote(sys.executable)} "
-               f"{shlex.quote(str(BASE / 'radpano' / 'ambfile.py'))} {output.amb} {parts}")
+               f"{shlex.quote(str(BASE / 'radpano' / 'ambfile.py'))} {{output.amb}} {parts}")
     return "; ".join(run)
 
 

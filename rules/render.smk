@@ -14,9 +14,9 @@ rule overture:
         amb=f"{RES}/overture.amb",
         cpu=f"{RES}/cpu/overture.txt",
     params:
-        run=lambda w_, input, output: overture_shell(input, output, OVERTURE_LOG),
+        opts=plan_opts,
     log:
-        OVERTURE_LOG,
+        f"{RES}/logs/overture.log",
     benchmark:
         f"{RES}/benchmarks/overture.tsv"
     threads: OVERTURE_PARTS
@@ -24,7 +24,7 @@ rule overture:
         # the values traced are thrown away: what is kept is the ambient cache they fill,
         # in overture.processes rtrace processes side by side (bands of rows each), their
         # ambient files merged in order into one (radpano/ambfile.py)
-        timed("{params.run}",
+        timed(overture_command(),
               setup="rm -f {output.amb} {output.amb}.p*; : > {log}; "
                     "trap 'kill ${{pids:-}} 2>/dev/null || true; rm -f {output.amb}.p*' EXIT; ")
 
