@@ -60,8 +60,8 @@ run: setup tools radiance-if-available
 test: setup tools asan chromium radiance-if-available
 	$(VPY) -m pytest -q tests
 
-# Radiance from source (radpano/radbuild.py): RADIANCE_SRC, else a local copy of the
-# rad6R0P2 tarball (radbuild.DEFAULT_TARBALL), else GitHub's; libtiff from source, static, with LogLuv exported.
+# Radiance from source (radpano/radbuild.py): RADIANCE_SRC, else the rad6R0P2 archive in
+# build/radiance-work/ (fetched from GitHub once); libtiff from source, static, with LogLuv exported.
 # A stamp: nothing is rebuilt when nothing changed. make test builds it when a source is
 # reachable (the tests of the built Radiance skip, saying so, when none is).
 radiance: $(STAMP)

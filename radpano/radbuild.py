@@ -1,8 +1,9 @@
 """Build Radiance from its source tree into build/radiance/ (`make radiance`).
 
-The source comes from RADIANCE_SRC (a directory or a tarball), else a local copy of the
-rad6R0P2 tarball (DEFAULT_TARBALL, where one is kept beside the project for machines
-without internet), else the same tag's archive from GitHub. A source radpano fetched or found by default must have the known content
+The source comes from RADIANCE_SRC (a directory or a tarball), else the rad6R0P2 archive
+in build/radiance-work/ (ARCHIVE: fetched there from GitHub the first time, or put there
+beforehand on a machine without internet, as .ci/run does with CI's copy). A source radpano
+fetched or found there must have the known content
 digest (tree_digest: every file outside doc/ and test/, so the GitHub archive, which
 also holds those two, and the copy without them have the same digest); a source the
 user names is built as it is and its digest recorded.
@@ -39,9 +40,8 @@ STAMP_NAME = "build.json"
 
 TAG = "rad6R0P2"
 TAG_COMMIT = "c1700d56cc"   # its commit, as Radiance's version line names a git build
-# optional: a clone without this file fetches GITHUB_URL instead (same tree digest)
-DEFAULT_TARBALL = ROOT.parent / "shared" / "radiance" / "radiance-rad6R0P2-src.tar.gz"
 GITHUB_URL = f"https://github.com/LBNL-ETA/Radiance/archive/refs/tags/{TAG}.tar.gz"
+ARCHIVE = f"Radiance-{TAG}.tar.gz"   # the pinned source's name in WORK, whoever put it there
 # tree_digest of rad6R0P2 (LBNL-ETA/Radiance commit c1700d56, RADIANCE 6.0.2)
 RADIANCE_DIGEST = "1d6315539746bc2733c6c46663d621dd1e880cee0e923cc3e755af855c0f9184"
 LIBTIFF_ARCHIVE_URL = "https://download.osgeo.org/libtiff/tiff-4.5.0.tar.gz"
@@ -181,22 +181,21 @@ def _checked(tree: Path, origin: str, sha: str, known: str, what: str) -> Source
     return Source(tree, origin, digest, sha, True)
 
 
-def radiance_source(env: dict[str, str], work: Path = WORK,
-                    default: Path = DEFAULT_TARBALL) -> Source:
-    """The Radiance source: RADIANCE_SRC, else the default tarball, else GitHub."""
+def radiance_source(env: dict[str, str], work: Path = WORK) -> Source:
+    """The Radiance source: RADIANCE_SRC, else the pinned archive in `work` (fetched from
+    GitHub when it is not there yet), checked against the pinned digest."""
     given = env.get("RADIANCE_SRC", "")
     if given:
         path = Path(given).expanduser().resolve()
         tree, sha = _from_path(path, work, "radiance")
         return Source(tree, str(path), tree_digest(tree), sha, False)
-    if default.is_file():
-        tree, sha = _from_path(default, work, "radiance")
-        return _checked(tree, str(default), sha, RADIANCE_DIGEST, "radiance")
-    archive = work / f"Radiance-{TAG}.tar.gz"
+    archive = work / ARCHIVE
+    origin = str(archive)
     if not archive.is_file():
         download(GITHUB_URL, archive)
+        origin = GITHUB_URL
     tree, sha = _from_path(archive, work, "radiance")
-    return _checked(tree, GITHUB_URL, sha, RADIANCE_DIGEST, "radiance")
+    return _checked(tree, origin, sha, RADIANCE_DIGEST, "radiance")
 
 
 def debian_suite(sources_dir: Path = Path("/etc/apt")) -> tuple[str, str] | None:

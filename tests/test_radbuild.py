@@ -43,8 +43,7 @@ def test_tree_digest_leaves_out_doc_and_test_and_sees_every_other_byte(tmp_path)
 
 def test_a_named_directory_is_used_as_it_is(tmp_path):
     src = tree(tmp_path / "mine", {"CMakeLists.txt": "x\n"})
-    s = radbuild.radiance_source({"RADIANCE_SRC": str(src)}, tmp_path / "work",
-                                 tmp_path / "absent.tar.gz")
+    s = radbuild.radiance_source({"RADIANCE_SRC": str(src)}, tmp_path / "work")
     assert s.tree == src and not s.checked and s.archive_sha256 == ""
     assert s.digest == radbuild.tree_digest(src)
 
@@ -52,17 +51,19 @@ def test_a_named_directory_is_used_as_it_is(tmp_path):
 def test_a_named_tarball_is_unpacked_and_its_checksum_kept(tmp_path):
     src = tree(tmp_path / "t", {"CMakeLists.txt": "x\n", "src/a.c": "a\n"})
     tgz = tarball(tmp_path / "r.tar.gz", src, "radiance-9.9")
-    s = radbuild.radiance_source({"RADIANCE_SRC": str(tgz)}, tmp_path / "work",
-                                 tmp_path / "absent.tar.gz")
+    s = radbuild.radiance_source({"RADIANCE_SRC": str(tgz)}, tmp_path / "work")
     assert s.tree.name == "radiance-9.9" and (s.tree / "src" / "a.c").read_text() == "a\n"
     assert s.archive_sha256 == radbuild.file_sha256(tgz) and not s.checked
 
 
 def test_the_default_source_must_be_the_pinned_one(tmp_path):
+    """The archive found in the work folder (fetched before, or put there for a machine
+    without internet) is checked as a download is."""
     src = tree(tmp_path / "t", {"CMakeLists.txt": "not rad6R0P2\n"})
-    tgz = tarball(tmp_path / "radiance-rad6R0P2-src.tar.gz", src, "radiance-6.0P2")
+    (tmp_path / "work").mkdir()
+    tgz = tarball(tmp_path / "work" / radbuild.ARCHIVE, src, "radiance-6.0P2")
     with pytest.raises(radbuild.BuildError) as e:
-        radbuild.radiance_source({}, tmp_path / "work", tgz)
+        radbuild.radiance_source({}, tmp_path / "work")
     msg = str(e.value)
     assert radbuild.RADIANCE_DIGEST in msg and str(tgz) in msg and "RADIANCE_SRC" in msg
 
@@ -72,16 +73,16 @@ def test_no_source_reachable_is_its_own_error(tmp_path, monkeypatch):
         raise radbuild.SourceUnavailable(f"{url}: could not be fetched (offline)")
     monkeypatch.setattr(radbuild, "download", offline)
     with pytest.raises(radbuild.SourceUnavailable, match="github.com"):
-        radbuild.radiance_source({}, tmp_path / "work", tmp_path / "absent.tar.gz")
+        radbuild.radiance_source({}, tmp_path / "work")
 
 
 def test_not_a_source_is_refused_by_name(tmp_path):
     bad = tmp_path / "nothing.tar.gz"
     bad.write_text("not a tarball")
     with pytest.raises(radbuild.BuildError, match="nothing.tar.gz: not a readable tarball"):
-        radbuild.radiance_source({"RADIANCE_SRC": str(bad)}, tmp_path / "w", bad)
+        radbuild.radiance_source({"RADIANCE_SRC": str(bad)}, tmp_path / "w")
     with pytest.raises(radbuild.BuildError, match="neither a directory nor a tarball"):
-        radbuild.radiance_source({"RADIANCE_SRC": str(tmp_path / "gone")}, tmp_path / "w", bad)
+        radbuild.radiance_source({"RADIANCE_SRC": str(tmp_path / "gone")}, tmp_path / "w")
     two = tree(tmp_path / "two", {"a/x": "1", "b/y": "2"})
     with tarfile.open(tmp_path / "two.tar", "w") as tf:
         tf.add(two / "a", arcname="a")
@@ -109,14 +110,14 @@ def test_debian_suite_from_either_sources_format(tmp_path):
 
 def test_if_available_says_so_and_succeeds_only_when_no_source_is_reachable(
         tmp_path, monkeypatch, capsys):
-    def offline(env, work=None, default=None):
+    def offline(env, work=None):
         raise radbuild.SourceUnavailable("nowhere")
     monkeypatch.setattr(radbuild, "radiance_source", offline)
     assert radbuild.main(["--if-available"]) == 0
     assert "not built — no source reachable: nowhere" in capsys.readouterr().err
     assert radbuild.main([]) == 1
 
-    def broken(env, work=None, default=None):
+    def broken(env, work=None):
         raise radbuild.BuildError("radiance build: `make` failed with exit 2")
     monkeypatch.setattr(radbuild, "radiance_source", broken)
     assert radbuild.main(["--if-available"]) == 1   # a failed build is never excused
