@@ -113,6 +113,7 @@ def label_of(cmdline: str) -> str:
 
 
 def work_dir(size: int) -> Path:
+    """A size's run folder: bench/out/headset_<size>, or headset_<HEADSET_TAG>_<size>."""
     tag = os.environ.get("HEADSET_TAG")
     return OUT / (f"headset_{tag}_{size}" if tag else f"headset_{size}")
 
@@ -255,7 +256,6 @@ def figure(rows: list[dict], path: Path) -> None:
 def viewer_load(size: int, maxtex: int | None = None) -> dict | None:
     """Open the headset run's viewer in headless Chromium: load time, tiles, a reading;
     maxtex: the page's ?maxtex=N, a texture limit below the GPU's (a mobile GPU's 4096)."""
-    import shutil
     import threading as th
 
     from radpano import hdrio, radenv, viewer
@@ -263,7 +263,7 @@ def viewer_load(size: int, maxtex: int | None = None) -> dict | None:
         from playwright.sync_api import sync_playwright
     except ImportError:
         return None
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    exe = viewer.find_chromium()
     if exe is None:
         return None
     folder = next((work_dir(size) / "results").glob("*/headset")) / "viewer"
@@ -273,8 +273,7 @@ def viewer_load(size: int, maxtex: int | None = None) -> dict | None:
     try:
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=exe, headless=True,
-                                  args=["--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-                                        "--ignore-gpu-blocklist"])
+                                  args=viewer.HEADLESS_ARGS)
             page = b.new_page(viewport={"width": 1280, "height": 720})
             errors: list[str] = []
             page.on("pageerror", lambda e: errors.append(str(e)))

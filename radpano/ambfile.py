@@ -51,8 +51,8 @@ def command_line(header: bytes) -> bytes:
     return b""
 
 
-def merge(out: str | os.PathLike[str], parts: list[str | os.PathLike[str]]) -> int:
-    """One ambient file of every part's values (parts[0]'s header); the bytes of records."""
+def merge(out: str | os.PathLike[str], parts: list[str | os.PathLike[str]]) -> None:
+    """One ambient file of every part's values (parts[0]'s header)."""
     if not parts:
         raise ValueError(f"merging into {out}: no parts given")
     header, records = split(parts[0])
@@ -73,7 +73,6 @@ def merge(out: str | os.PathLike[str], parts: list[str | os.PathLike[str]]) -> i
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)
-    return sum(len(c) for c in chunks)
 
 
 def main(argv: list[str]) -> int:

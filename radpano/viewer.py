@@ -28,6 +28,15 @@ from radpano import hdrio
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE_DIR = ROOT / "viewer"
+# headless Chromium with WebGL2 in software (SwiftShader), as the tests and the benchmark
+# open the page
+HEADLESS_ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+                 "--ignore-gpu-blocklist"]
+
+
+def find_chromium() -> str | None:
+    """Debian's chromium (bin/ensure-chromium installs it), or None where there is none."""
+    return shutil.which("chromium") or shutil.which("chromium-browser")
 # what the page imports, as node_modules path -> path in the served folder (lib/)
 LIBRARIES = {
     "three/build/three.module.js": "lib/three.module.js",

@@ -47,14 +47,22 @@ def test_the_parts_of_the_default_overture_at_the_headset_size():
     assert split[0][4] == (2880, 3240)
 
 
+def _rays(seed: int, n: int = 40) -> str:
+    """The first n of a seed's 40 rays out of the box's centre, as rtrace reads them."""
+    d = np.random.default_rng(seed).normal(size=(40, 3))[:n]
+    return "".join(f"0 0 1 {x} {y} {z}\n" for x, y, z in d)
+
+
+def _trace(amb: Path, rays: str, box: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    """rtrace of the rays in the box with the ambient file amb (it adds what it makes)."""
+    return subprocess.run(["rtrace", "-h", "-ov", *OPTS, "-af", str(amb), str(box / "box.oct")],
+                          input=rays, env=env, capture_output=True, text=True, check=True)
+
+
 def _cache(tmp: Path, name: str, seed: int, env: dict[str, str]) -> Path:
-    """An ambient file rtrace filled from rays out of the box's centre (a seed's spread)."""
-    d = np.random.default_rng(seed).normal(size=(40, 3))
-    text = "".join(f"0 0 1 {x} {y} {z}\n" for x, y, z in d)
-    amb = tmp / name
-    subprocess.run(["rtrace", "-h", "-ov", *OPTS, "-af", str(amb), str(tmp / "box.oct")],
-                   input=text, env=env, capture_output=True, text=True, check=True)
-    return amb
+    """An ambient file rtrace filled from a seed's rays out of the box's centre."""
+    _trace(tmp / name, _rays(seed), tmp, env)
+    return tmp / name
 
 
 def _values(path: Path, env: dict[str, str]) -> list[str]:
@@ -91,16 +99,13 @@ def test_rtrace_takes_the_merged_cache_as_its_own(box, rad_env):
     merged = box / "m2.amb"
     ambfile.merge(merged, [a, b])
     size = merged.stat().st_size
-    d = np.random.default_rng(4).normal(size=(40, 3))[:5]
-    text = "".join(f"0 0 1 {x} {y} {z}\n" for x, y, z in d)
-    p = subprocess.run(["rtrace", "-h", "-ov", *OPTS, "-af", str(merged), str(box / "box.oct")],
-                       input=text, env=rad_env, capture_output=True, text=True, check=True)
+    text = _rays(4, 5)                         # five of the rays b's file was made from
+    p = _trace(merged, text, box, rad_env)
     assert "error" not in p.stderr.lower() and "warning" not in p.stderr.lower()
     assert merged.stat().st_size == size, "rtrace had to add values the merged file holds"
     again = box / "b2again.amb"
     again.write_bytes(b.read_bytes())
-    q = subprocess.run(["rtrace", "-h", "-ov", *OPTS, "-af", str(again), str(box / "box.oct")],
-                       input=text, env=rad_env, capture_output=True, text=True, check=True)
+    q = _trace(again, text, box, rad_env)
     assert np.allclose(np.array(p.stdout.split(), float), np.array(q.stdout.split(), float),
                        rtol=0.01)
 

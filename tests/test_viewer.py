@@ -36,11 +36,10 @@ IWER = NODE_MODULES / "iwer" / "build" / "iwer.js"
 
 
 def chromium() -> str:
-    for name in ("chromium", "chromium-browser"):
-        path = shutil.which(name)
-        if path:
-            return path
-    pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
+    path = viewer.find_chromium()
+    if path is None:
+        pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
+    return path
 
 
 def panorama_cd() -> np.ndarray:
@@ -88,8 +87,7 @@ def browser():
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium(), headless=True,
-                              args=["--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-                                    "--ignore-gpu-blocklist"])
+                              args=viewer.HEADLESS_ARGS)
         yield b
         b.close()
 
