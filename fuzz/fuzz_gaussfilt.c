@@ -12,7 +12,7 @@
  * directly: every output's weights are finite, >= 0 and sum to 1 within 1e-12, its window
  * lies inside the input (or its periodic padding with -wrap), and the weight set it shares
  * with the outputs a whole period away equals its own weights (computed for it alone, as
- * the vertical axis does) within 1e-12.
+ * the vertical axis does) bit for bit.
  */
 #include "fuzzinput.h"
 
@@ -54,9 +54,10 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
         }
         wcheck(fabsl(sum - 1) <= 1e-12L, "weights sum to 1", n_in, (int)n_out, rad, i);
         /* the weights computed for this very output (as the vertical axis does) equal
-         * its phase's shared set at the same inputs to rounding; the two windows may
-         * differ by a tap at the very edge (|rho| = 4R up to rounding: weight ~e^-16),
-         * which shifts the normalisation by that weight */
+         * its phase's shared set at the same inputs bit for bit (axis_weights's offsets
+         * are exact integers over one denominator); the two windows may differ by a tap
+         * at the very edge (|rho| = 4R up to rounding: weight ~e^-16), which shifts the
+         * normalisation by that weight */
         long lo, hi;
         axis_range(&a, i, !a.wrap, &lo, &hi);
         int own0 = (int)(lo + a.pad), nown = (int)(hi - lo + 1);
@@ -70,7 +71,8 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
                rad, i);
         for (int p = own0; p < own0 + nown; p++)
             if (p >= a.start[i] && p < a.start[i] + a.count[i])
-                wcheck(fabs(w[p - own0] - t[p - a.start[i]]) <= 1e-12 + unmatched,
+                wcheck(unmatched > 0 ? fabs(w[p - own0] - t[p - a.start[i]]) <= 1e-12 + unmatched
+                                     : w[p - own0] == t[p - a.start[i]],
                        "shared weight set equals the output's own", n_in, (int)n_out, rad, i);
     }
     free(w);

@@ -54,27 +54,33 @@ void axis_weights(const axis_taps *a, int i, int clip, double *w)
     double scale = (double)n_out / n_in, sum = 0;
     if (a->rad > 0) {
         /* exp(−ρ²/R²), ρ in kernel units (output pixels, or input pixels on an enlarged
-         * axis) between the centres; relative to the nearest tap, so never all zero */
-        double unit = scale > 1 ? scale : 1.0, rmin = INFINITY;
+         * axis) between the centres; relative to the nearest tap, so never all zero.
+         * ρ = (n_out·(2j+1) − n_in·(2i+1)) / (2·max(n_in, n_out)·R) for input j: the numerator
+         * is an exact integer (< 2^43), the same for every output of one column phase
+         * (its window moved by whole periods), so outputs that share a weight set
+         * (axis_table) get that set's weights bit for bit, whatever their distance
+         * from the phase's first output. */
+        double rmin = INFINITY, denom = 2.0 * (scale > 1 ? n_out : n_in) * a->rad;
+        long long ci = (long long)n_in * (2LL * i + 1);
         for (int k = 0; k < n; k++) {
-            double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * a->rad);
+            double d = (double)((long long)n_out * (2LL * (lo + k) + 1) - ci) / denom;
             if (d * d < rmin) rmin = d * d;
         }
         for (int k = 0; k < n; k++) {
-            double d = (scale * (lo + k + 0.5) - (i + 0.5)) / (unit * a->rad);
+            double d = (double)((long long)n_out * (2LL * (lo + k) + 1) - ci) / denom;
             w[k] = exp(-(d * d - rmin));
             sum += w[k];
         }
-    } else {  /* box: the length of [x, x+1) inside the output pixel's [x0, x1) */
-        double x0 = (double)i * n_in / n_out, x1 = (double)(i + 1) * n_in / n_out;
+    } else {  /* box: the length of [x, x+1) inside the output pixel's [x0, x1), counted
+               * in units of 1/n_out, where both ends are integers: exact, and the same
+               * for every output of a phase, as above */
+        long long x0 = (long long)i * n_in, x1 = x0 + n_in;
         for (int k = 0; k < n; k++) {
-            double l = lo + k > x0 ? lo + k : x0, r = lo + k + 1 < x1 ? lo + k + 1 : x1;
-            w[k] = r > l ? r - l : 0;
-            sum += w[k];
-        }
-        if (!(sum > 0)) {  /* degenerate rounding: take the nearest pixel */
-            for (int k = 0; k < n; k++) w[k] = 0;
-            w[0] = sum = 1;
+            long long l = (lo + k) * (long long)n_out, r = l + n_out;
+            if (l < x0) l = x0;
+            if (r > x1) r = x1;
+            w[k] = r > l ? (double)(r - l) : 0;
+            sum += w[k];  /* n_in in all: the window covers [x0, x1) */
         }
     }
     for (int k = 0; k < n; k++) w[k] /= sum;
