@@ -13,11 +13,12 @@ NPM_STAMP := viewer/node_modules/.installed
 PORT    ?= 8017
 VIEWDIR ?= results/office/viewer
 
-.PHONY: run test tools asan bench clean libtiff setup help hard view npm chromium radiance radiance-if-available headset view-headset
+.PHONY: run test test-fast tools asan bench clean libtiff setup help hard view npm chromium radiance radiance-if-available headset view-headset
 
 help:
 	@echo "make run    set up, build the C tools, snakemake --cores $(CORES) all (office scene)"
 	@echo "make test   set up, build the C tools (+ sanitizer build), run the whole test suite"
+	@echo "make test-fast  the same set-up, then the C tools' and Python units' tests (no workflow run)"
 	@echo "make tools  build the C tools into build/bin/"
 	@echo "make bench  benchmarks beside Radiance's own tools (see docs/BENCHMARKS.md)"
 	@echo "make hard   the workflow on the hard-case scenes (scenes/hard/) at a small size"
@@ -57,8 +58,16 @@ asan: libtiff
 run: setup tools radiance-if-available
 	$(SMK) --cores $(CORES) all
 
+# Both tiers run in two processes (pytest-xdist, a file per process at a time: each file's
+# fixtures are made once); tests/conftest.py marks the tiers (workflow, browser, render).
+PYTEST := $(VPY) -m pytest -q -n 2 --dist loadfile
 test: setup tools asan chromium radiance-if-available
-	$(VPY) -m pytest -q tests
+	$(PYTEST) tests
+
+# The edit-test loop: the C tools against Radiance's own and the Python units, no Snakemake
+# run, no browser, no long render (under 2 minutes).
+test-fast: setup tools asan radiance-if-available
+	$(PYTEST) -m "not workflow and not browser and not render" tests
 
 # Radiance from source (radpano/radbuild.py): RADIANCE_SRC, else the rad6R0P2 archive in
 # build/radiance-work/ (fetched from GitHub once); libtiff from source, static, with LogLuv exported.

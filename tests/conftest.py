@@ -94,3 +94,72 @@ def write_hdr(path: Path, rgb: np.ndarray, env: dict[str, str], header: list[str
 def read_hdr(path: Path, env: dict[str, str]) -> np.ndarray:
     """Decode a picture with Radiance's pvalue into H×W×3 float64 (values as stored)."""
     return hdrio.read_with_pvalue(path, env)
+
+
+# ------------------------------------------------------------------ tiers and the shared run
+# `workflow`: the test runs Snakemake (a whole run or a dry run), itself or through a
+# fixture. `make test-fast` leaves these out (-m "not workflow"); there a test that starts
+# Snakemake unmarked fails, naming itself (the tier cannot quietly grow to minutes).
+
+# `browser`: drives Chromium (every test that takes a `browser` fixture is marked so here);
+# `render`: renders a scene with Radiance beyond a few seconds (the lighting method
+# comparisons). make test-fast runs neither: what is left is the C tools against
+# Radiance's own and the Python units.
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "workflow: runs Snakemake (left out by make test-fast)")
+    config.addinivalue_line("markers", "browser: drives Chromium (left out by make test-fast)")
+    config.addinivalue_line("markers", "render: renders a scene for more than a few seconds "
+                            "(left out by make test-fast)")
+    if "not workflow" in (config.option.markexpr or ""):
+        _refuse_snakemake()
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
+    # the longest files first, so that two workers (make test: pytest -n 2 --dist
+    # loadfile) do not end on one long file each started last
+    first = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda it: first.get(Path(str(it.fspath)).name, len(first)))
+
+
+# measured (pytest --durations, 2 cores): the files that take a minute or more
+LONGEST_FIRST = ["test_slurm.py", "test_stages.py", "test_viewer.py", "test_resume.py",
+                 "test_workflow.py", "test_lighting.py", "test_accuracy.py"]
+
+
+def _refuse_snakemake() -> None:
+    real_init = subprocess.Popen.__init__
+
+    def init(self, args, *a, **kw):
+        argv = [str(x) for x in (args if isinstance(args, (list, tuple)) else [args])]
+        if argv and (Path(argv[0]).name == "snakemake" or argv[1:3] == ["-m", "snakemake"]):
+            raise RuntimeError(f"{os.environ.get('PYTEST_CURRENT_TEST', '?')} starts Snakemake "
+                               "but is not marked `workflow` (pytestmark or @pytest.mark.workflow)")
+        real_init(self, args, *a, **kw)
+
+    subprocess.Popen.__init__ = init
+
+
+@pytest.fixture(scope="session")
+def tiny_all(tmp_path_factory) -> Path:
+    """`snakemake all` on the tiny office (wfutil.TINY), once per session, for every module
+    that only reads its results (test_stages, test_workflow, test_viewer). Under xdist the
+    workers share one run: the first to get here runs it, the others wait on its lock.
+    Read it, never write into it: a test that runs another target copies it first
+    (wfutil.copy_run)."""
+    import fcntl
+    from wfutil import TINY, smk
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent                     # the folder all workers' temp dirs share
+    wd, done = root / "tiny_all", root / "tiny_all.done"
+    with open(root / "tiny_all.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            p = smk(wd, TINY, "all")
+            assert p.returncode == 0, p.out[-4000:]
+            done.write_text("ok\n")
+    return wd

@@ -198,6 +198,7 @@ def test_old_configs_still_validate():
         jsonschema.validate(bad, schema)
 
 
+@pytest.mark.workflow
 def test_sweep_job_list_has_one_render_per_factor_and_jitter(tmp_path):
     p = smk(tmp_path, small(), "sweep", extra=("-n",))
     assert p.returncode == 0, p.out[-3000:]
@@ -221,6 +222,7 @@ def read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.workflow
 def test_tables(reported):
     rows = {r["name"]: r for r in read_csv(reported / RES / "accuracy.csv")}
     assert set("ABCDEF") <= set(rows) and len(rows) == 6 + 8 + 1
@@ -278,6 +280,7 @@ def test_tables(reported):
     assert float(ab1["grid_rel_rmse"]) > float(light["ab2"]["grid_rel_rmse"]) > 0
 
 
+@pytest.mark.workflow
 def test_costs_are_the_jobs_exact_cpu_times(reported):
     """cpu_s of a stage = user + system time (bash's `time` of each job's pipeline) of the
     photon map, the overture, every tile of its render and its filter, summed from the CPU
@@ -303,6 +306,7 @@ def test_costs_are_the_jobs_exact_cpu_times(reported):
         job("sweep_x2_jit_r0.6"), abs=1e-9)
 
 
+@pytest.mark.workflow
 def test_a_new_radius_never_rerenders(reported):
     cfg = small(sweep={"radii": [0.5, 0.55, 0.6]})
     p = smk(reported, cfg, "sweep", extra=("-n",))
@@ -312,6 +316,7 @@ def test_a_new_radius_never_rerenders(reported):
         and "assemble" not in counts, counts
 
 
+@pytest.mark.workflow
 def test_report_has_the_plots(reported):
     res = reported / RES
     for name in ("accuracy.png", "lighting.png", "figure8.png", "preview/E.png"):
@@ -325,6 +330,7 @@ def test_report_has_the_plots(reported):
         assert name in html, name
 
 
+@pytest.mark.workflow
 def test_report_renders_in_chromium(reported):
     """The report as a reader opens it: Snakemake's page renders in Chromium without a
     script error, and each study's figure opens from its category (Results > Accuracy >

@@ -16,6 +16,8 @@ import pytest
 from radpano import hdrio
 from wfutil import merged, run_ok
 
+pytestmark = pytest.mark.workflow
+
 RES = "results/office"
 DIRECT = {"rtrace": {"ab": 0, "dt": 0}, "calibration": {"enabled": False, "samples": 1}}
 F_ALL = {"threshold": 1e-6, "encoding": "pu", "max_passes": 1, "dilation": 64,

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import run, tool, write_hdr
+from fixtures import rle_const_row
+from pictures import PIX, complete_picture_bytes, const_picture, header, pic20
 
 TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat"]
 
@@ -113,3 +115,82 @@ def test_stdin_is_the_missing_or_dash_input(name, picture, rad_env):
     if bare:
         none = run([tool(name), *args], env=rad_env, input=data).stdout
         assert without_command_line(name, none) == without_command_line(name, named)
+
+
+# ------------------------------------------------ bad option values, a full disk
+
+BAD_OPTIONS = {
+    "eqrays": [
+        (["-x", "0", "-y", "8"], "-x"), (["-x", "abc", "-y", "8"], "'abc'"),
+        (["-x", "8"], "-y H is required"), (["-x", "8", "-y", "7"], "even height"),
+        (["-x", "8", "-y", "8", "-j", "3"], "-j"), (["-x", "8", "-y", "8", "-j", "nan"], "-j"),
+        (["-x", "8", "-y", "8", "-rows", "5", "3"], "-rows 5 3"),
+        (["-x", "8", "-y", "8", "-rows", "0", "9"], "-rows 0 9"),
+        (["-x", "8", "-y", "8", "-pole", "80", "70"], "-pole"),
+        (["-x", "8", "-y", "8", "-vp", "1", "2"], "-vp (Z)"),
+        (["-x", "8", "-y", "8", "-seed", "-1"], "-seed"),
+        (["-x", "8", "-y", "8", "-frobnicate"], "-frobnicate"),
+        (["-x", "2000000", "-y", "8"], "-x"),
+    ],
+    "gaussfilt": [
+        (["-x", "/0", "IN"], "-x"), (["-x", "/abc", "IN"], "'abc'"), (["-x", "0", "IN"], "-x"),
+        (["-r", "-1", "IN"], "-r"), (["-r", "x", "IN"], "-r"), (["-r", "1e9", "IN"], "-r"),
+        (["-e", "0", "IN"], "-e"), (["-stack", "0", "IN"], "-stack"),
+        (["-stack", "3", "IN"], "-stack 3"), (["-y", "3", "-stack", "2", "IN"], "-y 3"),
+        (["-t", "0", "IN"], "-t"), (["-compat", "-wrap", "IN"], "-wrap"),
+        (["-x", "/100", "IN"], "output pixels"), (["IN", "IN"], "more than one input"),
+        (["-q", "IN"], "-q"), (["-x"], "-x"),
+    ],
+    "devtone": [
+        (["-g", "x", "IN", "OUT"], "-g"), (["-d", "", "IN", "OUT"], "-d"),
+        (["-p", "1", "2", "3", "IN", "OUT"], "-p"),
+        (["-p", "2", "0.3", "0.3", "0.6", "0.15", "0.06", "0.33", "0.33", "IN", "OUT"], "-p"),
+        (["-stack", "0", "-w", "IN", "OUT"], "-stack"), (["-threads", "99", "IN", "OUT"],
+                                                         "-threads"),
+        (["-compat", "-w", "IN", "OUT"], "-compat"), ([], "output TIFF"),
+        (["-w", "-stack", "3", "IN", "OUT"], "-stack 3"), (["-q", "IN", "OUT"], "-q"),
+    ],
+    "hdrstack": [
+        ([], "no tiles"), (["-x", "IN"], "-x"), (["IN", "NARROW"], "width"),
+        (["IN", "BRIGHT"], "EXPOSURE"), (["IN", "nosuch.hdr"], "nosuch.hdr"),
+    ],
+}
+
+
+@pytest.mark.parametrize("name,idx", [(n, i) for n, cases in BAD_OPTIONS.items()
+                                      for i in range(len(cases))])
+def test_bad_options(tmp_path, rad_env, name, idx):
+    args, needle = BAD_OPTIONS[name][idx]
+    pic = pic20(tmp_path)
+    (tmp_path / "narrow.hdr").write_bytes(const_picture(10, 4, PIX))
+    (tmp_path / "bright.hdr").write_bytes(header(20, 1, ["EXPOSURE=4"]) + rle_const_row(20, PIX))
+    out = tmp_path / "out.tif"
+    subst = {"IN": str(pic), "OUT": str(out), "NARROW": str(tmp_path / "narrow.hdr"),
+             "BRIGHT": str(tmp_path / "bright.hdr")}
+    cmd = [tool(name), *[subst.get(a, a) for a in args]]
+    p = run(cmd, env=rad_env, check=False, cwd=tmp_path)
+    err = p.stderr.decode(errors="replace")
+    assert p.returncode != 0, err
+    assert err.startswith(f"{name}: ") or err.startswith("usage:"), err
+    first = err.splitlines()[0]
+    assert needle in first, f"'{needle}' not in the first line: {err}"
+    if name == "devtone":
+        assert not out.exists() and not list(tmp_path.glob("out.tif.tmp*"))
+    else:
+        assert not complete_picture_bytes(p.stdout, tmp_path, rad_env), "output after an error"
+    if name == "eqrays":
+        assert p.stdout == b"", "eqrays wrote rays before failing"
+
+
+@pytest.mark.parametrize("name", ["eqrays", "gaussfilt", "hdrstack", "rgbecat"])
+def test_full_disk_is_one_clear_message(tmp_path, rad_env, name, request):
+    """Output onto a full device (/dev/full): exit 1 with one line naming the write."""
+    pic = pic20(tmp_path)
+    args = {"eqrays": ["-x", "64", "-y", "32"], "gaussfilt": ["-x", "/2", "-y", "/2", str(pic)],
+            "hdrstack": [str(pic), str(pic)], "rgbecat": [str(pic)]}[name]
+    with open("/dev/full", "wb") as full:
+        p = subprocess.run([tool(name), *args], env=rad_env, stdout=full,
+                           stderr=subprocess.PIPE)
+    err = p.stderr.decode(errors="replace")
+    assert p.returncode == 1, err
+    assert err.count("\n") == 1 and err.startswith(f"{name}: ") and "write error" in err, err

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from conftest import ROOT
 from radpano import cliconfig
 from wfutil import SNAKEMAKE
@@ -32,6 +34,7 @@ def test_strings_become_the_types_the_schema_asks_for():
     assert cliconfig.coerce({"view": {"name": "2"}}, SCHEMA)["view"]["name"] == "2"
 
 
+@pytest.mark.workflow
 def test_nested_settings_on_the_command_line(tmp_path):
     """`--config view='{forward: 90}' validation='{sample_flatness: 0.5}'` as the README
     writes it: the run starts (the other view keys kept), the rays turn by 90°."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import struct
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import MES442, radiance_or_skip, run, tool
+from conftest import PLAIN_BIN
+from pictures import CONST, PIX, const_picture, flat_picture, smooth_picture, tiff_pixels
 from radpano.hdrio import to_rgbe
 
 QUEST2 = [".708", ".292", ".170", ".797", ".131", ".046", ".3127", ".3290"]
@@ -833,3 +836,84 @@ def test_compat_check_script(tmp_path, rad_env):
     assert differ > 0 and line.split()[-9:] == f"{differ} / {px[..., :3].size} samples " \
         "differ, at most 1 levels".split(), (differ, line)
     assert p.returncode == 1
+
+
+# ------------------------------------------------ hard pictures; a killed devtone
+
+@pytest.mark.parametrize("flags", [["-h", "-s"], ["-h"], ["-l"], []])
+def test_devtone_all_equal_picture(tmp_path, rad_env, flags):
+    """An all-equal picture: one output value everywhere, the same for both modes'
+    histogram paths (the range is 0: linear mapping), and normtiff's bytes in -compat."""
+    pic = tmp_path / "eq.hdr"
+    pic.write_bytes(const_picture(24, 12, CONST))
+    for compat in ([], ["-compat"]):
+        tif = tmp_path / f"eq{len(compat)}.tif"
+        run([tool("devtone"), *compat, *flags, str(pic), str(tif)], env=rad_env)
+        img = tiff_pixels(tif)
+        assert (img == img[0, 0]).all() and 0 < int(img.max()) <= 255, img[0, 0]
+    ref = tmp_path / "ref.tif"
+    run(["normtiff", *flags, str(pic), str(ref)], env=rad_env)
+    assert np.array_equal(tiff_pixels(tmp_path / "eq1.tif"), tiff_pixels(ref))
+
+
+@pytest.mark.parametrize("hot", [10.0, 1e6])
+def test_devtone_one_hot_pixel(tmp_path, rad_env, hot):
+    """A uniform room with one pixel `hot` times brighter: the hot pixel is the brightest
+    output, every other pixel one value, no NaN, -compat equal to normtiff and the
+    default mode within 2 of it. (With a 1e6 glint, normtiff's histogram has two
+    populated bins and maps the room, the lowest, to black: so do both modes.)"""
+    rgb = np.full((16, 32, 3), 0.5)
+    rgb[5, 7] = [0.5 * hot, 0.5 * hot, 0.4 * hot]
+    pic = tmp_path / "hot.hdr"
+    pic.write_bytes(flat_picture(to_rgbe(rgb)))
+    imgs = {}
+    for mode, cmd in {"float": [tool("devtone")], "compat": [tool("devtone"), "-compat"],
+                      "normtiff": ["normtiff"]}.items():
+        tif = tmp_path / f"{mode}.tif"
+        run([*cmd, "-h", "-s", str(pic), str(tif)], env=rad_env)
+        img = tiff_pixels(tif).astype(int)
+        rest = np.delete(img.reshape(-1, 3), 5 * 32 + 7, axis=0)
+        assert (rest == rest[0]).all(), mode
+        assert img[5, 7].max() == 255 and (img[5, 7] >= rest[0]).all(), mode
+        if hot < 100:
+            assert rest.min() > 10, (mode, rest[0])
+        imgs[mode] = img
+    assert np.array_equal(imgs["compat"], imgs["normtiff"])
+    assert np.abs(imgs["float"] - imgs["compat"]).max() <= 2
+
+
+@pytest.mark.parametrize("w,h", [(1, 1), (2, 1), (1, 2), (3, 5)])
+def test_devtone_tiny_pictures(tmp_path, rad_env, w, h):
+    rgb = smooth_picture(h, w) * 10
+    pic = tmp_path / "t.hdr"
+    pic.write_bytes(flat_picture(to_rgbe(rgb)))
+    for extra in ([], ["-compat"], ["-w"]):
+        tif = tmp_path / "t.tif"
+        run([tool("devtone"), *extra, "-h", "-s", str(pic), str(tif)], env=rad_env)
+        assert tiff_pixels(tif).shape == (h, w, 3)
+
+
+def test_killed_devtone_leaves_no_file(tmp_path, rad_env):
+    """SIGKILL while devtone writes its TIFF: the file it writes has no name until it is
+    complete (O_TMPFILE), so nothing is left in the folder, not even a temporary file."""
+    pic = tmp_path / "big.hdr"
+    pic.write_bytes(const_picture(8000, 8000, PIX))  # 192 MB of TIFF to write
+    out = tmp_path / "out.tif"
+    proc = subprocess.Popen([str(PLAIN_BIN / "devtone"), "-threads", "1", str(pic), str(out)],
+                            env=rad_env, stderr=subprocess.PIPE)
+    fd_dir, seen = Path(f"/proc/{proc.pid}/fd"), None
+    deadline = time.monotonic() + 60
+    while seen is None and proc.poll() is None and time.monotonic() < deadline:
+        for fd in list(fd_dir.glob("*")):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith(str(tmp_path)) and not target.endswith("big.hdr"):
+                seen = target
+        time.sleep(0.001)
+    proc.kill()
+    proc.wait()
+    assert seen is not None, "devtone finished before its output file was seen open"
+    assert "(deleted)" in seen or "#" in seen, f"the file being written has a name: {seen}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.hdr"]

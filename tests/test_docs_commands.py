@@ -360,7 +360,13 @@ def check_command(text: str, scratch: Path) -> None:
 COMMANDS = doc_commands()
 
 
-@pytest.mark.parametrize("cmd", COMMANDS, ids=[c.id for c in COMMANDS])
+def _tiered(cmd: DocCommand):
+    """A command that names snakemake is checked by a dry run: the workflow tier's."""
+    marks = [pytest.mark.workflow] if "snakemake" in cmd.text else []
+    return pytest.param(cmd, marks=marks, id=cmd.id)
+
+
+@pytest.mark.parametrize("cmd", [_tiered(c) for c in COMMANDS])
 def test_doc_command_runs_as_written(cmd: DocCommand, tmp_path: Path) -> None:
     if "radiance=source" in cmd.text:
         # the workflow refuses it without the Radiance `make radiance` builds: skipped, as
@@ -394,6 +400,7 @@ def test_reader_on_a_sample() -> None:
     assert substitutions("x -c $(python s.py 1) y") == ("x -c SUBST y", ["python s.py 1"])
 
 
+@pytest.mark.workflow
 def test_a_report_without_the_studies_fails(tmp_path: Path) -> None:
     """The check bites: the report command the Snakefile's comment once gave (no target)
     reports `all` only, without the studies' figures."""
@@ -401,6 +408,7 @@ def test_a_report_without_the_studies_fails(tmp_path: Path) -> None:
         check_command(".venv/bin/snakemake --report results/report.html", tmp_path)
 
 
+@pytest.mark.workflow
 def test_a_swallowed_target_fails(tmp_path: Path) -> None:
     """The check bites: the README's old paper-size command (issue 22) does not pass."""
     with pytest.raises(AssertionError, match="No such file or directory: 'all'"):

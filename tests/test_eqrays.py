@@ -455,3 +455,21 @@ def test_usage_error_prints_the_usage():
     p = eqrays("-x", "8", check=False)
     err = p.stderr.decode().split("\n", 1)
     assert p.returncode == 2 and err[0].startswith("eqrays: ") and err[1].startswith("usage:")
+
+
+# ------------------------------------------------ the smallest pictures
+
+@pytest.mark.parametrize("w,h,rows", [(2, 2, (0, 1)), (3, 4, (1, 3)), (5, 2, (1, 2))])
+def test_eqrays_smallest_pictures(rad_env, w, h, rows):
+    """The smallest stereo pictures: every ray finite and unit, tiles concatenate."""
+    def rays(*extra):
+        out = run([tool("eqrays"), "-x", str(w), "-y", str(h), "-j", "1.2", "-fd", *extra],
+                  env=rad_env).stdout
+        return np.frombuffer(out, np.float64).reshape(-1, 6)
+    whole = rays()
+    assert whole.shape == (w * h, 6) and np.isfinite(whole).all()
+    assert np.allclose(np.linalg.norm(whole[:, 3:], axis=1), 1, atol=1e-12)
+    parts = [rays("-rows", "0", str(rows[0])) if rows[0] else np.zeros((0, 6)),
+             rays("-rows", str(rows[0]), str(rows[1])),
+             rays("-rows", str(rows[1]), str(h)) if rows[1] < h else np.zeros((0, 6))]
+    assert np.array_equal(np.concatenate(parts), whole)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, tool
+from conftest import tool
 from radpano import footprint as fpm
 from radpano import points as pts
 from radpano import validation

@@ -7,7 +7,6 @@ writes the inputs and decodes the outputs (tests/conftest.py).
 from __future__ import annotations
 
 import math
-import os
 import re
 import subprocess
 from pathlib import Path
@@ -16,8 +15,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
-from conftest import BIN, read_hdr, run, tool, write_hdr
+from conftest import read_hdr, run, tool, write_hdr
 from fixtures import peak_rss_mib
+import OpenImageIO as oiio
+from radpano.hdrio import to_rgbe
+from pictures import CONST, const_picture, decode, flat_picture, raw_pixels, smooth_picture
 
 PLAIN = Path(__file__).resolve().parent.parent / "build" / "bin" / "gaussfilt"
 
@@ -591,3 +593,155 @@ def test_usage_error_exits_2(rad_env, args, named):
     first, rest = err.split("\n", 1)
     assert first.startswith("gaussfilt: ") and named in first, err
     assert rest.startswith("usage: gaussfilt "), err
+
+
+# ------------------------------------------------ overflowing sums and exact means on hard pictures
+
+def test_compat_overflowing_sum_is_not_black(tmp_path, rad_env):
+    pic = tmp_path / "hot.hdr"
+    pic.write_bytes(const_picture(20, 3, b"\xff\xff\xff\xff"))
+    out = tmp_path / "o.hdr"
+    out.write_bytes(run([tool("gaussfilt"), "-compat", "-1", "-x", "/4", "-y", "/1", "-r",
+                         "0.6", str(pic)], env=rad_env).stdout)
+    px, _ = raw_pixels(out, rad_env)
+    assert (px == 255).all(), px[0, :2]
+
+
+def test_default_overflowing_sum_clamps(tmp_path, rad_env):
+    pic = tmp_path / "hot.hdr"
+    pic.write_bytes(const_picture(20, 3, b"\xff\xff\xff\xff"))
+    out = tmp_path / "o.hdr"
+    out.write_bytes(run([tool("gaussfilt"), "-x", "/4", "-y", "/1", "-r", "0.6", str(pic)],
+                        env=rad_env).stdout)
+    px, _ = raw_pixels(out, rad_env)
+    assert (px[..., 3] == 255).all() and (px[..., :3] >= 254).all(), px[0, :2]
+
+
+def gaussfilt(pic: Path, args: list[str], env, tmp: Path, name: str = "o.hdr") -> Path:
+    out = tmp / name
+    out.write_bytes(run([tool("gaussfilt"), *args, str(pic)], env=env).stdout)
+    return out
+
+
+
+
+def test_constant_picture_mean_is_exact(tmp_path, rad_env):
+    """2000 × 1000 constant: its mean (box filter to 1 × 1, and to a non-divisible 3 × 7)
+    and its Gaussian reductions are the input pixel, byte for byte."""
+    pic = tmp_path / "c.hdr"
+    pic.write_bytes(const_picture(2000, 1000, CONST))
+    for args in (["-x", "1", "-y", "1"], ["-x", "3", "-y", "7"],
+                 ["-x", "/3", "-y", "/3", "-r", "0.55", "-wrap", "-stack", "2"]):
+        px, _ = raw_pixels(gaussfilt(pic, args, rad_env, tmp_path), rad_env)
+        assert (px == np.frombuffer(CONST, np.uint8)).all(), (args, np.unique(px.reshape(-1, 4),
+                                                                            axis=0)[:3])
+
+
+def test_two_value_mean_is_exact_to_quantisation(tmp_path, rad_env):
+    """A 2000 × 1000 checkerboard of two very different values (and a bright column):
+    the 1 × 1 box mean is the exact mean rounded the way RGBE rounds (truncation)."""
+    a, b = np.array([200, 100, 50, 140], np.uint8), np.array([130, 255, 7, 121], np.uint8)
+    h, w = 1000, 2000
+    px = np.empty((h, w, 4), np.uint8)
+    px[0::2, 0::2] = a
+    px[1::2, 1::2] = a
+    px[0::2, 1::2] = b
+    px[1::2, 0::2] = b
+    px[:, 17] = [255, 255, 255, 150]
+    pic = tmp_path / "two.hdr"
+    pic.write_bytes(flat_picture(px))
+    exact = decode(px).reshape(-1, 3).astype(np.longdouble).sum(axis=0) / (h * w)
+    out, _ = raw_pixels(gaussfilt(pic, ["-x", "1", "-y", "1"], rad_env, tmp_path), rad_env)
+    assert (out[0, 0] == to_rgbe(np.array(exact, np.float64)[None, :])[0]).all(), \
+        (out[0, 0], exact)
+
+
+GEOMETRY = [
+    # (w, h, args)
+    (1, 1, ["-x", "/1", "-y", "/1", "-r", "0.6"]),
+    (2, 1, ["-x", "/2", "-y", "/1", "-r", "0.6"]),
+    (1, 2, ["-x", "/1", "-y", "/2", "-r", "0.6", "-stack", "2"]),
+    (2, 1, ["-x", "/0.5", "-y", "/0.5", "-r", "0.6"]),
+    (3, 5, ["-x", "/2", "-y", "/2", "-r", "0.6"]),
+    (17, 9, ["-x", "/3", "-y", "/3", "-r", "0.55", "-wrap"]),
+    (31, 10, ["-x", "/3", "-y", "/3", "-r", "0.6", "-wrap", "-stack", "2"]),
+    (31, 10, ["-x", "/1.7", "-y", "/2.3", "-r", "2"]),
+    (31, 10, ["-x", "5", "-y", "3"]),
+    (31, 10, ["-x", "/3", "-y", "/3"]),
+    (31, 10, ["-x", "/0.3", "-y", "/0.7", "-r", "0.3"]),
+    (7, 12, ["-x", "/2", "-y", "/2", "-r", "0.6", "-wrap", "-stack", "4"]),
+]
+
+
+@pytest.mark.parametrize("w,h,args", GEOMETRY)
+def test_weights_sum_to_one_on_odd_sizes(tmp_path, rad_env, w, h, args):
+    """A constant picture comes out as the same constant whatever the size, factor,
+    radius, wrap or stack: the weights of every output pixel sum to 1 (to well within
+    half an RGBE mantissa step, 2e-3; fuzz_gaussfilt checks the weight tables themselves
+    to 1e-12). Output sizes follow pfilt's (int)(n/N + .5)."""
+    pic = tmp_path / "c.hdr"
+    pic.write_bytes(const_picture(w, h, CONST))
+    px, _ = raw_pixels(gaussfilt(pic, args, rad_env, tmp_path), rad_env)
+    xs, ys = args[args.index("-x") + 1], args[args.index("-y") + 1]
+    k = int(args[args.index("-stack") + 1]) if "-stack" in args else 1
+    want_w = int(w / float(xs[1:]) + 0.5) if xs.startswith("/") else int(xs)
+    want_h = k * int(h / k / float(ys[1:]) + 0.5) if ys.startswith("/") else int(ys)
+    assert px.shape[:2] == (want_h, want_w)
+    assert (px == np.frombuffer(CONST, np.uint8)).all()
+
+
+def test_too_small_output_is_refused(tmp_path, rad_env):
+    pic = tmp_path / "one.hdr"
+    pic.write_bytes(const_picture(1, 1, CONST))
+    p = run([tool("gaussfilt"), "-x", "/3", "-y", "/3", str(pic)], env=rad_env, check=False)
+    assert p.returncode == 1 and b"need at least 1" in p.stderr and p.stdout == b""
+
+
+
+@pytest.mark.parametrize("args", [["-x", "/3", "-y", "/3"],
+                                  ["-x", "/3", "-y", "/3", "-r", "0.6", "-wrap"],
+                                  ["-x", "/2", "-y", "/2", "-r", "0.6", "-wrap", "-stack", "2"]])
+def test_energy_preserved(tmp_path, rad_env, args):
+    """Σ value × pixel area is the same before and after (photometric: no exposure
+    change, weights normalised); the smooth picture keeps the edge renormalisation's
+    effect far below the tolerance, RGBE truncation is the rest."""
+    rgb = smooth_picture(96, 192)
+    px = to_rgbe(rgb)
+    pic = tmp_path / "s.hdr"
+    pic.write_bytes(flat_picture(px))
+    out, head = raw_pixels(gaussfilt(pic, args, rad_env, tmp_path), rad_env)
+    assert not any(line.startswith("EXPOSURE=") for line in head)
+    e_in = decode(px).mean(axis=(0, 1))
+    e_out = decode(out).mean(axis=(0, 1))
+    assert np.allclose(e_out, e_in, rtol=4e-3), (e_in, e_out)
+
+
+def test_subnormal_and_overflow_exponents(tmp_path, rad_env):
+    """E = 1 pixels (about 1e-41: float subnormals) and E = 255 pixels (1.7e38, near
+    float's limit) through every tool: finite, non-negative, nothing wraps around."""
+    px = np.zeros((4, 20, 4), np.uint8)
+    px[:, :10] = [255, 128, 1, 1]          # E = 1: below 1e-32, black once re-encoded
+    px[:, 10:] = [255, 255, 255, 255]      # E = 255: the largest RGBE value
+    pic = tmp_path / "ext.hdr"
+    pic.write_bytes(flat_picture(px))
+    # the library decodes both exactly
+    vals = np.array(run([tool("rgbecat"), "-t", str(pic)], env=rad_env).stdout.split(),
+                    float).reshape(4, 20, 3)
+    assert np.array_equal(vals.astype(np.float32), decode(px).astype(np.float32))
+    out, _ = raw_pixels(gaussfilt(pic, ["-x", "/2", "-y", "/2", "-r", "0.6"], rad_env,
+                                  tmp_path), rad_env)
+    # outputs 0-2 reach no bright input (window 4R = 2.4 output pixels)
+    assert (out[:, :3] == 0).all(), "values below 1e-32 encode as black (as Radiance)"
+    assert (out[:, 7:, 3] == 255).all() and (out[:, 7:, :3] >= 254).all(), out[0, 7:]
+    # the boundary column mixes 1e-41 and 1.7e38: the bright side wins, no overflow
+    assert (out[:, 5, 3] == 255).all() and (out[:, 5, :3] > 0).all()
+    # stacking keeps them bit for bit
+    t = tmp_path / "t.hdr"
+    t.write_bytes(run([tool("hdrstack"), str(pic), str(pic)], env=rad_env).stdout)
+    st, _ = raw_pixels(t, rad_env)
+    assert np.array_equal(st, np.concatenate([px, px]))
+    # devtone: the bright half maps to the top, no NaN in the TIFF
+    tif = tmp_path / "ext.tif"
+    run([tool("devtone"), "-h", "-s", str(pic), str(tif)], env=rad_env)
+    img = oiio.ImageBuf(str(tif)).get_pixels(oiio.UINT8)
+    assert img.shape == (4, 20, 3) and (img[:, 10:] == img[0, 10]).all() and img[:, 10:].max() == 255

@@ -197,6 +197,7 @@ def trace(octree: Path, o: np.ndarray, d: np.ndarray, opts: list[str], env) -> n
     return hdrio.luminance(np.array(r.stdout.split(), dtype=float).reshape(-1, 3))
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("method", ["photon_map", "deep"])
 def test_both_methods_meet_the_closed_form(sph, sphere_oct, rad_env, tmp_path, method):
     """The plan's photon map and its deep -ab, traced from the centre: on average within
@@ -316,6 +317,7 @@ def ideal_stage(sph, size: int, factor: int, radius: float, bin_dir: Path) -> np
     return np.concatenate([wy @ sub[e * fh:(e + 1) * fh] @ wx.T for e in range(2)])
 
 
+@pytest.mark.workflow
 def test_every_stage_meets_the_closed_form(sphere_run, sph, rad_env, bin_dir):
     """Stages A-E of the workflow on the integrating sphere against the closed form
     along the rays each traced (pixels more than 20 deg from the lamp, weighted by solid
@@ -360,6 +362,7 @@ def test_every_stage_meets_the_closed_form(sphere_run, sph, rad_env, bin_dir):
             assert abs(mean - mean_a) < 0.001, (stage, stats)
 
 
+@pytest.mark.workflow
 def test_pole_rows_are_one_picture_in_both_eyes(sphere_run, rad_env):
     """The default pole merge in the workflow: stage A's rows above 75 deg (row 0 and 15
     of each eye's half at 32 x 32: 84 deg) are the same rays in both eyes, so the same
@@ -371,6 +374,7 @@ def test_pole_rows_are_one_picture_in_both_eyes(sphere_run, rad_env):
     assert any(not np.array_equal(a[r], a[16 + r]) for r in range(4, 12))
 
 
+@pytest.mark.workflow
 def test_points_traced_and_validated_against_the_closed_form(sphere_run):
     """points.csv is the closed form: the traced points within 1 %; stage V's RMSE (each
     stage's pixel at the point, 11° pixels) under 3 cd/m², checked by the run itself."""
@@ -391,6 +395,7 @@ def office_oct(tmp_path_factory, rad_env) -> tuple[Path, dict]:
     return d, build_office(d, rad_env)
 
 
+@pytest.mark.render
 def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
     """Two independent methods at the five reference points: the plan's photon map
     (the default config's: photons, bandwidth, final gather) and path tracing (-ab 40 without the
@@ -467,6 +472,7 @@ def test_the_convergence_check_fails_when_the_methods_disagree():
         check_converged(rows, 0.01)
 
 
+@pytest.mark.workflow
 def test_two_clean_runs_give_the_same_photons_and_pixels(tmp_path):
     """The photon map is reproducible end to end: two clean runs of the sphere (in two
     directories) give byte-identical photon maps and stage A."""
@@ -489,6 +495,7 @@ def test_two_clean_runs_give_the_same_photons_and_pixels(tmp_path):
     assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
 
 
+@pytest.mark.render
 def test_the_two_radiances_store_different_photons(sphere_oct, rad_env, tmp_path,
                                                     monkeypatch):
     """Where the two Radiances differ (README, "Radiance built from source"): mkpmap of

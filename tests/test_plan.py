@@ -412,6 +412,7 @@ def test_office_switched_off_options_change_nothing(office, rad_env):
     assert lp == lf                     # correlated sampling (-u-): the same rays, exactly
 
 
+@pytest.mark.workflow
 def test_plan_rule(tmp_path, rad_env):
     """The workflow's plan rule: user pins win, the table is printed at the start."""
     cfg = tmp_path / "c.yaml"

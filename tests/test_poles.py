@@ -175,6 +175,7 @@ def test_a_bad_pole_merge_is_one_message(value, named):
     assert named in str(e.value)
 
 
+@pytest.mark.workflow
 def test_a_bad_pole_merge_stops_the_workflow_in_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "snakemake", "-n", "-s", str(ROOT / "Snakefile"),
                         "-d", str(tmp_path), "--cores", "1", "--config",

@@ -126,6 +126,7 @@ def clean_runs(tmp_path_factory) -> tuple[Path, Path]:
     return dirs
 
 
+@pytest.mark.workflow
 def test_two_directories_give_the_same_bytes(clean_runs):
     one, two = clean_runs
     for name in finals(one):
@@ -151,6 +152,7 @@ def tile_benchmarks(workdir: Path) -> dict[str, int]:
             for f in (workdir / RES / "benchmarks").glob("render_*_*.tsv")}
 
 
+@pytest.mark.workflow
 def test_killed_run_resumes_with_the_same_command(clean_runs, tmp_path):
     ref = clean_runs[0]
     wd = tmp_path / "killed"
@@ -195,3 +197,75 @@ def test_killed_run_resumes_with_the_same_command(clean_runs, tmp_path):
         assert after[tile] == before[tile], tile
     for name in finals(ref):
         assert (wd / RES / name).read_bytes() == (ref / RES / name).read_bytes(), name
+
+
+# ------------------------------------------------ a run killed mid-tiles
+
+KILL_CFG = merged(tiles=6, overture={"factor": 0.25}, output={"width": 48, "height": 48},
+                  rtrace={"ab": 1, "ad": 128, "as": 64, "ar": 64},
+                  calibration={"enabled": False, "samples": 1})
+KILL_TARGET = "results/office/A.hdr"
+
+
+def pixels_of(path: Path) -> bytes:
+    return path.read_bytes().split(b"\n\n", 1)[1]
+
+
+@pytest.mark.workflow
+def test_killed_run_resumes(tmp_path):
+    """SIGKILL to snakemake and all its children while some tiles are finished and others
+    are rendering; the rerun (with the flag snakemake asks for) completes, renders only
+    the unfinished tiles, and its picture equals an uninterrupted run's, byte for byte
+    (rtrace -u-: the workflow is reproducible)."""
+    ref = tmp_path / "ref"
+    p = smk(ref, KILL_CFG, KILL_TARGET)
+    assert p.returncode == 0, p.out[-3000:]
+
+    wd = tmp_path / "killed"
+    wd.mkdir()
+    cfg = wd / "test-config.yaml"
+    cfg.write_text((ref / "test-config.yaml").read_text())
+    cmd = [SNAKEMAKE, KILL_TARGET, "-s", str(ROOT / "Snakefile"), "-d", str(wd), "--cores",
+           "2", "--configfile", str(cfg)]
+    bench = wd / "results/office/benchmarks"
+    # a private TMPDIR, to see that nothing the killed jobs made is left in it
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmpdir))
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, env=env)
+    try:
+        deadline = time.time() + 120
+        # some tiles finished (two: the first has surely been recorded by then), at least
+        # two still to come
+        kill_when(proc, lambda: 2 <= len(list(bench.glob("render_A_*.tsv"))) <= 4, deadline)
+    finally:
+        reap(proc)
+    time.sleep(0.2)
+    assert not (wd / KILL_TARGET).exists()
+    # a tile is finished when snakemake recorded it so: a SIGKILL can land after a tile's
+    # benchmark file is written and before snakemake marks the job complete; such a tile
+    # is incomplete and rightly rendered again. Ask snakemake which tiles it will render.
+    dry = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete", "-n"), env=env)
+    if dry.returncode != 0 and "--unlock" in dry.out:       # a stale lock: what it asks for
+        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",), env=env).returncode == 0
+        dry = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete", "-n"), env=env)
+    assert dry.returncode == 0, dry.out[-3000:]
+    planned = {f"render_A_{t}.tsv" for t in re.findall(r"render=A, tile=(\d+)", dry.out)}
+    done = {f.name: f.stat().st_mtime_ns for f in bench.glob("render_A_*.tsv")
+            if f.name not in planned}
+    assert 1 <= len(done) < 6, (done, planned)
+
+    again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",), env=env)
+    if again.returncode != 0 and "--unlock" in again.out:   # a stale lock: what it asks for
+        assert smk(wd, KILL_CFG, KILL_TARGET, extra=("--unlock",), env=env).returncode == 0
+        again = smk(wd, KILL_CFG, KILL_TARGET, extra=("--rerun-incomplete",), env=env)
+    assert again.returncode == 0, again.out[-3000:]
+    for name, mtime in done.items():       # finished tiles were not rendered again
+        assert (bench / name).stat().st_mtime_ns == mtime, name
+    assert len([line for line in again.out.splitlines() if "rule render_tile:" in line]) \
+        == 6 - len(done), again.out[-3000:]
+    assert pixels_of(wd / KILL_TARGET) == pixels_of(ref / KILL_TARGET)
+    # the killed tiles' private ambient copies (their trap never ran) are gone too
+    assert not list(tmpdir.glob("*.amb")) and not list((wd / "results").rglob("*.amb.*"))
+    assert not list((wd / "results/office/tiles").glob("*.amb")), "a tile's ambient copy"

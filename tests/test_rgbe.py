@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import read_hdr, run, tool, write_hdr
+from conftest import PLAIN_BIN
+from fixtures import rle_const_row
+from pictures import (GOOD20, PIX, READERS, assert_clean_failure, complete_picture_bytes, header,
+                      read_with, tiff_pixels)
 
 
 def asym_picture(h: int, w: int, seed: int = 0) -> np.ndarray:
@@ -253,3 +256,119 @@ def test_hdrstack_reads_stdin_once(tmp_path, rad_env):
     data = src.read_bytes()
     p = run([tool("hdrstack"), "-", "-"], env=rad_env, input=data, check=False)
     assert p.returncode == 1 and b"'-'" in p.stderr
+
+
+# ------------------------------------------------ every picture reader on the same broken files
+# (rgbecat, hdrstack, gaussfilt, devtone: one line `tool: message` naming the problem,
+# non-zero exit, no output that looks complete)
+
+READER_MALFORMED = {
+    "empty": (b"", "empty file"),
+    "no magic": (b"P6\n20 2\n255\n" + b"\0" * 120, "not a Radiance picture"),
+    "no FORMAT": (header(3, 1, fmt=None) + PIX * 3, "no FORMAT"),
+    "unknown FORMAT": (header(3, 1, fmt="32-bit_rle_cmyk") + PIX * 3, "unsupported FORMAT"),
+    "eof in header": (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\nSOFTWARE=x", "inside the header"),
+    "no resolution": (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n", "missing resolution"),
+    "bad resolution": (header(3, 1, res="-Z 1 +X 3") + PIX * 3, "bad resolution"),
+    "bad orientation": (header(3, 1, res="-Y 1 -Y 3") + PIX * 3, "bad resolution"),
+    "zero width": (header(0, 1), "out of range"),
+    "negative height": (header(3, -2), "out of range"),
+    "absurd": (header(3, 1, res="-Y 4000000000 +X 4000000000"), "out of range"),
+    "bad exposure": (header(3, 1, ["EXPOSURE=-1"]) + PIX * 3, "bad exposure"),
+    "bad primaries": (header(3, 1, ["PRIMARIES=0.64 0.33"]) + PIX * 3, "bad primaries"),
+    "truncated flat": (header(3, 2) + PIX * 5, "unexpected end of file"),
+    "truncated rle": (GOOD20 + rle_line(20, [bytes([148, 7])]), "unexpected end of file"),
+    "run overruns": (GOOD20 + rle_line(20, [bytes([128 + 21, 7])]), "overruns the scanline"),
+    "literal overruns": (GOOD20 + rle_line(20, [bytes([10]) + b"x" * 10,
+                                                bytes([11]) + b"y" * 11]), "overruns"),
+    "zero count": (GOOD20 + rle_line(20, [bytes([0])]), "is zero"),
+    "marker length": (GOOD20 + rle_line(19, [b""]), "marker gives length 19"),
+    "repeat at start": (header(3, 1) + b"\1\1\1\2" + PIX * 2, "nothing to repeat"),
+    "repeat overruns": (header(3, 1) + PIX + b"\1\1\1\x09", "overruns the scanline"),
+    "second row cut": (GOOD20 + rle_const_row(20, PIX) + rle_const_row(20, PIX)[:9],
+                       "scanline 1"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(READER_MALFORMED))
+@pytest.mark.parametrize("name", READERS)
+def test_malformed_picture(tmp_path, rad_env, name, case):
+    data, needle = READER_MALFORMED[case]
+    pic = tmp_path / "bad.hdr"
+    pic.write_bytes(data)
+    p, out = read_with(name, pic, tmp_path, rad_env)
+    assert_clean_failure(name, p, out, needle, rad_env, tmp_path)
+
+
+@pytest.mark.parametrize("name", READERS)
+def test_missing_file(tmp_path, rad_env, name):
+    p, out = read_with(name, tmp_path / "nosuch.hdr", tmp_path, rad_env)
+    assert_clean_failure(name, p, out, "nosuch.hdr", rad_env, tmp_path)
+
+
+@pytest.mark.parametrize("name", READERS)
+def test_directory_fails(tmp_path, rad_env, name):
+    d = tmp_path / "adir.hdr"
+    d.mkdir()
+    p, out = read_with(name, d, tmp_path, rad_env)
+    assert_clean_failure(name, p, out, "adir.hdr", rad_env, tmp_path)
+
+
+def test_directory_is_named_a_directory(tmp_path, rad_env):
+    d = tmp_path / "adir.hdr"
+    d.mkdir()
+    p, out = read_with("rgbecat", d, tmp_path, rad_env)
+    assert_clean_failure("rgbecat", p, out, "a directory", rad_env, tmp_path)
+
+
+# Sizes inside RGBE_MAX_DIM whose pixels would need far more memory than the limit: the
+# data ends after the header, so a tool that only holds what it has read fails on the
+# missing scanlines; one that allocates the claim first fails for memory.
+ABSURD = {"100000 x 100000": header(100000, 100000),
+          "30000 x 30000, one row": header(30000, 30000) + rle_const_row(30000, PIX)}
+
+
+@pytest.mark.parametrize("case", sorted(ABSURD))
+@pytest.mark.parametrize("name", READERS)
+def test_absurd_size_refused_without_allocating(tmp_path, rad_env, name, case):
+    """A header claiming gigabytes, under a 200 MB address-space limit: the reader fails at
+    the missing rows (memory follows the rows read; finding F4 fixed in devtone and
+    rgbecat), not for memory."""
+    pic = tmp_path / "absurd.hdr"
+    pic.write_bytes(ABSURD[case])
+    p, out = read_with(name, pic, tmp_path, rad_env, bin_dir=PLAIN_BIN, limit_mb=200)
+    assert_clean_failure(name, p, out, "end of file", rad_env, tmp_path)
+    assert b"out of memory" not in p.stderr
+
+
+@pytest.mark.parametrize("name", ["hdrstack", "gaussfilt", "devtone"])
+def test_absurd_size_is_still_one_clear_message(tmp_path, rad_env, name):
+    """Whatever the strategy, a 100000² claim ends in one line naming the size."""
+    pic = tmp_path / "absurd.hdr"
+    pic.write_bytes(ABSURD["100000 x 100000"])
+    p, out = read_with(name, pic, tmp_path, rad_env, bin_dir=PLAIN_BIN, limit_mb=200)
+    assert_clean_failure(name, p, out, "100000", rad_env, tmp_path)
+
+
+def test_nul_in_header_is_refused_or_copied_readably(tmp_path, rad_env):
+    pic = tmp_path / "nul.hdr"
+    pic.write_bytes(b"#?RADIANCE\n\0\0junk\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 3\n" + PIX * 3)
+    p = run([tool("rgbecat"), str(pic)], env=rad_env, check=False)
+    if p.returncode == 0:      # accepted: then the copy must read again
+        assert complete_picture_bytes(p.stdout, tmp_path, rad_env)
+    else:
+        assert b"NUL" in p.stderr or b"nul" in p.stderr
+
+
+@pytest.mark.parametrize("res", ["+Y 2 +X 3", "-Y 2 -X 3", "+X 3 -Y 2", "-X 3 +Y 2"])
+def test_other_orientations(tmp_path, rad_env, res):
+    """Legal but unusual resolution lines: the stacking and filtering tools refuse them
+    by name (rotate first); devtone maps them as normtiff does (TIFF orientation tag)."""
+    pic = tmp_path / "o.hdr"
+    pic.write_bytes(header(3, 2, res=res) + PIX * 6)
+    for name in ("hdrstack", "gaussfilt", "rgbecat"):
+        p, out = read_with(name, pic, tmp_path, rad_env)
+        assert_clean_failure(name, p, out, "orientation", rad_env, tmp_path)
+    tif = tmp_path / "o.tif"
+    run([tool("devtone"), str(pic), str(tif)], env=rad_env)
+    assert tiff_pixels(tif).size > 0

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -530,6 +529,7 @@ def test_inline_commands_follow_xform_includes(tmp_path):
 
 # --- the whole workflow on a model that lives elsewhere -----------------------------------
 
+@pytest.mark.workflow
 def test_workflow_renders_a_rif_where_it_lies(tmp_path, rad_env):
     """The daylit room's .rif from a read-only folder outside the project, no points: it
     renders; nothing is written next to the model or into scenes/; k = 1 and stage V

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +12,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, run
+from wfutil import merged, smk
 
 from radpano import cct
 
@@ -230,3 +233,122 @@ def test_scene_arguments_that_are_commands_and_aliases_across_lines(tmp_path, ra
     # without the reference on either line, the alias refers to its modifier
     alone = radscene.parse("mat alias copy\nmat sphere s\n0\n0\n4 0 0 0 1\n")
     assert alone[0].sargs == ["mat"] and alone[1].type == "sphere"
+
+
+# ------------------------------------------------ broken scenes fail with the problem named, no partial artifact
+
+@pytest.fixture
+def scratch_scene():
+    """A copy of the office as scenes/_test_<pid>_<n>/ (the workflow reads scenes next to
+    the Snakefile), removed afterwards whatever happens."""
+    made: list[Path] = []
+
+    def make(edit) -> str:
+        name = f"_test_{os.getpid()}_{len(made)}"
+        d = ROOT / "scenes" / name
+        made.append(d)
+        shutil.copytree(ROOT / "scenes" / "office", d)
+        edit(d)
+        return name
+
+    yield make
+    for d in made:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+@pytest.mark.workflow
+def test_scene_naming_a_missing_file(tmp_path, scratch_scene):
+    def edit(d: Path):
+        y = (d / "scene.yaml").read_text().replace("details.rad]", "details.rad, nosuch.rad]")
+        (d / "scene.yaml").write_text(y)
+    name = scratch_scene(edit)
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and "nosuch.rad" in p.out and "does not exist" in p.out, \
+        p.out[-2000:]
+
+
+@pytest.mark.workflow
+def test_scene_without_luminaire_calibrates_nothing(tmp_path):
+    """hard/black_room has no `luminaire:` (lamp.rad is a plain Radiance light): the
+    luminaire file is empty and the calibration, though enabled, fits no flux factor."""
+    import json
+    from radpano import workflow_config as wc
+    assert wc.load_scene("hard/black_room", ROOT)["luminaire"] is None
+    cfg = merged(scene="hard/black_room")
+    cfg["calibration"] = {"enabled": True, "samples": 1}
+    p = smk(tmp_path, cfg, "results/hard/black_room/calibration.json")
+    assert p.returncode == 0, p.out[-3000:]
+    res = tmp_path / "results/hard/black_room"
+    lum = (res / "scene/luminaires_nominal.rad").read_text()
+    assert all(line.startswith("#") for line in lum.splitlines()), lum
+    cal = json.loads((res / "calibration.json").read_text())
+    assert cal["k"] == 1.0 and cal["enabled"] is False
+    assert "no luminaire" in cal["method"]
+    # the scene's own source lights the points
+    assert all(v > 0 for v in cal["nominal"].values()), cal
+
+
+@pytest.mark.workflow
+def test_scene_luminaire_entry_checked(tmp_path, scratch_scene):
+    name = scratch_scene(lambda d: (d / "scene.yaml").write_text(
+        (d / "scene.yaml").read_text().replace("positions:", "places:")))
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and "luminaire needs ies, cct_k and positions" in p.out, \
+        p.out[-2000:]
+
+
+def bad_ies(d: Path):
+    (d / "luminaire.ies").write_text("IESNA:LM-63-2002\nTILT=NONE\n1 3500 one 19\n")
+
+
+def oconv_rejects(d: Path):
+    with open(d / "details.rad", "a") as f:
+        f.write("\nbroken polygon shard\n0\n0\n9 0 0 0 1 0 0 0 1 0\n")  # no such modifier
+
+
+@pytest.mark.workflow
+@pytest.mark.parametrize("edit,target,rule,log,needles", [
+    (bad_ies, "scene/luminaires_nominal.rad", "luminaires", "luminaires_nominal",
+     ("ies2rad", "luminaire.ies")),
+    (oconv_rejects, "scene/nominal.oct", "octree", "octree_nominal", ("oconv", "broken")),
+], ids=["bad IES file", "scene oconv rejects"])
+def test_broken_scene_fails_its_rule(tmp_path, scratch_scene, edit, target, rule, log,
+                                     needles):
+    """The rule that meets the problem fails with one message, no Python traceback, its
+    log names it, its output is removed."""
+    name = scratch_scene(edit)
+    p = smk(tmp_path, merged(scene=name), f"results/{name}/{target}")
+    assert p.returncode != 0
+    assert f"Error in rule {rule}" in p.out, p.out[-2000:]
+    assert "Traceback (most recent call last)" not in p.out, p.out[-3000:]
+    text = (tmp_path / f"results/{name}/logs/{log}.log").read_text()
+    assert all(n in text for n in needles), text
+    assert not (tmp_path / f"results/{name}/{target}").exists(), "a failed job's output survived"
+
+
+@pytest.mark.workflow
+@pytest.mark.parametrize("edit,needle", [
+    (lambda y: y + "\n  : [unbalanced\n", "not valid YAML"),
+    (lambda y: y + "colour: blue\n", "unknown key(s) colour"),
+    (lambda y: y.replace("[3.075, 1.55, 2.995]]", "[3.075, 1.55]]"), "positions"),
+])
+def test_malformed_scene_description(tmp_path, scratch_scene, edit, needle):
+    def apply(d: Path):
+        (d / "scene.yaml").write_text(edit((d / "scene.yaml").read_text()))
+    name = scratch_scene(apply)
+    p = smk(tmp_path, merged(scene=name), "all", extra=("-n",))
+    assert p.returncode != 0 and needle in p.out, p.out[-2000:]
+    assert "Traceback" not in p.out, "a scene error must be one message, not a traceback"
+
+
+HARD = sorted(p.parent.name for p in (ROOT / "scenes" / "hard").glob("*/scene.yaml"))
+
+
+@pytest.mark.parametrize("scene", HARD)
+def test_hard_scene_loads_and_compiles(tmp_path, rad_env, scene):
+    """Each hard-case scene is a valid scene description whose files oconv accepts
+    (bin/run_hard.py runs the whole workflow on them)."""
+    from radpano import workflow_config as wc
+    sc = wc.load_scene(f"hard/{scene}", ROOT)
+    p = run(["oconv", "-f", *sc["files"]], env=rad_env, cwd=sc["dir"])
+    assert len(p.stdout) > 100, p.stderr

@@ -23,6 +23,8 @@ import yaml
 from radpano import hdrio
 from conftest import ROOT
 
+pytestmark = pytest.mark.workflow
+
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 SLURM_LOCAL = ROOT / "bin" / "slurm-local"
 SLURM_DIR = Path(os.environ.get("RADPANO_SLURM_DIR", "/tmp/radpano-slurm"))

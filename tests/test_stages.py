@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,14 +22,15 @@ STAGES = "ABCDEF"
 
 
 @pytest.fixture(scope="module")
-def staged(tmp_path_factory):
-    return run_ok(tmp_path_factory.mktemp("staged"), TINY, "all")
+def staged(tiny_all):
+    return tiny_all                     # conftest: the session's one tiny `all`
 
 
 def pixels(path: Path, env) -> np.ndarray:
     return hdrio.read_with_pvalue(path, env)
 
 
+@pytest.mark.workflow
 def test_dry_run_lists_exactly_the_jobs(tmp_path):
     p = smk(tmp_path, TINY, "all", extra=("-n",))
     assert p.returncode == 0, p.out[-3000:]
@@ -50,6 +49,7 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
     }
 
 
+@pytest.mark.workflow
 def test_every_artifact(staged, rad_env):
     res = staged / RES
     for s in STAGES:
@@ -64,6 +64,7 @@ def test_every_artifact(staged, rad_env):
     assert not list((res / "F").glob("*/tiles/*")), "F's tiles are temporary"
 
 
+@pytest.mark.workflow
 def test_exports_open_with_the_right_size_and_channels(staged, rad_env):
     res = staged / RES
     for name, fmt in (("E_quest2.tif", "uint8"), ("E_quest2.png", "uint8"), ("E.exr", "float")):
@@ -83,6 +84,7 @@ def test_exports_open_with_the_right_size_and_channels(staged, rad_env):
     assert 0 < tif.mean() < 255
 
 
+@pytest.mark.workflow
 def test_radius_change_reruns_only_e_and_what_follows(staged):
     cfg = merged(stages={"C": {"factor": 2, "radius": 0.6}, "D": {"factor": 3, "radius": 0.6},
                          "E": {"factor": 3, "radius": 0.5}})
@@ -98,6 +100,7 @@ def test_radius_change_reruns_only_e_and_what_follows(staged):
         p.out.split("rule filter")[1].split("\n\n")[0]
 
 
+@pytest.mark.workflow
 def test_provenance(staged):
     doc = json.loads((staged / RES / "provenance.json").read_text())
     assert doc["radiance"].startswith("RADIANCE")
@@ -112,17 +115,26 @@ def single_tile(tmp_path_factory):
                   f"{RES}/render_A.hdr", f"{RES}/render_os3.hdr")
 
 
+@pytest.fixture(scope="module")
+def direct_tiles(tmp_path_factory):
+    """Both renders with direct light only, in 1 tile and in 4 (one run each)."""
+    cfg = merged(rtrace={"ab": 0, "dt": 0}, calibration={"enabled": False, "samples": 1},
+                 validation={"max_rmse": 1000.0})     # no interreflection: a dark model
+    base = tmp_path_factory.mktemp("direct_tiles")
+    renders = (f"{RES}/render_A.hdr", f"{RES}/render_os3.hdr")
+    return (run_ok(base / "one", {**cfg, "tiles": 1}, *renders),
+            run_ok(base / "four", {**cfg, "tiles": 4}, *renders))
+
+
+@pytest.mark.workflow
 @pytest.mark.parametrize("render", ["render_A", "render_os3"])
-def test_tiles_assemble_to_the_single_run_picture(tmp_path, rad_env, render):
+def test_tiles_assemble_to_the_single_run_picture(direct_tiles, rad_env, render):
     """With direct light only and every source tested (-dt 0) a pixel depends on its ray
     alone: 4 tiles = 1 rtrace run, bit for bit (jitter included: eqrays' jitter is a hash
     of the pixel). (rtrace's random choices — which sources to test under -dt, ambient
     sampling — follow its ray counter, which restarts in each tile: that is why tiles
     with ambient bounces are close to, not equal to, a single run; see test_no_tile_seams.)"""
-    cfg = merged(rtrace={"ab": 0, "dt": 0}, calibration={"enabled": False, "samples": 1},
-                 validation={"max_rmse": 1000.0})     # no interreflection: a dark model
-    one = run_ok(tmp_path / "one", {**cfg, "tiles": 1}, f"{RES}/{render}.hdr")
-    four = run_ok(tmp_path / "four", {**cfg, "tiles": 4}, f"{RES}/{render}.hdr")
+    one, four = direct_tiles
     np.testing.assert_array_equal(pixels(four / RES / f"{render}.hdr", rad_env),
                                   pixels(one / RES / f"{render}.hdr", rad_env))
     lines = hdrio.header_info(four / RES / f"{render}.hdr", rad_env)["lines"]
@@ -130,6 +142,7 @@ def test_tiles_assemble_to_the_single_run_picture(tmp_path, rad_env, render):
                                                                     for line in lines)
 
 
+@pytest.mark.workflow
 def test_no_tile_seams(staged, single_tile, rad_env):
     """With ambient bounces each tile adds values to its own copy of the overture, so
     tiles are not bit-exact. No tile boundary may show a larger row-to-row luminance step
@@ -147,6 +160,7 @@ def test_no_tile_seams(staged, single_tile, rad_env):
         assert rel < 0.03, (render, rel)
 
 
+@pytest.mark.workflow
 def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
     again = run_ok(tmp_path, TINY, *(f"{RES}/{s}.hdr" for s in STAGES))
     for s in STAGES:
@@ -159,6 +173,7 @@ def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
         assert a == b, s
 
 
+@pytest.mark.workflow
 def test_left_eye_on_top(tmp_path, rad_env):
     """With direct light only (-ab 0) a pixel is a pure function of its ray, so the top
     half's pixels must equal rays traced from the left eye (+IPD/2 to the left of the
@@ -169,7 +184,8 @@ def test_left_eye_on_top(tmp_path, rad_env):
     cfg = merged(view={"ipd": ipd, "ex": 0.0, "ez": 0.0, "pole_merge": None}, rtrace={"ab": 0},
                  calibration={"enabled": False, "samples": 1},
                  validation={"max_rmse": 1000.0})     # no interreflection: a dark model
-    wd = run_ok(tmp_path, cfg, "all")
+    # the stages and the device picture (F and stage V add nothing to the eyes' order)
+    wd = run_ok(tmp_path, cfg, *(f"{RES}/{s}.hdr" for s in "ABCDE"), f"{RES}/E_quest2.tif")
     res = wd / RES
     a = pixels(res / "A.hdr", rad_env)
     sc = yaml.safe_load((ROOT / "scenes/office/scene.yaml").read_text())
@@ -212,6 +228,7 @@ def test_left_eye_on_top(tmp_path, rad_env):
         assert same > swapped
 
 
+@pytest.mark.workflow
 def test_paper_toolchain_end_to_end(staged, tmp_path, rad_env):
     """raygen cal, filter pfilt, tonemap normtiff: the paper's exact path runs the same DAG."""
     cfg = merged(raygen="cal", filter="pfilt", tonemap="normtiff")
@@ -319,6 +336,7 @@ def source_built(tmp_path_factory):
                   f"{RES}/render_A.hdr", f"{RES}/plan.json")
 
 
+@pytest.mark.workflow
 def test_stage_a_render_with_both_radiances(staged, source_built, rad_env):
     """The same tiny stage-A render (plan, overture, tiles; this tiny config needs no
     photon map) with the wheel's Radiance 6.0a and the one built from source (6.0.2):

@@ -395,11 +395,10 @@ def test_emulated_headset_eyes_and_forward(site, browser, layers):
     page.close()
 
 
-def test_workflow_viewer_opens_and_renders(tmp_path, browser):
-    """`snakemake viewer` on the tiny office: the folder a run makes renders in Chromium."""
-    from wfutil import TINY, run_ok
-
-    wd = run_ok(tmp_path / "wf", TINY, "viewer")
+@pytest.mark.workflow
+def test_workflow_viewer_opens_and_renders(tiny_all, browser):
+    """The viewer folder the tiny office's `all` makes renders in Chromium."""
+    wd = tiny_all
     folder = wd / "results" / "office" / "viewer"
     assert sorted(p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")) == \
         ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "T.png", "index.html", "viewer.js",

@@ -6,7 +6,6 @@ import json
 import os
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,17 +14,15 @@ import yaml
 from radpano import hdrio, validation
 from conftest import ROOT
 
-from wfutil import SNAKEMAKE, TINY, job_counts, merged, run_ok, smk  # noqa: F401 (re-exported)
+from wfutil import TINY, copy_run, job_counts, merged, smk
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    wd = tmp_path_factory.mktemp("tiny")
-    p = smk(wd, TINY, "all")
-    assert p.returncode == 0, p.stderr[-4000:]
-    return wd
+def tiny_run(tiny_all):
+    return tiny_all                     # conftest: the session's one tiny `all`
 
 
+@pytest.mark.workflow
 def test_stage_a_picture(tiny_run, rad_env):
     pic = tiny_run / "results/office/A.hdr"
     info = hdrio.header_info(pic, rad_env)
@@ -39,6 +36,7 @@ def test_stage_a_picture(tiny_run, rad_env):
     assert r < 8
 
 
+@pytest.mark.workflow
 @pytest.mark.parametrize("stage", ["A", "B", "C", "D", "E", "F"])
 def test_validation_outputs(tiny_run, stage, rad_env):
     """Each stage's table at 32² with the default validation (no threshold loosened): the
@@ -72,6 +70,7 @@ def test_validation_outputs(tiny_run, stage, rad_env):
     assert cal["k"] > 0 and cal["rmse_fit"] <= cal["rmse_nominal"] + 1e-9
 
 
+@pytest.mark.workflow
 def test_calibration_scales_the_luminaire(tiny_run, rad_env):
     """The calibrated scene is the nominal one with the flux times k (same traces)."""
     from radpano import points as pts
@@ -95,12 +94,14 @@ def test_calibration_scales_the_luminaire(tiny_run, rad_env):
         assert calib[n] == pytest.approx(cal["k"] * nom[n], rel=2e-5)
 
 
+@pytest.mark.workflow
 def test_second_run_has_nothing_to_do(tiny_run):
     p = smk(tiny_run, TINY, "all", extra=("-n",))
     assert p.returncode == 0
     assert "Nothing to be done" in p.stdout + p.stderr
 
 
+@pytest.mark.workflow
 def test_threshold_fails_the_workflow(tmp_path):
     p = smk(tmp_path, merged(validation={"max_rmse": 0.001}), "all")
     assert p.returncode != 0
@@ -110,6 +111,7 @@ def test_threshold_fails_the_workflow(tmp_path):
     assert list(res.glob("[A-E].hdr"))                      # the renders themselves were fine
 
 
+@pytest.mark.workflow
 def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
     """Stage V's checks end to end, at thresholds placed between the values this run
     measured (whatever the lighting makes of them): a max_rmse just below the model's
@@ -179,6 +181,7 @@ def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
         assert (f"point {n}: stages give" in p.out) == (v == top[-1]), (n, v, top)
 
 
+@pytest.mark.workflow
 @pytest.mark.parametrize("over,needle", [
     ({"colour": "blue"}, "colour"),
     ({"output": {"width": -3, "height": 32}}, "width"),
@@ -192,11 +195,13 @@ def test_schema_errors_name_the_key(tmp_path, over, needle):
     assert needle in p.out and "ValidationError" in p.out, p.out[-2000:]
 
 
+@pytest.mark.workflow
 def test_missing_scene(tmp_path):
     p = smk(tmp_path, merged(scene="nosuch"), "all", extra=("-n",))
     assert p.returncode != 0 and "scene 'nosuch'" in p.out and "does not exist" in p.out
 
 
+@pytest.mark.workflow
 def test_radiance_missing_is_one_clear_message(tmp_path):
     env = dict(os.environ)
     env["PATH"] = "/usr/bin:/bin"
@@ -267,14 +272,16 @@ def test_auto_takes_the_source_build_where_there_is_one(tmp_path):
 HEADSET_32 = {"output": {"width": 32, "height": 32}}
 
 
-def test_headset_target_is_the_study_picture_alone(tiny_run, rad_env):
+@pytest.mark.workflow
+def test_headset_target_is_the_study_picture_alone(tiny_run, tmp_path, rad_env):
     """`snakemake headset` at the tiny run's size: the final stage (F), its validation,
     stage T of it, its EXR, provenance and a viewer of F alone, in results/office/headset/,
     the same bytes as the default run's F (one workflow), nothing of A-E made, nothing of
     the default run's touched."""
-    res = tiny_run / "results/office"
+    wd = copy_run(tiny_run, tmp_path / "run")
+    res = wd / "results/office"
     before = {p: p.stat().st_mtime_ns for p in res.rglob("*") if p.is_file()}
-    p = smk(tiny_run, merged(headset=HEADSET_32), "headset")
+    p = smk(wd, merged(headset=HEADSET_32), "headset")
     assert p.returncode == 0, p.out[-4000:]
     hs = res / "headset"
     for name in ["F.hdr", "validation_F.csv", "F_quest2.tif", "F_quest2.png", "F.exr",
@@ -302,6 +309,7 @@ def _headset_dry_run(tmp_path, config, extra=()):
     return p.out, job_counts(p.out)
 
 
+@pytest.mark.workflow
 def test_headset_target_at_the_devices_size_by_default(tmp_path):
     out, jobs = _headset_dry_run(tmp_path, TINY)
     # the Quest 2's 5760 x 5760, whatever the default run's size (TINY: 32 x 32)
@@ -313,6 +321,7 @@ def test_headset_target_at_the_devices_size_by_default(tmp_path):
     assert jobs["headset_adaptive_trace"] == 4 * 4          # 4 passes x the config's 4 tiles
 
 
+@pytest.mark.workflow
 def test_headset_stage_e_is_the_papers_picture(tmp_path):
     cfg = merged(headset={**HEADSET_32, "stage": "E", "tiles": 3})
     out, jobs = _headset_dry_run(tmp_path, cfg)
@@ -326,6 +335,7 @@ def test_headset_stage_e_is_the_papers_picture(tmp_path):
     assert jobs["headset_render_tile"] == 64, jobs
 
 
+@pytest.mark.workflow
 @pytest.mark.parametrize("over,needle", [
     ({"stage": "D"}, "stage"),
     ({"output": {"width": 32, "height": 33}}, "height"),

@@ -49,6 +49,14 @@ def merged(**over) -> dict:
     return cfg
 
 
+def copy_run(src: Path, dst: Path) -> Path:
+    """A copy of a finished run's work directory (results, Snakemake's records), for a test
+    that runs more targets on it without touching the shared run (conftest.tiny_all)."""
+    import shutil
+    shutil.copytree(src, dst, symlinks=True)
+    return dst
+
+
 def run_ok(workdir: Path, config: dict, *targets: str) -> Path:
     p = smk(workdir, config, *targets)
     assert p.returncode == 0, p.out[-4000:]
