@@ -22,7 +22,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
+sys.path.insert(0, str(HERE.parent))          # radpano
 
 import common  # noqa: E402
 from radpano import radenv  # noqa: E402

@@ -17,15 +17,15 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
+sys.path.insert(0, str(HERE.parent))          # radpano
 
 import common  # noqa: E402
-from tests import fixtures  # noqa: E402
+from radpano import testbed  # noqa: E402
 from radpano import radenv  # noqa: E402
 
 EQRAYS = common.ROOT / "build" / "bin" / "eqrays"
 
-SCENE = fixtures.LIT_BOX_SCENE
+SCENE = testbed.LIT_BOX_SCENE
 
 
 def peak_kib(cmds: list[str], env) -> int:

@@ -23,10 +23,10 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
+sys.path.insert(0, str(HERE.parent))          # radpano
 
 import common  # noqa: E402
-from tests.fixtures import peak_rss_mib  # noqa: E402
+from radpano.testbed import peak_rss_mib  # noqa: E402
 from radpano import radenv  # noqa: E402
 
 GAUSSFILT = common.ROOT / "build" / "bin" / "gaussfilt"

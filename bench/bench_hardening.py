@@ -27,9 +27,9 @@ from fractions import Fraction
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))                 # radpano, tests.fixtures
+sys.path.insert(0, str(ROOT))                 # radpano
 from radpano import radenv  # noqa: E402
-from tests.fixtures import rle_const_row  # noqa: E402
+from radpano.testbed import rle_const_row  # noqa: E402
 
 GAUSSFILT = ROOT / "build" / "bin" / "gaussfilt"
 RGBECAT = ROOT / "build" / "bin" / "rgbecat"

@@ -37,6 +37,7 @@ import psutil
 import yaml
 
 import common
+from radpano.testbed import peak_rss_mib
 
 ROOT = common.ROOT
 OUT = common.OUT
@@ -56,13 +57,7 @@ GROUPS = [("overture", r"^overture$"), ("photon map", r"^pmap_"),
 
 def hwm_kib(pid: int) -> int:
     """VmHWM of a process (its peak RSS, KiB), 0 when it is gone."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
+    return round((peak_rss_mib(pid) or 0.0) * 1024)
 
 
 class Poller(threading.Thread):

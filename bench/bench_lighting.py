@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))                 # radpano, tests.fixtures
+sys.path.insert(0, str(ROOT))                 # radpano
 from radpano import hdrio  # noqa: E402
 from radpano import policy  # noqa: E402
 from radpano import pmap  # noqa: E402

@@ -30,17 +30,17 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
+sys.path.insert(0, str(HERE.parent))          # radpano
 
 import common  # noqa: E402
 from radpano import hdrio  # noqa: E402
 from radpano import plan as pl  # noqa: E402
 from radpano import points as pts  # noqa: E402
 from radpano import radenv  # noqa: E402
+from radpano import testbed  # noqa: E402
 
 SCENE = common.ROOT / "scenes" / "office"
 OUT = common.OUT / "plan"
@@ -52,17 +52,7 @@ REDUCED = {"aa": 0.2, "ar": 64, "ad": 256, "as": 128}
 def build(env: dict[str, str]) -> tuple[Path, Path, dict]:
     """The office's luminaires (ies2rad, placed) and its frozen octree under bench/out/plan."""
     OUT.mkdir(parents=True, exist_ok=True)
-    sc = yaml.safe_load((SCENE / "scene.yaml").read_text())
-    subprocess.run(["ies2rad", "-dm", "-t", "default", "-o", str(OUT / "luminaire"),
-                    str(SCENE / sc["luminaire"]["ies"])], env=env, check=True,
-                   capture_output=True)
-    lum = "".join(subprocess.run(["xform", "-t", *map(str, p), str(OUT / "luminaire.rad")],
-                                 env=env, check=True, capture_output=True, text=True).stdout
-                  for p in sc["luminaire"]["positions"])
-    (OUT / "luminaires.rad").write_text(lum)
-    with open(OUT / "office.oct", "wb") as f:
-        subprocess.run(["oconv", "-f", str(OUT / "luminaires.rad"), *sc["files"]],
-                       cwd=SCENE, env=env, check=True, stdout=f)
+    sc = testbed.build_office(OUT, env)
     return OUT / "office.oct", OUT / "luminaires.rad", sc
 
 

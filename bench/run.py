@@ -7,7 +7,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent))          # radpano, tests.fixtures
+sys.path.insert(0, str(HERE.parent))          # radpano
 
 import common  # noqa: E402
 

@@ -23,5 +23,6 @@ The stages and studies the rule scripts call:
   exr         a picture as OpenEXR; provenance how the results were made
 The rest: hdrio (pictures), radenv (Radiance's environment), workflow_config (config and
 scene files), cct (colour temperature), sphere (the integrating sphere's closed form),
-snakemake_lock (a crashed run's lock).
+snakemake_lock (a crashed run's lock); testbed (what tests/ and bench/ build on, never the
+workflow).
 """

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import run, tool
-from fixtures import LIT_BOX_SCENE
+from radpano.testbed import LIT_BOX_SCENE
 
 IPD = 0.06
 

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
 from conftest import BIN, read_hdr, run, tool, write_hdr
-from fixtures import peak_rss_mib
+from radpano.testbed import peak_rss_mib
 
 PLAIN = Path(__file__).resolve().parent.parent / "build" / "bin" / "gaussfilt"
 

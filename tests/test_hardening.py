@@ -29,7 +29,7 @@ import OpenImageIO as oiio
 import pytest
 
 from conftest import BIN, PLAIN_BIN, ROOT, run, tool
-from fixtures import rle_const_row, rle_line
+from radpano.testbed import rle_const_row, rle_line
 from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 from radpano.hdrio import to_rgbe
 

@@ -16,7 +16,7 @@ import yaml
 from conftest import ROOT, radiance_or_skip
 from wfutil import SNAKEMAKE
 
-from fixtures import build_office
+from radpano.testbed import build_office
 from radpano import hdrio, pmap, poles, sphere
 from radpano import policy, plan as pl
 from radpano import points as pts

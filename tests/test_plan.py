@@ -16,7 +16,7 @@ import yaml
 
 from conftest import ROOT
 
-from fixtures import build_office
+from radpano.testbed import build_office
 from radpano import enclosure, materials, policy, radscene, plan as pl
 from radpano import points as pts
 

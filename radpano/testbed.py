@@ -1,5 +1,6 @@
-"""Small things the tests and the benchmarks both use: a lit box scene, constant RLE
-scanlines, and the peak memory of a running process."""
+"""What the tests (tests/) and the benchmarks (bench/) both build on: a lit box scene, the
+office's luminaires and octree, constant RLE scanlines, and the peak memory of a running
+process. Nothing in the workflow uses it."""
 from __future__ import annotations
 
 import subprocess
