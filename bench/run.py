@@ -1,7 +1,8 @@
-"""Run every benchmark in bench/ (files bench_*.py, each with a main()) and print the figures."""
+"""Run every benchmark in bench/ (a module bench_*.py or a package bench_*/, each with a
+main()) and print the figures; names on the command line (bench_x or x) pick some."""
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import sys
 from pathlib import Path
 
@@ -12,19 +13,28 @@ sys.path.insert(0, str(HERE.parent))          # radpano
 import common  # noqa: E402
 
 
+def benchmarks() -> list[str]:
+    """The benchmarks' module names, sorted."""
+    return sorted(p.stem for p in HERE.glob("bench_*")
+                  if p.suffix == ".py" or (p / "__init__.py").is_file())
+
+
 def main() -> int:
-    print(f"machine: {common.machine()}")
-    benches = sorted(HERE.glob("bench_*.py"))
+    names = benchmarks()
     only = set(sys.argv[1:])
-    for path in benches:
-        if only and path.stem not in only and path.stem.removeprefix("bench_") not in only:
+    unknown = only - set(names) - {n.removeprefix("bench_") for n in names}
+    if unknown:
+        print(f"no benchmark {' '.join(sorted(unknown))} (have: "
+              f"{' '.join(n.removeprefix('bench_') for n in names)})", file=sys.stderr)
+        return 2
+    print(f"machine: {common.machine()}")
+    for name in names:
+        if only and name not in only and name.removeprefix("bench_") not in only:
             continue
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        print(f"== {path.stem}")
+        mod = importlib.import_module(name)
+        print(f"== {name}")
         mod.main()
-    if not benches:
+    if not names:
         print("no benchmarks yet")
     return 0
 

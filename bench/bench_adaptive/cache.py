@@ -1,9 +1,9 @@
-"""Where stage F's and D's render CPU goes: rays, or the ambient values the overture left out.
+"""The cache step: where stage F's and D's render CPU goes: rays, or the ambient values the overture left out.
 
 Every render starts from a copy of the overture's ambient file and adds the values its own
 rays need that the overture's one ray per output pixel did not make. For one tile of D's
 render (render_os3 tile 0) and of F's first pass (threshold 8, pass 0, tile 0), in a
-finished run of bench_adaptive (bench/out/adaptive_<size>/), this runs the workflow's own
+finished run of the runs step (bench/out/adaptive_<size>/), this runs the workflow's own
 command for that job twice in a scratch folder (bench/out/adaptive_cache_<size>/):
 
   cold: as the workflow runs it, from the overture's ambient file;
@@ -18,24 +18,19 @@ The commands are snakemake's own (`snakemake -n -p --forcerun` of the two rules 
 run's folder), run unchanged except that D's tile keeps its ambient file (the rule
 deletes it at exit).
 
-    ADAPTIVE_SIZES="256 512" .venv/bin/python bench/run.py adaptive_cache
+    ADAPTIVE_STEPS=cache ADAPTIVE_SIZES="256 512" .venv/bin/python bench/run.py adaptive
 """
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-from radpano import costs, radenv  # noqa: E402
+from radpano import costs, radenv
 
-OUT = ROOT / "bench" / "out"
-SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
-RES = "results/office"
+from .shared import OUT, RES, ROOT, SNAKEMAKE, asked_sizes, run_dir
+
 JOBS = {"D tile 0": ("tiles/os3_0.hdr", "render_os3_0"),
         "F pass 0 tile 0": ("F/t8/tiles/pass0_0.smp", "F_trace_t8_0_0")}
 RULES = ["render_tile", "adaptive_trace"]
@@ -110,12 +105,12 @@ def startup_cpu(cmd: str, scratch: Path, env: dict[str, str]) -> float:
 
 
 def main() -> None:
-    sizes = [int(s) for s in os.environ.get("ADAPTIVE_SIZES", "256").split()]
+    sizes = asked_sizes("256")
     env = radenv.radiance_env()
     for size in sizes:
-        run = OUT / f"adaptive_{size}"
+        run = run_dir(size)
         if not (run / RES / "F/t8/pass0.list").exists():
-            raise SystemExit(f"no finished bench_adaptive run with threshold 8 at {run}")
+            raise SystemExit(f"no finished run of the runs step with threshold 8 at {run}")
         cmds = shell_commands(run, [f"{RES}/{t}" for t, _ in JOBS.values()])
         scratch = scratch_of(run, size)
         over = (scratch / RES / "overture.amb").stat().st_size

@@ -1,7 +1,8 @@
-"""Where stage F's perceptual gap to E comes from: its samples' values, or their number.
+"""The gap step: where stage F's perceptual gap to E comes from: its samples' values, or
+their number.
 
-F's RMSE is E's, its HDR-FLIP is not (bench_adaptive), and nearly all of that gap lies in
-the pixels F left at one sample. In a finished run of bench_adaptive
+F's RMSE is E's, its HDR-FLIP is not (the runs step), and nearly all of that gap lies in
+the pixels F left at one sample. In a finished run of the runs step
 (bench/out/adaptive_<size>/, threshold ADAPTIVE_GAP_THRESHOLD, default 8) this separates
 the causes, each picture against the run's converged reference, HDR-FLIP at the headset
 panorama's 16 pixels per degree (metrics.flip_map, solid-angle weighted), the part from the
@@ -35,27 +36,23 @@ to the nearest refined pixel: at the marks' borders (the criterion just missed t
 spread over the flat regions. The map of F's FLIP minus E's (the refined pixels blank,
 the top eye) goes to bench/out/adaptive_gap_<size>/gap.png.
 
-    ADAPTIVE_SIZES="256 1024" .venv/bin/python bench/run.py adaptive_gap
+    ADAPTIVE_STEPS=gap ADAPTIVE_SIZES="256 1024" .venv/bin/python bench/run.py adaptive
 """
 from __future__ import annotations
 
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-from radpano import hdrio, metrics, radenv  # noqa: E402
-from bench_adaptive import (HEADSET_PPD as PPD, RECORD_FLOATS, refined,  # noqa: E402
-                            sample_spans)
+from radpano import hdrio, metrics, radenv
 
-OUT = ROOT / "bench" / "out"
+from .shared import HEADSET_PPD as PPD
+from .shared import OUT, RECORD_FLOATS, ROOT, asked_sizes, refined, results, sample_spans
+
 AASPLAT = ROOT / "build" / "bin" / "aasplat"
-RES = "results/office"
 
 
 def pass_files(variant: Path) -> list[tuple[Path, Path]]:
@@ -231,17 +228,17 @@ def gap_map(gap: np.ndarray, mask: np.ndarray, path: Path) -> None:
 
 
 def main() -> None:
-    sizes = [int(s) for s in os.environ.get("ADAPTIVE_SIZES", "256").split()]
+    sizes = asked_sizes("256")
     t = os.environ.get("ADAPTIVE_GAP_THRESHOLD", "8")
     radii = [float(r) for r in os.environ.get("ADAPTIVE_GAP_RADII", "0.8 1.1").split()]
     ks = [int(k) for k in os.environ.get("ADAPTIVE_GAP_K", "2 4 9").split()]
     width = float(os.environ.get("ADAPTIVE_GAP_PLANE", "0.8"))
     env = radenv.radiance_env()
     for size in sizes:
-        res = OUT / f"adaptive_{size}" / RES
+        res = results(size)
         variant = res / "F" / f"t{t}"
         if not (variant / "F.hdr").exists() or not (res / "reference.hdr").exists():
-            raise SystemExit(f"no finished bench_adaptive run with threshold {t} at {res}")
+            raise SystemExit(f"no finished run of the runs step with threshold {t} at {res}")
         scratch = OUT / f"adaptive_gap_{size}"
         scratch.mkdir(parents=True, exist_ok=True)
         render = hdrio.read_with_pvalue(res / "render_os3.hdr", env)

@@ -1,31 +1,30 @@
-"""Stage F's criterion options, without re-rendering: rays per pixel and error of each.
+"""The criterion step: stage F's criterion options, without re-rendering: rays per pixel
+and error of each.
 
-Needs bench_adaptive's run at the size (bench/out/adaptive_<size>/, ADAPTIVE_SIZES's first
+Needs the runs step's run at the size (bench/out/adaptive_<size>/, ADAPTIVE_SIZES's first
 size, default 128). Traces every one of D's rays once, in D's row tiles from the
 overture's ambient file, with rtrace -ovLNm (eqrays -list of the whole grid: the very rays
 and order of D's tiles, so the colours are D's render's, bit for bit); then for each
 criterion below replays stage F's passes (aamark -first, then aamark on the passes so far,
 max_passes times) taking each pass's samples from that set, reconstructs with aasplat and
-measures against the reference as bench_adaptive does. What this leaves out: the ambient
+measures against the reference as the runs step does. What this leaves out: the ambient
 cache's growth in F's own passes (a real F run's samples differ from D's by that noise)
 and its CPU; the rays per pixel are the real ones.
 
-    ADAPTIVE_SIZES=128 .venv/bin/python bench/run.py adaptive_criterion
+    ADAPTIVE_STEPS=criterion ADAPTIVE_SIZES=128 .venv/bin/python bench/run.py adaptive
 """
 from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-from radpano import hdrio, metrics, plan, radenv  # noqa: E402
-from radpano import workflow_config as wc  # noqa: E402
-from bench_adaptive import sample_spans  # noqa: E402
+from radpano import hdrio, metrics, plan, radenv
+from radpano import workflow_config as wc
+
+from .shared import ROOT, asked_sizes, results, sample_spans
 
 BIN = Path(os.environ.get("RADPANO_BIN", ROOT / "build" / "bin"))
 CRITERIA = [
@@ -95,10 +94,10 @@ def replay(size: int, f: int, passes: int, crit: str, data: bytes, offs, work: P
 
 
 def main() -> None:
-    size = int(os.environ.get("ADAPTIVE_SIZES", "128").split()[0])
-    res = ROOT / "bench" / "out" / f"adaptive_{size}" / "results" / "office"
+    size = asked_sizes("128")[0]
+    res = results(size)
     if not (res / "reference.hdr").exists():
-        raise SystemExit(f"{res}: run bench_adaptive at {size} first")
+        raise SystemExit(f"{res}: run the runs step at {size} first")
     cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
     env = radenv.radiance_env()
     f, passes = cfg["stages"]["D"]["factor"], cfg["stages"]["F"]["max_passes"]

@@ -1,4 +1,5 @@
-"""Stage F (adaptive anti-aliasing) against B, D and E on the office, at several sizes.
+"""The runs step: stage F (adaptive anti-aliasing) against B, D and E on the office, at
+several sizes.
 
 For each size (over-under, square; ADAPTIVE_SIZES, default "128 256") the workflow runs in
 bench/out/adaptive_<size>/ with the default config at that size: stages B, D, E, stage F
@@ -26,7 +27,7 @@ size to see how well it predicts it; every stage's CPU scaled by its rays (its C
 at the largest size it was measured at: an upper bound where the CPU per ray falls with
 size, as it does here while the overture's ambient cache fills in).
 
-    ADAPTIVE_SIZES="128 256" .venv/bin/python bench/run.py adaptive
+    ADAPTIVE_STEPS=runs ADAPTIVE_SIZES="128 256" .venv/bin/python bench/run.py adaptive
 """
 from __future__ import annotations
 
@@ -34,37 +35,31 @@ import csv
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-from radpano import costs, hdrio, metrics, radenv  # noqa: E402
+from radpano import costs, hdrio, metrics, radenv
 
-OUT = ROOT / "bench" / "out"
-SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
-HEADSET = 5760
-HEADSET_PPD = HEADSET / 360.0
+from .shared import (HEADSET, HEADSET_PPD, OUT, RES, ROOT, SNAKEMAKE, asked_sizes, refined,
+                     results, run_dir)
 
 
 def run_size(size: int, thresholds: list[str], cores: int) -> Path:
-    work = OUT / f"adaptive_{size}"
+    work = run_dir(size)
     work.mkdir(parents=True, exist_ok=True)
     cfg = work / "bench-config.yaml"
     cfg.write_text(yaml.safe_dump({"output": {"width": size, "height": size}}))
-    res = "results/office"
-    targets = [f"{res}/{s}.hdr" for s in "BDE"] + [f"{res}/reference.hdr"]
-    targets += [f"{res}/F/t{t}/F.hdr" for t in thresholds]
+    targets = [f"{RES}/{s}.hdr" for s in "BDE"] + [f"{RES}/reference.hdr"]
+    targets += [f"{RES}/F/t{t}/F.hdr" for t in thresholds]
     env = dict(os.environ)
     env.setdefault("SOURCE_DATE_EPOCH", "1797510995")
     subprocess.run([SNAKEMAKE, *targets, "-s", str(ROOT / "Snakefile"), "-d", str(work),
                     "--cores", str(cores), "--rerun-incomplete", "--configfile", str(cfg)],
                    check=True, env=env,
                    stdout=subprocess.DEVNULL)
-    return work / res
+    return results(size)
 
 
 def cpu(res: Path, jobs: list[str]) -> float:
@@ -110,41 +105,9 @@ def rows_of(res: Path, size: int, thresholds: list[str], tiles: int, passes: int
     return rows
 
 
-def refined(variant: Path, size: int, passes: int, f: int) -> np.ndarray:
-    """size × size True where F's refinement passes listed a subpixel (of D's f-times grid)
-    of the pixel."""
-    mask = np.zeros((size, size), dtype=bool)
-    for k in range(1, passes + 1):
-        text = (variant / f"pass{k}.list").read_text().split()
-        if text:
-            rc = np.array(text, dtype=np.int64).reshape(-1, 2) // f
-            mask[rc[:, 0], rc[:, 1]] = True
-    return mask
-
-
-# one record of a pass's samples (rtrace -ff -ovLNm): 7 floats (colour, distance, normal),
-# then the modifier's name and a tab
-RECORD_FLOATS = 7
-
-
-def sample_spans(smp: Path, data: bytes) -> list[tuple[int, int]]:
-    """(start, end) in `data` (the bytes of the samples file `smp`) of each record."""
-    spans = []
-    pos, head = 0, 4 * RECORD_FLOATS
-    while pos < len(data):
-        if pos + head > len(data):
-            raise SystemExit(f"{smp}: record {len(spans)} truncated")
-        end = data.find(b"\t", pos + head)
-        if end < 0:
-            raise SystemExit(f"{smp}: record {len(spans)} has no tab-ended modifier")
-        spans.append((pos, end + 1))
-        pos = end + 1
-    return spans
-
-
 def reused_thresholds(size: int, wanted: list[str]) -> list[str]:
     """The thresholds of `wanted` whose F picture the run at `size` already holds."""
-    res = OUT / f"adaptive_{size}" / "results/office"
+    res = results(size)
     if not (res / "reference.hdr").exists():
         raise SystemExit(f"ADAPTIVE_REUSE: no finished run at {res} (no reference.hdr)")
     found = [t for t in wanted if (res / "F" / f"t{t}" / "F.hdr").exists()]
@@ -249,7 +212,7 @@ def extrapolate(rows: list[dict]) -> list[str]:
 
 
 def main() -> None:
-    sizes = [int(s) for s in os.environ.get("ADAPTIVE_SIZES", "128 256").split()]
+    sizes = asked_sizes("128 256")
     thresholds = os.environ.get("ADAPTIVE_THRESHOLDS", "4 8 16 32").split()
     cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
     tiles, passes = cfg["tiles"], cfg["stages"]["F"]["max_passes"]
@@ -259,7 +222,7 @@ def main() -> None:
     for size in sizes:
         if reuse:
             ts = reused_thresholds(size, thresholds)
-            res = OUT / f"adaptive_{size}" / "results/office"
+            res = results(size)
         else:
             ts = thresholds
             res = run_size(size, ts, int(os.environ.get("ADAPTIVE_CORES", "2")))
