@@ -255,7 +255,7 @@ def test_device_profiles_derive_the_panorama_size():
     default = yaml.safe_load((ROOT / "config/config.yaml").read_text())
     w, h = wc.output_size(default["output"], dev)
     assert w == h and h % 2 == 0 and w < 5760
-    for name in ("quest3", "index"):
+    for name in ("quest3", "valve-index"):
         d = wc.load_device(name, ROOT)
         w, h = wc.device_panorama(d)
         assert w == h and w % 2 == 0 and w <= d["max_panorama_px"][0]
