@@ -10,7 +10,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from conftest import BIN, run, tool
-from fixtures import rle_const_row
+from radpano.testbed import rle_const_row
 
 # every command that reads a picture, on the same broken files
 READERS = ["rgbecat", "hdrstack", "gaussfilt", "devtone"]

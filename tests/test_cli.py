@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import run, tool, write_hdr
-from fixtures import rle_const_row
+from radpano.testbed import rle_const_row
 from pictures import PIX, complete_picture_bytes, const_picture, header, pic20
 
 TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat"]

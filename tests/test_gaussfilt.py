@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
-from conftest import read_hdr, run, tool, write_hdr
-from fixtures import peak_rss_mib
 import OpenImageIO as oiio
-from radpano.hdrio import to_rgbe
+
+from conftest import read_hdr, run, tool, write_hdr
 from pictures import CONST, const_picture, decode, flat_picture, raw_pixels, smooth_picture
+from radpano.hdrio import to_rgbe
+from radpano.testbed import peak_rss_mib
 
 PLAIN = Path(__file__).resolve().parent.parent / "build" / "bin" / "gaussfilt"
 

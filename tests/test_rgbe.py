@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from conftest import read_hdr, run, tool, write_hdr
 from conftest import PLAIN_BIN
-from fixtures import rle_const_row
+from radpano.testbed import rle_const_row
 from pictures import (GOOD20, PIX, READERS, assert_clean_failure, complete_picture_bytes, header,
                       read_with, tiff_pixels)
 
