@@ -18,20 +18,19 @@ FUZZ_FLAGS ?= -timeout=20 -rss_limit_mb=2048 -close_fd_mask=3 -print_final_stats
 .PHONY: all run clean-artifacts
 all: $(addprefix $(OUT)/,$(HARNESSES))
 
-$(OUT)/fuzz_rgbe: fuzz_rgbe.c ../tools/rgbe.c ../tools/rgbe.h
+$(OUT)/fuzz_rgbe: fuzz_rgbe.c ../tools/pic/rgbe.c ../tools/pic/rgbe.h ../tools/common/errlen.h
 	@mkdir -p $(OUT)
-	$(CLANG) $(FFLAGS) -o $@ fuzz_rgbe.c ../tools/rgbe.c -lm
+	$(CLANG) $(FFLAGS) -o $@ fuzz_rgbe.c ../tools/pic/rgbe.c -lm
 
-# The tool harnesses call the tools' library (every tools/*.c that is not a command),
+# The tool harnesses call the tools' library (every tools/<part>/*.c, tools/cmd/ aside),
 # built here with the fuzzer's instrumentation into one archive; each harness links what
 # it uses (fuzzinput.h splits the input). A command's extra libraries: LIBS_<tool>.
-TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat
-LIBSRC  := $(filter-out $(addprefix ../tools/,$(addsuffix .c,$(TOOLS))),$(wildcard ../tools/*.c))
+LIBSRC  := $(filter-out ../tools/cmd/%,$(wildcard ../tools/*/*.c))
 LIBOBJ  := $(patsubst ../tools/%.c,$(OUT)/obj/%.o,$(LIBSRC))
 FUZZLIB := $(OUT)/libradpano-fuzz.a
 
-$(OUT)/obj/%.o: ../tools/%.c $(wildcard ../tools/*.h) Makefile
-	@mkdir -p $(OUT)/obj
+$(OUT)/obj/%.o: ../tools/%.c $(wildcard ../tools/*/*.h) Makefile
+	@mkdir -p $(dir $@)
 	$(CLANG) $(FFLAGS) -c -o $@ $<
 
 $(FUZZLIB): $(LIBOBJ)

@@ -14,8 +14,7 @@
  *   - after a successful run the TIFF exists and no other file (no temporary) is left;
  *   - after a failed one the message is set and nothing is left at all.
  */
-#include "devtone_options.h"
-#include "devtone_run.h"
+#include "tone/tone.h"
 
 #include <dirent.h>
 #include <stdint.h>
@@ -80,7 +79,7 @@ static void run(const dt_options *o, int argc, char **argv, const uint8_t *pic, 
     /* fmemopen refuses size 0: an empty picture is /dev/null */
     FILE *in = len ? fmemopen((void *)pic, len, "rb") : fopen("/dev/null", "rb");
     if (!in) return;
-    char err[CLI_ERRLEN] = "";
+    char err[ERRLEN] = "";
     int rc = devtone_run(o, in, o->in ? o->in : "stdin", argc, argv, err);
     fclose(in);
     int n = count_files();
@@ -103,7 +102,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     size_t len;
     int argc = split_input(data, size, argv, &store, &pic, &len);
     dt_options o;
-    char err[CLI_ERRLEN] = "";
+    char err[ERRLEN] = "";
     int rc = devtone_parse_options(argc, argv, &o, err);
     check(rc >= 0 || err[0], "a usage error has a message");
     int readable = rc == 0 && (!o.in || !strcmp(o.in, "-") || !strcmp(o.in, "in.hdr"));

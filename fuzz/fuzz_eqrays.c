@@ -11,7 +11,7 @@
  */
 #include "fuzzinput.h"
 
-#include "eqray.h"
+#include "rays/eqray.h"
 
 #include <math.h>
 
@@ -59,7 +59,7 @@ static int options_of(const uint8_t *data, size_t size, eqray_options *o)
 {
     fuzz_input in;
     if (!fuzz_input_split(&in, data, size, "eqrays")) return -1;
-    char err[EQRAY_ERRLEN] = "";
+    char err[ERRLEN] = "";
     int rc = fuzz_said_why(eqray_parse_options(in.argc, in.argv, o, err), err);
     fuzz_input_free(&in);
     return rc;
@@ -69,7 +69,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     eqray_options o;
     if (options_of(data, size, &o) != 0) return 0;
-    char err[EQRAY_ERRLEN] = "";
+    char err[ERRLEN] = "";
     if (!(o.width >= 2 && o.height >= 2 && o.row0 >= 0 && o.row0 < o.row1 &&
           o.row1 <= o.height && (o.mono || o.height % 2 == 0)))
         abort();

@@ -16,8 +16,8 @@
  */
 #include "fuzzinput.h"
 
-#include "filter.h"
-#include "filter_taps.h"
+#include "filter/filter.h"
+#include "filter/filter_taps.h"
 
 #include <math.h>
 
@@ -35,7 +35,7 @@ static void check_axis(int n_in, double div, long abs_, double rad, int wrap)
     long n_out = gf_out_size(n_in, div, abs_);
     if (n_out < 1 || n_out > 4096) return;
     axis_taps a;
-    char err[GF_ERRLEN];
+    char err[ERRLEN];
     if (axis_build(&a, n_in, (int)n_out, rad, wrap, 1, err) < 0) return;
     double *w = malloc(sizeof(double) * ((size_t)a.ntaps + (size_t)n_in + 2));
     if (!w) {
@@ -103,7 +103,7 @@ static void run_filter(const fuzz_input *in, const gf_options *o)
     if (k < 0) return;  /* a missing file: main stops at its open */
     FILE *fp = fuzz_piece_open(in, k), *out = fuzz_devnull();
     if (!fp || !out) abort();
-    char err[GF_ERRLEN] = "";
+    char err[ERRLEN] = "";
     fuzz_said_why(gf_filter(o, fp, o->input ? o->input : "stdin", out, in->argc, in->argv, err),
                   err);
     fclose(fp);
@@ -114,7 +114,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_input in;
     if (!fuzz_input_split(&in, data, size, "gaussfilt")) return 0;
     gf_options o;
-    char err[GF_ERRLEN] = "";
+    char err[ERRLEN] = "";
     int rc = fuzz_said_why(gf_parse_options(in.argc, in.argv, &o, err), err);
     int pw, ph;
     if (rc == 0 && claimed_size(&in, &pw, &ph) == 0) {

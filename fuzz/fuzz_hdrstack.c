@@ -10,7 +10,7 @@
  */
 #include "fuzzinput.h"
 
-#include "tilestack.h"
+#include "pic/tilestack.h"
 
 typedef struct {
     const fuzz_input *in;
@@ -48,7 +48,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (in.argc >= 2 && !(argv[1][0] == '-' && argv[1][1])) {
         tiles t = {&in, 0, 0};
         const tilestack_files files = {open_tile, close_tile, &t};
-        char err[TILESTACK_ERRLEN] = "";
+        char err[ERRLEN] = "";
         FILE *out = fuzz_devnull();
         if (!out) abort();
         fuzz_said_why(tilestack_run(in.argc - 1, argv + 1, &files, out,

@@ -11,7 +11,7 @@
  *     reads back to the same bytes (after the writer's own header).
  */
 
-#include "rgbe.h"
+#include "pic/rgbe.h"
 
 #include <stdint.h>
 #include <stdlib.h>

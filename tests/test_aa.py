@@ -1,4 +1,4 @@
-"""Stage F's tools (tools/aa.h): eqrays -list (a subset of D's rays), aamark (the first
+"""Stage F's tools (tools/adaptive/aa.h): eqrays -list (a subset of D's rays), aamark (the first
 pass and the refinement criterion) and aasplat (E's Gaussian over the samples present).
 
 The pass files are built here as rtrace writes them (`-ff -ovLNm`: 7 native floats and

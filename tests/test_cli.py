@@ -1,4 +1,4 @@
-"""The one command-line convention of the seven C tools (tools/cli.h, docs/DESIGN.md):
+"""The one command-line convention of the seven C tools (tools/cli/cli.h, docs/DESIGN.md):
 -help/--help prints the usage on stdout and exits 0; a usage error prints `tool: message`
 and the usage on stderr and exits 2; a runtime error prints `tool: message` and exits 1,
 leaving no output file; a missing input file or `-` means stdin where a tool reads a

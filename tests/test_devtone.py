@@ -414,7 +414,7 @@ KERNEL_PICTURES = {**PICTURES,
 def test_kernel_equals_exact(tmp_path, rad_env, pic):
     """The single-precision kernel (8-bit RGB) against -exact (double precision, libm per
     pixel, the mapping evaluated exactly): the kernel's error bound is 0.05 of an 8-bit
-    level (tools/tonekernel.h), so a code may differ by one only where the exact value lies
+    level (tools/tone/tonekernel.h), so a code may differ by one only where the exact value lies
     within 0.05 of a rounding step: seen 0–3e-5 of the samples (5e-5 on the benchmark picture),
     and measured against -exact's 16-bit levels. 16-bit output (the double path: exact
     mapping, tabled ln and gamma, 6e-7 relative) is within one 16-bit level."""
@@ -432,7 +432,7 @@ def test_kernel_equals_exact(tmp_path, rad_env, pic):
         # the sub-level bound itself: -exact's 16-bit code gives the exact 8-bit level to
         # 255/65535/2 < 0.002; a kernel code may differ only where that level lies within
         # the kernel's error of a rounding step, 0.05 of a level on the first few codes
-        # above the darkest pixel and 0.03 elsewhere (tools/tonekernel.h; seen: ≤ 0.002, the
+        # above the darkest pixel and 0.03 elsewhere (tools/tone/tonekernel.h; seen: ≤ 0.002, the
         # limit of this measurement)
         level = 255 * x16 / 65535
         dist = np.abs(level % 1 - 0.5)                        # to the nearest step
