@@ -5,6 +5,7 @@ headers and orientations, the options each tool documents). Run once; the fuzzer
 what they find. Usage: python3 fuzz/make_corpus.py"""
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -168,8 +169,30 @@ def tool_seeds() -> dict[str, dict[str, bytes]]:
         "one": a(["in0.hdr"], pics["flat_3x2"]),
         "usage": a(["-x"]),
     }
+    # stage F's passes: a list ("R C" subpixels of the f-times grid) and its samples
+    # (rtrace -ff -ovLNm: 7 native floats and a tab-ended modifier name per ray)
+    def samples(recs):
+        return b"".join(struct.pack("=7f", *v) + m + b"\t" for v, m in recs)
+
+    lst = b"0 0\n0 3\n1 1\n5 7\n"
+    smp = samples([((1, 1, 1, 2, 0, 0, 1), b"wall"), ((2, 1, 1, 2, 0, 0, 1), b"wall"),
+                   ((9, 9, 9, 2.5, 0, 1, 0), b"lamp"), ((0.1, 0.1, 0.1, 3, 1, 0, 0), b"floor")])
+    lst2 = b"0 1\n0 2\n"
+    smp2 = samples([((1, 1, 1, 2, 0, 0.3, 0.95), b"wall"), ((50, 40, 30, 1, 0, 0, 1), b"wall")])
+    grid = ["-x", "4", "-y", "4", "-f", "2"]
+    aa = {
+        "pass": a(grid + ["in0.hdr", "in1.hdr"], lst + sep + smp),
+        "two_passes": a(grid + ["-wrap", "-stack", "2", "-d", "2", "in0.hdr", "in1.hdr",
+                                "in2.hdr", "in3.hdr"], lst + sep + smp + sep + lst2 + sep + smp2),
+        "log": a(grid + ["-e", "log", "-t", "0.1", "-w", "-nogeom", "in0.hdr", "in1.hdr"],
+                 lst + sep + smp),
+        "twice": a(grid + ["in0.hdr", "in1.hdr", "in0.hdr", "in1.hdr"], lst + sep + smp),
+        "short": a(grid + ["in0.hdr", "in1.hdr"], lst + sep + smp[:40]),
+        "first": a(["-x", "6", "-y", "4", "-f", "3", "-first", "-seed", "5"]),
+        "odd": a(grid + ["in0.hdr"], lst),
+    }
     return {"fuzz_rgbe": pics, "fuzz_eqrays": eq, "fuzz_gaussfilt": gf, "fuzz_devtone": dt,
-            "fuzz_hdrstack": hs}
+            "fuzz_hdrstack": hs, "fuzz_aastore": aa}
 
 
 def main() -> None:

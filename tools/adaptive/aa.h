@@ -5,8 +5,8 @@
  *   aa_store.c   the samples traced so far: pass files read into one store
  *   aa_mark.c    the first pass's stratified choice, and the refinement criterion
  *   aa_splat.c   the reconstruction: E's Gaussian over the samples present
- *   aa_options.c what aamark's and aasplat's command lines share: the grid's options
- *                and the pass files they read
+ *   aa_options.c aamark's and aasplat's command lines: their option tables (the grid's
+ *                options declared once for both), parsers, and the pass files they read
  *
  * The grid. The output picture is W × H, K panels stacked vertically (K = 2: the two
  * eyes, over-under); D's render is its f-times oversampled grid, fW × fH, whose pixel
@@ -33,6 +33,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "cli/cli.h"
 #include "pic/rgbe.h"
 
 #define AA_MAX_FACTOR 4           /* f·f subpixels fit a 16-bit mask */
@@ -118,15 +119,35 @@ int aa_splat(const aa_store *s, double radius, FILE *out, int argc, char *const 
 
 /* ------------------------------------------------------------------ aa_options.c */
 
-/* The grid's defaults: f 3, one panel, no wrap, ncos 0.95, zrel 0.1; W and H unset. */
-void aa_grid_defaults(aa_grid *g);
-/* One grid option at argv[i] (-x W, -y H, -f N, -stack K, -wrap, -n COS, -z REL): the
- * words taken, 0 when it is none of them, −1 with a message (a usage error). */
-int  aa_grid_option(int argc, char *const argv[], int i, aa_grid *g, char err[ERRLEN]);
-/* W and H given? (else a message naming the missing one) */
-int  aa_grid_check(const aa_grid *g, char err[ERRLEN]);
+#define AA_PU_THRESHOLD  8.0      /* -t's default: PU21 units */
+#define AA_LOG_THRESHOLD 0.05     /* -t's default with -e log: log10 units */
+#define AA_STR_(x) #x
+#define AA_STR(x) AA_STR_(x)
+
+/* aamark's and aasplat's options (each command reads its own). */
+typedef struct {
+    aa_grid      g;
+    aa_criterion c;               /* aamark: the criterion */
+    int          first, marks;    /* aamark: -first, -marks */
+    int          t_set;           /* aamark: -t given */
+    long         seed;            /* aamark: -seed */
+    double       radius;          /* aasplat: -r */
+    char *const *files;           /* the pass files: pairs LIST SAMPLES */
+    int          nfiles;
+} aa_options;
+
+/* The two commands' option tables (name, value, range, default, help of each option;
+ * cli.h): their usage is printed from them. */
+extern const cli_spec aa_mark_spec, aa_splat_spec;
+
+/* The command lines: 0, 1 for -help / --help, or −1 with a message naming the option and
+ * the bad value (a usage error: a missing size, an option after the pass files, an odd
+ * number of pass files, none where some are needed). */
+int aa_mark_parse_options(int argc, char *const argv[], aa_options *o, char err[ERRLEN]);
+int aa_splat_parse_options(int argc, char *const argv[], aa_options *o, char err[ERRLEN]);
+
 /* Initialises the store and adds the passes named by files[0 .. n−1], pairs of list and
- * sample files (n even: a usage error otherwise, returned as −2). */
+ * sample files (n even). */
 int  aa_load_passes(aa_store *s, const aa_grid *g, char *const files[], int n,
                     char err[ERRLEN]);
 

@@ -36,8 +36,9 @@
 #define STR_(x) #x
 #define STR(x) STR_(x)
 
-static const cli_tool TOOL = {
-    "devtone",
+static const cli_spec TOOL = {
+    .prog = "devtone",
+    .synopsis =
     "usage: devtone [-h] [-s] [-c] [-l] [-b] [-g gamma] [-d Ld] [-u Lm] [-z]\n"
     "               [-p xr yr xg yg xb yb xw yw] [-compat [-mes442 V]] [-w] [-stack K] [-16]\n"
     "               [-threads N]\n"
@@ -113,7 +114,7 @@ static int tone(void *opts, int argc, char **argv, char err[ERRLEN])
 
 int main(int argc, char **argv)
 {
-    const cli_command devtone = {TOOL, parse, tone};
+    const cli_command devtone = {&TOOL, parse, tone};
     dt_options o;
     return cli_main(&devtone, &o, argc, argv);
 }

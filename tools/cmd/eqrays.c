@@ -108,9 +108,12 @@ static int run(void *o, int argc, char **argv, char err[ERRLEN])
     return rc;
 }
 
+/* The usage as written above (the options are not in a table yet). */
+static const cli_spec usage_spec = {.prog = "eqrays", .synopsis = usage};
+
 int main(int argc, char **argv)
 {
-    static const cli_command eqrays = {{"eqrays", usage}, parse, run};
+    static const cli_command eqrays = {&usage_spec, parse, run};
     eqray_options o;
     return cli_main(&eqrays, &o, argc, argv);
 }

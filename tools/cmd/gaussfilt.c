@@ -96,9 +96,12 @@ static int parse(int argc, char **argv, void *o, char err[ERRLEN])
     return gf_parse_options(argc, argv, o, err);
 }
 
+/* The usage as written above (the options are not in a table yet). */
+static const cli_spec usage_spec = {.prog = "gaussfilt", .synopsis = usage};
+
 int main(int argc, char **argv)
 {
-    static const cli_command gaussfilt = {{"gaussfilt", usage}, parse, filter};
+    static const cli_command gaussfilt = {&usage_spec, parse, filter};
     gf_options o;
     return cli_main(&gaussfilt, &o, argc, argv);
 }

@@ -73,8 +73,11 @@ static int stack_tiles(void *opts, int argc, char **argv, char err[ERRLEN])
                          argv, err);
 }
 
+/* The usage as written above (the options are not in a table yet). */
+static const cli_spec usage_spec = {.prog = "hdrstack", .synopsis = usage};
+
 int main(int argc, char **argv)
 {
-    static const cli_command hdrstack = {{"hdrstack", usage}, check_args, stack_tiles};
+    static const cli_command hdrstack = {&usage_spec, check_args, stack_tiles};
     return cli_main(&hdrstack, NULL, argc, argv);
 }

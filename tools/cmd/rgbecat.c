@@ -91,9 +91,12 @@ static int dump(void *opts, int argc, char **argv, char err[ERRLEN])
     return rc;
 }
 
+/* The usage as written above (the options are not in a table yet). */
+static const cli_spec usage_spec = {.prog = "rgbecat", .synopsis = usage};
+
 int main(int argc, char **argv)
 {
-    static const cli_command rgbecat = {{"rgbecat", usage}, parse, dump};
+    static const cli_command rgbecat = {&usage_spec, parse, dump};
     options o;
     return cli_main(&rgbecat, &o, argc, argv);
 }
