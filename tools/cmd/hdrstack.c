@@ -23,13 +23,24 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char usage[] =
-    "usage: hdrstack tile0.hdr [tile1.hdr ...] > picture.hdr\n"
-    "       hdrstack -help\n"
-    "Stacks Radiance pictures of equal width, EXPOSURE and FORMAT top to bottom, pixels\n"
-    "copied bit for bit; the header is the first tile's plus this command line. A tile\n"
-    "named - is read from stdin. SOURCE_DATE_EPOCH, when set, replaces the CAPDATE= and\n"
-    "GMT= dates with that time (seconds since 1970, UTC).\n";
+/* No options: the table is empty; the tiles are the operands. */
+static const cli_option table[] = {{.name = NULL}};
+
+static const cli_spec spec = {
+    .prog = "hdrstack",
+    .synopsis = "usage: hdrstack tile0.hdr [tile1.hdr ...] > picture.hdr\n"
+                "       hdrstack -help\n"
+                "Stacks Radiance pictures of equal width, EXPOSURE and FORMAT top to bottom, "
+                "pixels\n"
+                "copied bit for bit; the header is the first tile's plus this command line. A "
+                "tile\n"
+                "named - is read from stdin. SOURCE_DATE_EPOCH, when set, replaces the CAPDATE= "
+                "and\n"
+                "GMT= dates with that time (seconds since 1970, UTC).\n",
+    .options = table,
+    .size = 1,
+    .operands = CLI_OPERANDS,
+};
 
 /* A tile's stream: the file, or stdin for "-" (the first time). */
 static FILE *open_tile(const char *path, void *ctx)
@@ -50,17 +61,14 @@ static void close_tile(FILE *fp, void *ctx)
 /* hdrstack has no options: -help, or tile names (one of them may be "-"). */
 static int check_args(int argc, char **argv, void *opts, char err[ERRLEN])
 {
+    char none;
+    int first, rc = cli_parse(&spec, argc, argv, &none, &first, err);
     (void)opts;
-    if (argc < 2) {
+    if (rc == 0 && first >= argc) {
         snprintf(err, ERRLEN, "no tiles given");
         return -1;
     }
-    if (cli_is_help(argv[1])) return 1;
-    if (argv[1][0] == '-' && argv[1][1]) {
-        snprintf(err, ERRLEN, "unknown option '%s'", argv[1]);
-        return -1;
-    }
-    return 0;
+    return rc;
 }
 
 /* The tiles stacked onto stdout, SOURCE_DATE_EPOCH's dates in the header. */
@@ -73,11 +81,8 @@ static int stack_tiles(void *opts, int argc, char **argv, char err[ERRLEN])
                          argv, err);
 }
 
-/* The usage as written above (the options are not in a table yet). */
-static const cli_spec usage_spec = {.prog = "hdrstack", .synopsis = usage};
-
 int main(int argc, char **argv)
 {
-    static const cli_command hdrstack = {&usage_spec, check_args, stack_tiles};
+    static const cli_command hdrstack = {&spec, check_args, stack_tiles};
     return cli_main(&hdrstack, NULL, argc, argv);
 }

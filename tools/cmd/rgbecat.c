@@ -18,48 +18,49 @@
 #include "cli/cli.h"
 #include "pic/picdump.h"
 
+#include <stddef.h>
 #include <string.h>
-
-static const char usage[] =
-    "usage: rgbecat [-flat] [-t | -i] [in.hdr | -] > out\n"
-    "       rgbecat [-flat] -r W H < floats > out.hdr\n"
-    "       rgbecat -help\n"
-    "Reads a Radiance picture (stdin without a file, or for -) and writes it again:\n"
-    "  (default)  the picture: header kept, command line added, RLE scanlines\n"
-    "  -flat      flat scanlines instead of RLE\n"
-    "  -t         each pixel's decoded R G B as text (%.9g), one pixel a line\n"
-    "  -i         \"width height exposure xyze has_primaries [primaries] standard\"\n"
-    "  -r W H     the reverse: W*H binary float RGB triples from stdin, as a picture\n";
 
 typedef struct {
     int flat, text, info;
-    long rw, rh;
+    long r[2];            /* -r W H */
     const char *input;
 } options;
+
+#define AT(field) offsetof(options, field)
+
+static const cli_option table[] = {
+    {.name = "-flat", .kind = CLI_FLAG, .at = AT(flat), .set = 1,
+     .help = "flat scanlines instead of RLE"},
+    {.name = "-t", .kind = CLI_FLAG, .at = AT(text), .set = 1,
+     .help = "each pixel's decoded R G B as text (%.9g), one pixel a line"},
+    {.name = "-i", .kind = CLI_FLAG, .at = AT(info), .set = 1,
+     .help = "\"width height exposure xyze has_primaries [primaries] standard\""},
+    {.name = "-r", .meta = "W H", .kind = CLI_LONG, .at = AT(r), .n = 2, .lo = 1,
+     .hi = RGBE_MAX_DIM, .flags = CLI_NODEF,
+     .help = "the reverse: W*H binary float RGB triples from stdin, as a picture"},
+    {.name = NULL}};
+
+static const cli_spec spec = {
+    .prog = "rgbecat",
+    .synopsis = "usage: rgbecat [-flat] [-t | -i] [in.hdr | -] > out\n"
+                "       rgbecat [-flat] -r W H < floats > out.hdr\n"
+                "       rgbecat -help\n"
+                "Reads a Radiance picture (stdin without a file, or for -) and writes it "
+                "again:\n"
+                "  (default)      the picture: header kept, command line added, RLE "
+                "scanlines\n",
+    .options = table,
+    .size = sizeof(options),
+    .operands = CLI_OPERANDS,
+};
 
 /* 0, 1 for help, or −1 with a message. */
 static int parse(int argc, char **argv, void *opts, char err[ERRLEN])
 {
     options *o = opts;
-    memset(o, 0, sizeof *o);
-    int i;
-    for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
-        if (cli_is_help(argv[i])) return 1;
-        if (!strcmp(argv[i], "-flat")) o->flat = 1;
-        else if (!strcmp(argv[i], "-t")) o->text = 1;
-        else if (!strcmp(argv[i], "-i")) o->info = 1;
-        else if (!strcmp(argv[i], "-r")) {
-            if (cli_parse_int("-r W", i + 1 < argc ? argv[i + 1] : NULL, 1, RGBE_MAX_DIM,
-                              &o->rw, err) < 0 ||
-                cli_parse_int("-r H", i + 2 < argc ? argv[i + 2] : NULL, 1, RGBE_MAX_DIM,
-                              &o->rh, err) < 0)
-                return -1;
-            i += 2;
-        } else {
-            snprintf(err, ERRLEN, "unknown option '%s'", argv[i]);
-            return -1;
-        }
-    }
+    int i, rc = cli_parse(&spec, argc, argv, o, &i, err);
+    if (rc) return rc;
     if (argc - i > 1) {
         snprintf(err, ERRLEN, "more than one input file ('%s', '%s')", argv[i],
                  argv[i + 1]);
@@ -74,7 +75,8 @@ static int parse(int argc, char **argv, void *opts, char err[ERRLEN])
 static int dump(void *opts, int argc, char **argv, char err[ERRLEN])
 {
     const options *o = opts;
-    if (o->rw) return picdump_from_floats(stdin, o->rw, o->rh, o->flat, stdout, argc, argv, err);
+    if (o->r[0])
+        return picdump_from_floats(stdin, o->r[0], o->r[1], o->flat, stdout, argc, argv, err);
     FILE *in = cli_open_input(o->input, err);
     if (!in) return -1;
     rgbe_reader r;
@@ -91,12 +93,9 @@ static int dump(void *opts, int argc, char **argv, char err[ERRLEN])
     return rc;
 }
 
-/* The usage as written above (the options are not in a table yet). */
-static const cli_spec usage_spec = {.prog = "rgbecat", .synopsis = usage};
-
 int main(int argc, char **argv)
 {
-    static const cli_command rgbecat = {&usage_spec, parse, dump};
+    static const cli_command rgbecat = {&spec, parse, dump};
     options o;
     return cli_main(&rgbecat, &o, argc, argv);
 }
