@@ -70,14 +70,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     eqray_options o;
     if (options_of(data, size, &o) != 0) return 0;
     char err[ERRLEN] = "";
-    if (!(o.width >= 2 && o.height >= 2 && o.row0 >= 0 && o.row0 < o.row1 &&
-          o.row1 <= o.height && (o.mono || o.height % 2 == 0)))
+    if (!(o.width >= 2 && o.height >= 2 && o.rows[0] >= 0 && o.rows[0] < o.rows[1] &&
+          o.rows[1] <= o.height && (o.mono || o.height % 2 == 0)))
         abort();
     if (o.width <= 4096 && isfinite(o.vp[0]) && fabs(o.vp[0]) < 1e300) {
         eqray *rays = malloc((size_t)o.width * sizeof *rays);
         eqray_trig tc = {NULL, NULL};
         if (rays && eqray_trig_init(&o, &tc, err) == 0) {
-            long rows[6] = {o.row0, o.row1 - 1, 0, o.height - 1, o.height / 2 - 1,
+            long rows[6] = {o.rows[0], o.rows[1] - 1, 0, o.height - 1, o.height / 2 - 1,
                             o.height / 2};
             for (int k = 0; k < 6; k++)
                 if (rows[k] >= 0 && rows[k] < o.height) check_row(&o, &tc, rows[k], rays);

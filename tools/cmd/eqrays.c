@@ -59,32 +59,6 @@
 #include <stdio.h>
 #include <string.h>
 
-static const char usage[] =
-    "usage: eqrays -x W -y H [-m] [-vp X Y Z] [-az A] [-ipd D] [-ex D] [-ez D] [-j P]\n"
-    "              [-seed S] [-rows Y0 Y1] [-pole A0 A1] [-list FILE] [-fa|-ff|-fd]\n"
-    "              [-compat] > rays\n"
-    "       eqrays -help\n"
-    "One ray per pixel of a 360-degree equirectangular picture, rows top to bottom, as\n"
-    "\"xorg yorg zorg xdir ydir zdir\" for rtrace (Z up, centre facing +X, seam at -X).\n"
-    "  -x W -y H      picture size (required); stereo is over-under, left eye on top, so\n"
-    "                 H must be even unless -m\n"
-    "  -m             mono: one panorama, no eye offset\n"
-    "  -vp X Y Z      neck rotation origin (default 0 0 0)\n"
-    "  -az A          the centre column faces azimuth A degrees from +X, counter-\n"
-    "                 clockwise seen from above (-360..360; default 0)\n"
-    "  -ipd D         interpupillary distance (default 0.06; >= 0)\n"
-    "  -ex D, -ez D   eye offset forward / up from the neck origin (default 0)\n"
-    "  -j P           jitter: a uniform box P pixels wide around each pixel centre (0..2)\n"
-    "  -seed S        the jitter's seed (0..2147483647; default 0)\n"
-    "  -rows Y0 Y1    only rows Y0 .. Y1-1 (tiles give exactly the whole picture's rays)\n"
-    "  -pole A0 A1    fade the eye offset from full at |latitude| <= A0 to 0 at >= A1 deg\n"
-    "  -list FILE     only the pixels FILE lists (\"row col\" lines, strictly increasing\n"
-    "                 row by row): each the same ray as in the whole picture\n"
-    "  -fa | -ff | -fd  text (%.9g) | native floats (default) | doubles\n"
-    "  -compat        exactly cnt H W | rcalc -f view360stereo.cal (with -j: the paper's\n"
-    "                 jitter; with -m: view360mono.cal; with -pole: its EY times the\n"
-    "                 fade); no -seed\n";
-
 static int parse(int argc, char **argv, void *o, char err[ERRLEN])
 {
     return eqray_parse_options(argc, argv, o, err);
@@ -108,12 +82,9 @@ static int run(void *o, int argc, char **argv, char err[ERRLEN])
     return rc;
 }
 
-/* The usage as written above (the options are not in a table yet). */
-static const cli_spec usage_spec = {.prog = "eqrays", .synopsis = usage};
-
 int main(int argc, char **argv)
 {
-    static const cli_command eqrays = {&usage_spec, parse, run};
+    static const cli_command eqrays = {&eqray_spec, parse, run};
     eqray_options o;
     return cli_main(&eqrays, &o, argc, argv);
 }

@@ -8,7 +8,7 @@
  *   eqray_geom.c         the geometry: rcalc's rand reproduced in double (-compat), the
  *                        counter-based jitter of the default mode, angles, eye offset,
  *                        a row of rays
- *   eqray_write.c        the rays of rows row0 … row1−1 onto a stream (text, float, double),
+ *   eqray_write.c        the rays of rows rows[0] … rows[1]−1 onto a stream (text, float, double),
  *                        or of a listed subset of the picture's pixels (-list)
  *
  * Contract: functions returning int give 0 on success and −1 with a message in the
@@ -21,6 +21,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "cli/cli.h"
 #include "pic/rgbe.h"
 
 #define EQRAY_MAX_JITTER 2.0            /* -j P: box width, pixels */
@@ -35,11 +36,12 @@ typedef struct {
     double az_deg;             /* -az: azimuth of the centre column, degrees (0: +X) */
     double jitter;             /* -j P, box width in pixels */
     uint64_t seed;             /* -seed */
+    long   seed_arg;           /* -seed as given (0 … 2^31 − 1) */
     int    seed_set;
-    long   row0, row1;         /* -rows Y0 Y1: rows Y0 … Y1−1 */
+    long   rows[2];            /* -rows Y0 Y1: rows Y0 … Y1−1 */
     int    rows_set;
     int    pole;               /* -pole given */
-    double pole0, pole1;       /* degrees */
+    double pole_deg[2];        /* -pole A0 A1, degrees */
     int    format;             /* -fa / -ff / -fd: EQRAY_ASCII / _FLOAT / _DOUBLE */
     int    compat;             /* -compat */
     const char *list;          /* -list FILE: only the pixels it lists ("row col" lines,
@@ -56,6 +58,9 @@ typedef struct {
     double *saz, *caz;
 } eqray_trig;
 
+/* The option table (cli.h): eqrays' usage is printed from it. */
+extern const cli_spec eqray_spec;
+
 /* Returns 0, 1 for -help / --help, or −1 with a message (a usage error). */
 int  eqray_parse_options(int argc, char *const argv[], eqray_options *o,
                          char err[ERRLEN]);
@@ -69,11 +74,11 @@ void eqray_make_row(const eqray_options *o, const eqray_trig *tc, long row, eqra
 /* The ray of one pixel: the same bits as that pixel's ray in eqray_make_row. */
 void eqray_make_ray(const eqray_options *o, long row, long col, eqray *ray);
 
-/* Rows o->row0 … o->row1−1 onto out (out_name: for messages), flushed. */
+/* Rows o->rows[0] … o->rows[1]−1 onto out (out_name: for messages), flushed. */
 int  eqray_write(const eqray_options *o, FILE *out, const char *out_name,
                  char err[ERRLEN]);
 /* The rays of the pixels listed on list (list_name: for messages) whose rows lie in
- * o->row0 … o->row1−1, in the list's order, onto out, flushed. Every line is "row col"
+ * o->rows[0] … o->rows[1]−1, in the list's order, onto out, flushed. Every line is "row col"
  * inside the picture, and the pixels strictly increase in rtrace's order (row-major), so
  * -rows tiles of one list concatenate to exactly the whole list's rays; a bad line is an
  * error naming its number and text. */

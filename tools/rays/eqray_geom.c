@@ -48,9 +48,9 @@ static double hash_uniform(uint64_t seed, long row, long col, unsigned axis)
 static double pole_fade(const eqray_options *o, double alt)
 {
     double lat = fabs(alt) * (180.0 / RCALC_PI);
-    if (lat <= o->pole0) return 1.0;
-    if (lat >= o->pole1) return 0.0;
-    double t = (lat - o->pole0) / (o->pole1 - o->pole0);
+    if (lat <= o->pole_deg[0]) return 1.0;
+    if (lat >= o->pole_deg[1]) return 0.0;
+    double t = (lat - o->pole_deg[0]) / (o->pole_deg[1] - o->pole_deg[0]);
     return 1.0 - t * t * (3.0 - 2.0 * t);
 }
 

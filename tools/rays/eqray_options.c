@@ -3,112 +3,89 @@
  * the combinations (picture size, -rows inside it, the eye offset's sign, single-precision
  * origins far from the scene origin, what -compat and -m do not have).
  *
- * eqray_parse_options returns 0, 1 for -help / --help, or −1 with a message naming the
- * option and its bad value; it prints nothing and never exits.
+ * The options are declared once, in the table below (cli.h: name, value, range, default,
+ * help), which the usage is printed from. eqray_parse_options returns 0, 1 for -help /
+ * --help, or −1 with a message naming the option and its bad value; it prints nothing
+ * and never exits.
  */
 #include "rays/eqray.h"
 
 #include "cli/cli.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
-/* Options of one or more numbers; the words taken, or −1. */
-static int parse_numbers(const char *a, char *const v[3], eqray_options *o, char *err)
-{
-    long n;
-    if (!strcmp(a, "-x") || !strcmp(a, "-y")) {
-        if (cli_parse_int(a, v[0], 2, RGBE_MAX_DIM, &n, err) < 0) return -1;
-        if (a[1] == 'x') o->width = n;
-        else o->height = n;
-        return 2;
-    }
-    if (!strcmp(a, "-vp")) {
-        if (cli_parse_double("-vp (X)", v[0], &o->vp[0], err) < 0 ||
-            cli_parse_double("-vp (Y)", v[1], &o->vp[1], err) < 0 ||
-            cli_parse_double("-vp (Z)", v[2], &o->vp[2], err) < 0)
-            return -1;
-        return 4;
-    }
-    if (!strcmp(a, "-az")) {
-        if (cli_parse_double(a, v[0], &o->az_deg, err) < 0) return -1;
-        if (!(o->az_deg >= -360 && o->az_deg <= 360)) {
-            snprintf(err, ERRLEN, "-az: azimuth %s is out of range (-360..360 "
-                     "degrees)", v[0]);
-            return -1;
-        }
-        return 2;
-    }
-    if (!strcmp(a, "-ipd") || !strcmp(a, "-ex") || !strcmp(a, "-ez")) {
-        double *dst = a[1] == 'i' ? &o->ipd : a[2] == 'x' ? &o->ex : &o->ez;
-        return cli_parse_double(a, v[0], dst, err) < 0 ? -1 : 2;
-    }
-    if (!strcmp(a, "-j")) {
-        if (cli_parse_double(a, v[0], &o->jitter, err) < 0) return -1;
-        if (!(o->jitter >= 0 && o->jitter <= EQRAY_MAX_JITTER)) {
-            snprintf(err, ERRLEN, "-j: jitter box width %s is out of range "
-                     "(0..%g pixels)", v[0], EQRAY_MAX_JITTER);
-            return -1;
-        }
-        return 2;
-    }
-    if (!strcmp(a, "-seed")) {
-        if (cli_parse_int(a, v[0], 0, 0x7fffffffL, &n, err) < 0) return -1;
-        o->seed = (uint64_t)n;
-        o->seed_set = 1;
-        return 2;
-    }
-    return 0;
-}
+#define AT(field) offsetof(eqray_options, field)
 
-/* Options of ranges and flags; the words taken, or −1 (an unknown word included). */
-static int parse_other(const char *a, char *const v[3], eqray_options *o, char *err)
-{
-    if (!strcmp(a, "-rows")) {
-        if (cli_parse_int("-rows (Y0)", v[0], 0, RGBE_MAX_DIM, &o->row0, err) < 0 ||
-            cli_parse_int("-rows (Y1)", v[1], 0, RGBE_MAX_DIM, &o->row1, err) < 0)
-            return -1;
-        o->rows_set = 1;
-        return 3;
-    }
-    if (!strcmp(a, "-pole")) {
-        if (cli_parse_double("-pole (A0)", v[0], &o->pole0, err) < 0 ||
-            cli_parse_double("-pole (A1)", v[1], &o->pole1, err) < 0)
-            return -1;
-        if (!(o->pole0 >= 0 && o->pole0 < o->pole1 && o->pole1 <= 90)) {
-            snprintf(err, ERRLEN, "-pole: latitudes %s %s must satisfy "
-                     "0 <= A0 < A1 <= 90 (degrees)", v[0], v[1]);
-            return -1;
-        }
-        o->pole = 1;
-        return 3;
-    }
-    if (!strcmp(a, "-list")) {
-        if (!v[0]) {
-            snprintf(err, ERRLEN, "-list: missing value (a file of \"row col\" lines)");
-            return -1;
-        }
-        o->list = v[0];
-        return 2;
-    }
-    if (!strcmp(a, "-m")) o->mono = 1;
-    else if (!strcmp(a, "-fa")) o->format = EQRAY_ASCII;
-    else if (!strcmp(a, "-ff")) o->format = EQRAY_FLOAT;
-    else if (!strcmp(a, "-fd")) o->format = EQRAY_DOUBLE;
-    else if (!strcmp(a, "-compat")) o->compat = 1;
-    else {
-        snprintf(err, ERRLEN, "unknown option or argument '%.100s'", a);
-        return -1;
-    }
-    return 1;
-}
+static const cli_option table[] = {
+    {.name = "-x", .meta = "W", .kind = CLI_LONG, .at = AT(width), .lo = 2,
+     .hi = RGBE_MAX_DIM, .flags = CLI_NODEF, .help = "picture width (required)"},
+    {.name = "-y", .meta = "H", .kind = CLI_LONG, .at = AT(height), .lo = 2,
+     .hi = RGBE_MAX_DIM, .flags = CLI_NODEF,
+     .help = "picture height (required); stereo is over-under, left eye on top, so\n"
+             "H must be even unless -m"},
+    {.name = "-m", .kind = CLI_FLAG, .at = AT(mono), .set = 1,
+     .help = "mono: one panorama, no eye offset"},
+    {.name = "-vp", .meta = "X Y Z", .kind = CLI_REAL, .at = AT(vp), .n = 3, .def = 0,
+     .help = "neck rotation origin"},
+    {.name = "-az", .meta = "A", .kind = CLI_REAL, .at = AT(az_deg), .lo = -360, .hi = 360,
+     .flags = CLI_GE | CLI_LE, .def = 0,
+     .help = "the centre column faces azimuth A degrees from +X, counter-\n"
+             "clockwise seen from above"},
+    {.name = "-ipd", .meta = "D", .kind = CLI_REAL, .at = AT(ipd), .def = 0.06,
+     .help = "interpupillary distance (>= 0)"},
+    {.name = "-ex", .meta = "D", .kind = CLI_REAL, .at = AT(ex), .def = 0,
+     .help = "eye offset forward from the neck origin"},
+    {.name = "-ez", .meta = "D", .kind = CLI_REAL, .at = AT(ez), .def = 0,
+     .help = "eye offset up from the neck origin"},
+    {.name = "-j", .meta = "P", .kind = CLI_REAL, .at = AT(jitter), .lo = 0,
+     .hi = EQRAY_MAX_JITTER, .flags = CLI_GE | CLI_LE, .def = 0,
+     .help = "jitter: a uniform box P pixels wide around each pixel centre"},
+    {.name = "-seed", .meta = "S", .kind = CLI_LONG, .at = AT(seed_arg), .lo = 0,
+     .hi = 0x7fffffffL, .def = 0, .flags = CLI_MARK, .mark = AT(seed_set),
+     .help = "the jitter's seed"},
+    {.name = "-rows", .meta = "Y0 Y1", .kind = CLI_LONG, .at = AT(rows), .n = 2, .lo = 0,
+     .hi = RGBE_MAX_DIM, .flags = CLI_NODEF | CLI_MARK, .mark = AT(rows_set),
+     .help = "only rows Y0 .. Y1-1 (tiles give exactly the whole picture's rays)"},
+    {.name = "-pole", .meta = "A0 A1", .kind = CLI_REAL, .at = AT(pole_deg), .n = 2,
+     .lo = 0, .hi = 90, .flags = CLI_GE | CLI_LE | CLI_NODEF | CLI_MARK, .mark = AT(pole),
+     .help = "fade the eye offset from full at |latitude| <= A0 to 0 at >= A1 deg"},
+    {.name = "-list", .meta = "FILE", .kind = CLI_WORD, .at = AT(list),
+     .help = "only the pixels FILE lists (\"row col\" lines, strictly increasing\n"
+             "row by row): each the same ray as in the whole picture"},
+    {.name = "-fa", .kind = CLI_FLAG, .at = AT(format), .set = EQRAY_ASCII,
+     .def = EQRAY_FLOAT, .help = "text rays (%.9g)"},
+    {.name = "-ff", .kind = CLI_FLAG, .at = AT(format), .set = EQRAY_FLOAT,
+     .def = EQRAY_FLOAT, .help = "native floats (the default)"},
+    {.name = "-fd", .kind = CLI_FLAG, .at = AT(format), .set = EQRAY_DOUBLE,
+     .def = EQRAY_FLOAT, .help = "doubles"},
+    {.name = "-compat", .kind = CLI_FLAG, .at = AT(compat), .set = 1,
+     .help = "exactly cnt H W | rcalc -f view360stereo.cal (with -j: the paper's\n"
+             "jitter; with -m: view360mono.cal; with -pole: its EY times the\n"
+             "fade); no -seed"},
+    {.name = NULL}};
+
+const cli_spec eqray_spec = {
+    .prog = "eqrays",
+    .synopsis =
+        "usage: eqrays -x W -y H [-m] [-vp X Y Z] [-az A] [-ipd D] [-ex D] [-ez D] [-j P]\n"
+        "              [-seed S] [-rows Y0 Y1] [-pole A0 A1] [-list FILE] [-fa|-ff|-fd]\n"
+        "              [-compat] > rays\n"
+        "       eqrays -help\n"
+        "One ray per pixel of a 360-degree equirectangular picture, rows top to bottom, as\n"
+        "\"xorg yorg zorg xdir ydir zdir\" for rtrace (Z up, centre facing +X, seam at -X).\n",
+    .options = table,
+    .size = sizeof(eqray_options),
+    .operands = CLI_NO_OPERANDS,
+};
 
 /* The picture's size and the -rows range. */
 static int check_size(eqray_options *o, char *err)
 {
-    if (o->width < 0 || o->height < 0) {
+    if (o->width < 1 || o->height < 1) {
         snprintf(err, ERRLEN, "%s is required (picture size)",
-                 o->width < 0 ? "-x W" : "-y H");
+                 o->width < 1 ? "-x W" : "-y H");
         return -1;
     }
     if ((long long)o->width * o->height > RGBE_MAX_PIXELS) {
@@ -123,11 +100,11 @@ static int check_size(eqray_options *o, char *err)
         return -1;
     }
     if (!o->rows_set) {
-        o->row0 = 0;
-        o->row1 = o->height;
-    } else if (!(o->row0 < o->row1 && o->row1 <= o->height)) {
+        o->rows[0] = 0;
+        o->rows[1] = o->height;
+    } else if (!(o->rows[0] < o->rows[1] && o->rows[1] <= o->height)) {
         snprintf(err, ERRLEN, "-rows %ld %ld: outside the picture (need "
-                 "0 <= Y0 < Y1 <= %ld)", o->row0, o->row1, o->height);
+                 "0 <= Y0 < Y1 <= %ld)", o->rows[0], o->rows[1], o->height);
         return -1;
     }
     return 0;
@@ -170,20 +147,13 @@ static int check_eyes(const eqray_options *o, char *err)
 int eqray_parse_options(int argc, char *const argv[], eqray_options *o,
                         char err[ERRLEN])
 {
-    memset(o, 0, sizeof *o);
-    o->ipd = 0.06;
-    o->format = EQRAY_FLOAT;
-    o->width = o->height = -1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (cli_is_help(a)) return 1;
-        char *const v[3] = {i + 1 < argc ? argv[i + 1] : NULL,
-                            i + 2 < argc ? argv[i + 2] : NULL,
-                            i + 3 < argc ? argv[i + 3] : NULL};
-        int n = parse_numbers(a, v, o, err);
-        if (n == 0) n = parse_other(a, v, o, err);
-        if (n < 0) return -1;
-        i += n - 1;
+    int first, rc = cli_parse(&eqray_spec, argc, argv, o, &first, err);
+    if (rc) return rc;
+    o->seed = (uint64_t)o->seed_arg;
+    if (o->pole && !(o->pole_deg[0] < o->pole_deg[1])) {
+        snprintf(err, ERRLEN, "-pole: latitudes %g %g must satisfy 0 <= A0 < A1 <= 90 "
+                 "(degrees)", o->pole_deg[0], o->pole_deg[1]);
+        return -1;
     }
     return check_size(o, err) < 0 || check_eyes(o, err) < 0 ? -1 : 0;
 }

@@ -54,7 +54,7 @@ int eqray_write(const eqray_options *o, FILE *out, const char *out_name,
     } else {
         rc = eqray_trig_init(o, &tc, err);
     }
-    for (long row = o->row0; row < o->row1 && rc == 0; row++) {
+    for (long row = o->rows[0]; row < o->rows[1] && rc == 0; row++) {
         eqray_make_row(o, &tc, row, rays);
         if (write_row(out, o->format, rays, o->width, buf) < 0) {
             snprintf(err, ERRLEN, "write error on %s at row %ld: %s", out_name, row,
@@ -85,7 +85,7 @@ int eqray_write_list(const eqray_options *o, FILE *list, const char *list_name, 
             rc = -1;
             break;
         }
-        if (row < o->row0 || row >= o->row1) continue;
+        if (row < o->rows[0] || row >= o->rows[1]) continue;
         eqray ray;
         eqray_make_ray(o, row, col, &ray);
         if (write_row(out, o->format, &ray, 1, buf) < 0) {
