@@ -59,27 +59,6 @@
 
 #include <stdio.h>
 
-static const char usage[] =
-    "usage: gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K]\n"
-    "                 [-compat] [in.hdr | -] > out.hdr\n"
-    "       gaussfilt -help\n"
-    "  -x /N | W   output width: input width / N (N real, rounded), or W pixels\n"
-    "  -y /N | H   output height likewise (per panel with -stack; H must be divisible by K)\n"
-    "  -r R        Gaussian exp(-rho^2/R^2), rho in output pixels (input pixels on an axis\n"
-    "              that is enlarged); without -r a box filter (area-weighted mean)\n"
-    "  -e EXP      scale pixels by EXP (+S / -S: by 2^S) and record EXPOSURE\n"
-    "  -1          one pass: no auto-exposure (the default mode never has any)\n"
-    "  -wrap       left and right edges are neighbours (360-degree seam)\n"
-    "  -stack K    K panels stacked vertically (2 = over-under), filtered apart\n"
-    "  -compat     pfilt's arithmetic and header exactly: two-pass exposure unless -1,\n"
-    "              0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack;\n"
-    "              the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header;\n"
-    "              -r must reach >= 0.25 input pixels; Gaussian only when reducing)\n"
-    "default mode: exact separable kernel, window |rho| <= 4R on each axis (omitted weight\n"
-    "  <= erfc(4) = 1.5e-8 per axis), double sums, edges renormalised, photometric\n"
-    "  (no auto-exposure, EXPOSURE kept), rows streamed.\n"
-    "no input file, or -: the picture is read from stdin. pfilt's -h is not reproduced.\n";
-
 /* The input picture (stdin without one) filtered onto stdout. */
 static int filter(void *opts, int argc, char **argv, char err[ERRLEN])
 {
@@ -96,12 +75,9 @@ static int parse(int argc, char **argv, void *o, char err[ERRLEN])
     return gf_parse_options(argc, argv, o, err);
 }
 
-/* The usage as written above (the options are not in a table yet). */
-static const cli_spec usage_spec = {.prog = "gaussfilt", .synopsis = usage};
-
 int main(int argc, char **argv)
 {
-    static const cli_command gaussfilt = {&usage_spec, parse, filter};
+    static const cli_command gaussfilt = {&gf_spec, parse, filter};
     gf_options o;
     return cli_main(&gaussfilt, &o, argc, argv);
 }

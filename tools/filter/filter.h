@@ -25,6 +25,7 @@
 
 #include <stdio.h>
 
+#include "cli/cli.h"
 #include "pic/rgbe.h"
 
 
@@ -40,6 +41,9 @@ typedef struct {
     long   stack;
     const char *input;    /* NULL: stdin */
 } gf_options;
+
+/* The option table (cli.h): gaussfilt's usage is printed from it. */
+extern const cli_spec gf_spec;
 
 /* Returns 0, 1 for -help / --help, or −1 with a message (a usage error). */
 int gf_parse_options(int argc, char *const argv[], gf_options *o, char err[ERRLEN]);

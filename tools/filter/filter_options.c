@@ -2,8 +2,10 @@
  * filter_options.c — gaussfilt's command line as pfilt spells it (docs/DESIGN.md §B), and
  * pfilt's output-size rule (filter.h).
  *
- * gf_parse_options fills a gf_options from argv, or returns −1 with a message naming the
- * option and its bad value; 1 for -help / --help. It prints nothing and never exits.
+ * The options are declared once, in the table below (cli.h), which the usage is printed
+ * from. gf_parse_options fills a gf_options from argv, or returns −1 with a message
+ * naming the option and its bad value; 1 for -help / --help. It prints nothing and never
+ * exits.
  * pfilt's -h (star patterns) is not reproduced: -h is refused by name.
  */
 #include "filter/filter.h"
@@ -11,6 +13,7 @@
 #include "cli/cli.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 long gf_out_size(long n_in, double div, long abs_)
@@ -22,98 +25,113 @@ long gf_out_size(long n_in, double div, long abs_)
 }
 
 /* -x / -y: "/N" (a real divisor) or a pixel count. */
-static int parse_size(const char *opt, const char *s, double *div, long *abs_, char *err)
+static int parse_size(const cli_option *opt, char *const v[], void *vo, char err[ERRLEN])
 {
+    gf_options *o = vo;
+    const char *s = v[0], *name = opt->name;
+    double *div = name[1] == 'x' ? &o->xdiv : &o->ydiv;
+    long *abs_ = name[1] == 'x' ? &o->xabs : &o->yabs;
     if (!s) {
-        snprintf(err, ERRLEN, "%s: missing value (expected /N or a pixel count)", opt);
+        snprintf(err, ERRLEN, "%s: missing value (expected /N or a pixel count)", name);
         return -1;
     }
     if (s[0] == '/') {
-        double v;
-        if (cli_parse_double(opt, s + 1, &v, err) < 0) return -1;
-        if (!(v > 0)) {
-            snprintf(err, ERRLEN, "%s: the divisor in '%s' must be > 0", opt, s);
+        double d;
+        if (cli_parse_double(name, s + 1, &d, err) < 0) return -1;
+        if (!(d > 0)) {
+            snprintf(err, ERRLEN, "%s: the divisor in '%s' must be > 0", name, s);
             return -1;
         }
-        *div = v;
+        *div = d;
         *abs_ = 0;
         return 0;
     }
-    if (cli_parse_int(opt, s, 1, RGBE_MAX_DIM, abs_, err) < 0) return -1;
+    if (cli_parse_int(name, s, 1, RGBE_MAX_DIM, abs_, err) < 0) return -1;
     *div = 0;
     return 0;
 }
 
-static int parse_radius(const char *v, double *rad, char *err)
+/* -e EXP: a factor, or 2^S written +S / -S (f-stops); factors multiply. */
+static int parse_exposure(const cli_option *opt, char *const v[], void *vo,
+                          char err[ERRLEN])
 {
-    if (cli_parse_double("-r", v, rad, err) < 0) return -1;
-    if (!(*rad > 0)) {
-        snprintf(err, ERRLEN, "-r: the radius must be > 0, got '%s'", v);
-        return -1;
-    }
-    if (*rad > 1e6) {
-        snprintf(err, ERRLEN, "-r: radius '%s' is absurdly large (max 1e6)", v);
-        return -1;
-    }
-    return 0;
-}
-
-/* -e EXP: a factor, or 2^S when written +S / -S (f-stops, as pfilt reads it). */
-static int parse_exposure(const char *v, gf_options *o, char *err)
-{
+    gf_options *o = vo;
     double e;
-    if (cli_parse_double("-e", v, &e, err) < 0) return -1;
-    if (v[0] == '+' || v[0] == '-') e = pow(2.0, e);
+    if (cli_parse_double(opt->name, v[0], &e, err) < 0) return -1;
+    if (v[0][0] == '+' || v[0][0] == '-') e = pow(2.0, e);
     if (!(e > 0) || !isfinite(e) || e < 1e-30 || e > 1e30) {
-        snprintf(err, ERRLEN, "-e: exposure '%s' must give a factor in (1e-30, 1e30)", v);
+        snprintf(err, ERRLEN, "-e: exposure '%s' must give a factor in (1e-30, 1e30)", v[0]);
         return -1;
     }
     o->expo *= e;
-    o->exp_given = 1;
     return 0;
 }
 
-/* One option at argv[i] (its value, if any, at argv[i + 1]): the number of words it
- * took (1 or 2), 0 for help, or −1 with a message. */
-static int parse_one(const char *a, const char *v, gf_options *o, char *err)
+/* -h: pfilt's star patterns, refused by name. */
+static int refuse_h(const cli_option *opt, char *const v[], void *vo, char err[ERRLEN])
 {
-    if (cli_is_help(a)) return 0;
-    if (!strcmp(a, "-x")) return parse_size("-x", v, &o->xdiv, &o->xabs, err) < 0 ? -1 : 2;
-    if (!strcmp(a, "-y")) return parse_size("-y", v, &o->ydiv, &o->yabs, err) < 0 ? -1 : 2;
-    if (!strcmp(a, "-r")) return parse_radius(v, &o->rad, err) < 0 ? -1 : 2;
-    if (!strcmp(a, "-e")) return parse_exposure(v, o, err) < 0 ? -1 : 2;
-    if (!strcmp(a, "-stack"))
-        return cli_parse_int("-stack", v, 1, RGBE_MAX_DIM, &o->stack, err) < 0 ? -1 : 2;
-    if (!strcmp(a, "-1")) o->onepass = 1;
-    else if (!strcmp(a, "-2")) o->onepass = 0;
-    else if (!strcmp(a, "-compat")) o->compat = 1;
-    else if (!strcmp(a, "-wrap")) o->wrap = 1;
-    else if (!strcmp(a, "-h")) {
-        snprintf(err, ERRLEN, "-h: pfilt's star patterns are not reproduced (-help "
-                                 "prints the usage)");
-        return -1;
-    } else {
-        snprintf(err, ERRLEN, "unknown option '%s' (gaussfilt -help lists them)", a);
-        return -1;
-    }
-    return 1;
+    (void)opt, (void)v, (void)vo;
+    snprintf(err, ERRLEN, "-h: pfilt's star patterns are not reproduced (-help prints the "
+             "usage)");
+    return -1;
 }
+
+#define AT(field) offsetof(gf_options, field)
+
+static const cli_option table[] = {
+    {.name = "-x", .meta = "/N|W", .kind = CLI_CALL, .n = 1, .call = parse_size,
+     .flags = CLI_NODEF,
+     .help = "output width: input width / N (N real, rounded), or W pixels"},
+    {.name = "-y", .meta = "/N|H", .kind = CLI_CALL, .n = 1, .call = parse_size,
+     .flags = CLI_NODEF,
+     .help = "output height likewise (per panel with -stack K, which must divide it)"},
+    {.name = "-r", .meta = "R", .kind = CLI_REAL, .at = AT(rad), .lo = 0, .hi = 1e6,
+     .flags = CLI_GT | CLI_LE | CLI_NODEF,
+     .help = "Gaussian exp(-rho^2/R^2), rho in output pixels (input pixels on an axis\n"
+             "that is enlarged); without -r a box filter (area-weighted mean)"},
+    {.name = "-e", .meta = "EXP", .kind = CLI_CALL, .n = 1, .at = AT(expo), .def = 1,
+     .call = parse_exposure, .flags = CLI_MARK, .mark = AT(exp_given),
+     .help = "scale pixels by EXP (+S / -S: by 2^S) and record EXPOSURE"},
+    {.name = "-1", .kind = CLI_FLAG, .at = AT(onepass), .set = 1,
+     .help = "one pass: no auto-exposure (the default mode never has any)"},
+    {.name = "-2", .kind = CLI_FLAG, .at = AT(onepass), .set = 0, .flags = CLI_HIDDEN,
+     .help = "two passes (-compat's default)"},
+    {.name = "-wrap", .kind = CLI_FLAG, .at = AT(wrap), .set = 1,
+     .help = "left and right edges are neighbours (360-degree seam)"},
+    {.name = "-stack", .meta = "K", .kind = CLI_LONG, .at = AT(stack), .lo = 1,
+     .hi = RGBE_MAX_DIM, .def = 1,
+     .help = "K panels stacked vertically (2 = over-under), filtered apart"},
+    {.name = "-compat", .kind = CLI_FLAG, .at = AT(compat), .set = 1,
+     .help = "pfilt's arithmetic and header exactly: two-pass exposure unless -1,\n"
+             "0.05-quantised kernel, asymmetric window, float sums (no -wrap/-stack;\n"
+             "the seam wraps, as in pfilt, for a VIEW= -vtc ... -vh 360 header;\n"
+             "-r must reach >= 0.25 input pixels; Gaussian only when reducing)"},
+    {.name = "-h", .kind = CLI_CALL, .n = 0, .call = refuse_h, .flags = CLI_NODEF | CLI_HIDDEN,
+     .help = "pfilt's star patterns: refused"},
+    {.name = NULL}};
+
+const cli_spec gf_spec = {
+    .prog = "gaussfilt",
+    .synopsis =
+        "usage: gaussfilt [-x /N|W] [-y /N|H] [-r R] [-e EXP] [-1] [-wrap] [-stack K]\n"
+        "                 [-compat] [in.hdr | -] > out.hdr\n"
+        "       gaussfilt -help\n",
+    .options = table,
+    .epilog =
+        "default mode: exact separable kernel, window |rho| <= 4R on each axis (omitted weight\n"
+        "  <= erfc(4) = 1.5e-8 per axis), double sums, edges renormalised, photometric\n"
+        "  (no auto-exposure, EXPOSURE kept), rows streamed.\n"
+        "no input file, or -: the picture is read from stdin. pfilt's -h is not reproduced.\n",
+    .size = sizeof(gf_options),
+    .operands = CLI_OPERANDS,
+};
 
 int gf_parse_options(int argc, char *const argv[], gf_options *o, char err[ERRLEN])
 {
-    memset(o, 0, sizeof *o);
-    o->expo = 1.0;
-    o->stack = 1;
-    o->xdiv = o->ydiv = 1.0;
-    int i;
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (a[0] != '-' || !a[1]) break;
-        int n = parse_one(a, i + 1 < argc ? argv[i + 1] : NULL, o, err);
-        if (n < 0) return -1;
-        if (n == 0) return 1;
-        i += n - 1;
-    }
+    int i, rc = cli_parse(&gf_spec, argc, argv, o, &i, err);
+    if (rc) return rc;
+    if (!o->xabs) o->xdiv = o->xdiv ? o->xdiv : 1.0;
+    if (!o->yabs) o->ydiv = o->ydiv ? o->ydiv : 1.0;
     if (argc - i > 1) {
         snprintf(err, ERRLEN, "more than one input file ('%s', '%s')", argv[i], argv[i + 1]);
         return -1;
