@@ -38,6 +38,50 @@ def test_a_usage_error_exits_2_with_the_usage_on_stderr(name, rad_env):
     assert p.stdout == b""
 
 
+# one option table per command (tools/cli/cli.h): a bad value is worded from it, naming
+# the option (and which of its values) and the value as given
+BAD_VALUE = {
+    "eqrays": (["-x", "8", "-y", "4", "-j", "9"], "-j: '9' is out of range"),
+    "gaussfilt": (["-r", "-1"], "-r: '-1' is out of range"),
+    "devtone": (["-stack", "0", "o.tif"], "-stack: 0 is out of range (1..64)"),
+    "hdrstack": ([], "no tiles given"),
+    "rgbecat": (["-r", "0", "1"], "-r W: 0 is out of range"),
+    "aamark": (["-x", "4", "-y", "4", "-t", "0", "l", "s"], "-t: '0' is out of range (> 0)"),
+    "aasplat": (["-x", "4", "-y", "4", "-r", "20", "l", "s"], "-r: '20' is out of range"),
+}
+
+
+@pytest.mark.parametrize("name", TOOLS)
+def test_a_bad_value_names_its_option_and_value(name, rad_env, tmp_path):
+    args, needle = BAD_VALUE[name]
+    p = run([tool(name), *args], env=rad_env, check=False, cwd=tmp_path)
+    assert p.returncode == 2, (p.returncode, p.stderr.decode())
+    first = p.stderr.decode().splitlines()[0]
+    assert first == f"{name}: {needle}" or first.startswith(f"{name}: {needle}"), first
+    # left to right: the error comes before a -help after it
+    if args:
+        opts = [a for a in args if a not in ("o.tif", "l", "s")]  # the options only
+        p = run([tool(name), *opts, "-help"], env=rad_env, check=False, cwd=tmp_path)
+        assert p.returncode == 2 and p.stdout == b"", name
+
+
+# each option's default is declared once, in the table, and the usage prints it from there
+DEFAULTS = {
+    "eqrays": ("-ipd D", "default 0.06"), "gaussfilt": ("-stack K", "default 1"),
+    "devtone": ("-g gamma", "default 2.2"), "aamark": ("-t T", "default 8"),
+    "aasplat": ("-r R", "default 0.55"), "rgbecat": ("-r W H", "picture"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(DEFAULTS))
+def test_the_usage_shows_each_options_default(name, rad_env):
+    opt, default = DEFAULTS[name]
+    out = run([tool(name), "-help"], env=rad_env).stdout.decode()
+    block = out[out.index(f"  {opt} "):]
+    block = block[:block.index("\n  -")] if "\n  -" in block else block
+    assert default in block, out
+
+
 # a runtime error: the named input does not exist (eqrays reads no picture: a tile past
 # the picture's last row is refused only once the size is known, so it is a usage error;
 # its runtime errors are write errors, checked below)

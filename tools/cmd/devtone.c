@@ -33,45 +33,6 @@
 #include <string.h>
 #include <unistd.h>
 
-#define STR_(x) #x
-#define STR(x) STR_(x)
-
-static const cli_spec TOOL = {
-    .prog = "devtone",
-    .synopsis =
-    "usage: devtone [-h] [-s] [-c] [-l] [-b] [-g gamma] [-d Ld] [-u Lm] [-z]\n"
-    "               [-p xr yr xg yg xb yb xw yw] [-compat [-mes442 V]] [-w] [-stack K] [-16]\n"
-    "               [-threads N]\n"
-    "               [in.hdr|-] out.tif\n"
-    "  -h        human visual response: contrast sensitivity and mesopic colour\n"
-    "  -s -c     toggle contrast sensitivity (so -h -s turns it off) / mesopic colour\n"
-    "  -l -b     toggle linear mapping / grey (MINISBLACK) output; grey output is the\n"
-    "            input's luminance, no colour conversion (whatever -p)\n"
-    "  -g gamma  display gamma (2.2); below " STR(DT_MIN_GAMMA) " it is taken as 2.2, "
-    "as normtiff does\n"
-    "  -d Ld     display dynamic range Lmax/Lmin (100); below " STR(DT_MIN_LDYN) " it is "
-    "taken as 100\n"
-    "  -u Lm     display maximum luminance in cd/m2 (100); below " STR(DT_MIN_LMAX) " it is "
-    "taken as 100\n"
-    "  -z        LZW compression\n"
-    "  -p ...    display primaries and white (CIE x y); also written as TIFF tags\n"
-    "  -compat   normtiff's fixed-point arithmetic: 8-bit pixels equal normtiff's\n"
-    "  -mes442 V with -compat: the mesopic weight normtiff's build gives brightness\n"
-    "            code 442 (undefined in C there): 255 as the pinned wheel's (default),\n"
-    "            0 as Radiance 6.0.2 built by gcc on x86-64 (make radiance)\n"
-    "  -w        weight the histogram by solid angle (cos latitude) of an equirect\n"
-    "  -stack K  with -w: the picture is K equirect panels stacked vertically (1;\n"
-    "            2 for an over-under stereo panorama)\n"
-    "  -16       16-bit samples (default mode only)\n"
-    "  -threads N  worker threads (default: the online CPUs, at most "
-    STR(DT_MAX_THREADS) "); the output\n"
-    "            does not depend on N\n"
-    "  -help     this text\n"
-    "Input: RGBE (luminance 179 lm/W x Y / EXPOSURE) or XYZE (Y / EXPOSURE, in cd/m2,\n"
-    "as ra_xyze writes it); PRIMARIES= in the header gives the input's colour space.\n"
-    "Without in.hdr (or with -) the picture is read from stdin.\n",
-};
-
 #define IOBUF (1 << 18)
 
 /* The parser's notes, each line as "devtone: note: …". */
@@ -80,7 +41,7 @@ static void print_notes(const char *notes)
     for (const char *s = notes; *s;) {
         const char *nl = strchr(s, '\n');
         int n = nl ? (int)(nl - s) : (int)strlen(s);
-        fprintf(stderr, "%s: %.*s\n", TOOL.prog, n, s);
+        fprintf(stderr, "%s: %.*s\n", dt_spec.prog, n, s);
         s += n + (nl != NULL);
     }
 }
@@ -114,7 +75,7 @@ static int tone(void *opts, int argc, char **argv, char err[ERRLEN])
 
 int main(int argc, char **argv)
 {
-    const cli_command devtone = {&TOOL, parse, tone};
+    static const cli_command devtone = {&dt_spec, parse, tone};
     dt_options o;
     return cli_main(&devtone, &o, argc, argv);
 }

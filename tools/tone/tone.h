@@ -18,6 +18,7 @@
 #ifndef RADPANO_TONE_H
 #define RADPANO_TONE_H
 
+#include "cli/cli.h"
 #include "common/errlen.h"
 
 #include <stdio.h>
@@ -39,11 +40,15 @@ typedef struct {
     double prims[8];
     int compat, weight, stack, bits16;
     int mes442;                       /* -mes442: -compat's mesopic weight at code 442 */
+    int mes442_given, h_given;        /* -mes442 given; -h given (the note on a later -s) */
     int exact, portable;              /* internal, for tests: libm per pixel; no AVX2 */
     int threads;                      /* -threads */
     const char *in, *out;             /* in: NULL or "-" for stdin */
     char notes[DT_NOTES];             /* "note: …\n" lines for the caller to print */
 } dt_options;
+
+/* The option table (cli.h): devtone's usage is printed from it. */
+extern const cli_spec dt_spec;
 
 int devtone_parse_options(int argc, char *const argv[], dt_options *o,
                           char err[ERRLEN]);

@@ -5,10 +5,9 @@
 #include "tone/colour.h"
 
 #include <stdarg.h>
+#include <stddef.h>
 #include <string.h>
 #include <unistd.h>
-
-#define FLAG_HELP 1
 
 static void note(dt_options *o, const char *fmt, ...)
 {
@@ -19,77 +18,103 @@ static void note(dt_options *o, const char *fmt, ...)
     va_end(ap);
 }
 
-/* Reads one number argument of option `opt`; fails with a message naming both. */
-static int number_arg(int argc, char *const argv[], int *i, const char *opt, double *out,
-                      char err[ERRLEN])
+/* -g, -d, -u: a value below the table's lo is taken as its default, as normtiff does. */
+static int display_value(const cli_option *opt, char *const v[], void *vo, char err[ERRLEN])
 {
-    if (*i + 1 >= argc) {
-        snprintf(err, ERRLEN, "%s: missing value", opt);
-        return -1;
+    dt_options *o = vo;
+    double x;
+    if (cli_parse_double(opt->name, v[0], &x, err) < 0) return -1;
+    if (x < opt->lo) {
+        note(o, "note: %s %g is below %g: using %g, as normtiff does\n", opt->name, x, opt->lo,
+             opt->def);
+        x = opt->def;
     }
-    ++*i;
-    return cli_parse_double(opt, argv[*i], out, err);
-}
-
-/* -g, -d, -u: a value below the minimum is taken as the default, as normtiff does. */
-static int display_arg(int argc, char *const argv[], int *i, dt_options *o,
-                       char err[ERRLEN])
-{
-    const char *a = argv[*i];
-    double v;
-    if (number_arg(argc, argv, i, a, &v, err) < 0) return -1;
-    double *dst = a[1] == 'g' ? &o->gamma : a[1] == 'd' ? &o->ldyn : &o->lmax;
-    double lo = a[1] == 'g' ? DT_MIN_GAMMA : a[1] == 'd' ? (double)DT_MIN_LDYN
-                                                         : (double)DT_MIN_LMAX;
-    double def = a[1] == 'g' ? DT_DEF_GAMMA : a[1] == 'd' ? DT_DEF_LDYN : DT_DEF_LMAX;
-    if (v < lo) {
-        note(o, "note: %s %g is below %g: using %g, as normtiff does\n", a, v, lo, def);
-        v = def;
-    }
-    *dst = v;
+    *(double *)((char *)o + opt->at) = x;
     return 0;
 }
 
-static int prims_arg(int argc, char *const argv[], int *i, dt_options *o,
-                     char err[ERRLEN])
+/* -h: normtiff assigns: earlier -s -c -l -b are undone. */
+static int human_flag(const cli_option *opt, char *const v[], void *vo, char err[ERRLEN])
 {
-    for (int k = 0; k < 8; k++)
-        if (number_arg(argc, argv, i, "-p", &o->prims[k], err) < 0) {
-            snprintf(err, ERRLEN, "-p: needs 8 numbers (xr yr xg yg xb yb xw yw); "
-                     "number %d: %s", k + 1, *i < argc ? argv[*i] : "missing");
-            return -1;
-        }
-    o->has_prims = 1;
-    return colour_check_primaries(o->prims, "-p", err);
-}
-
-static int int_arg(int argc, char *const argv[], int *i, long hi, int *out,
-                   char err[ERRLEN])
-{
-    const char *opt = argv[*i];
-    long k;
-    if (*i + 1 >= argc) {
-        snprintf(err, ERRLEN, "%s: missing value", opt);
-        return -1;
-    }
-    if (cli_parse_int(opt, argv[++*i], 1, hi, &k, err) < 0) return -1;
-    *out = (int)k;
+    dt_options *o = vo;
+    (void)opt, (void)v, (void)err;
+    o->hcontr = o->mesopic = 1;
+    o->linear = o->bw = 0;
+    o->h_given = 1;
     return 0;
 }
 
-/* -mes442: a byte value 0…255. */
-static int byte_arg(int argc, char *const argv[], int *i, int *out, char err[ERRLEN])
-{
-    const char *opt = argv[*i];
-    long k;
-    if (*i + 1 >= argc) {
-        snprintf(err, ERRLEN, "%s: missing value", opt);
-        return -1;
-    }
-    if (cli_parse_int(opt, argv[++*i], 0, 255, &k, err) < 0) return -1;
-    *out = (int)k;
-    return 0;
-}
+#define STR_(x) #x
+#define STR(x) STR_(x)
+#define AT(field) offsetof(dt_options, field)
+
+static const cli_option table[] = {
+    {.name = "-h", .kind = CLI_CALL, .n = 0, .call = human_flag, .flags = CLI_NODEF,
+     .help = "human visual response: contrast sensitivity and mesopic colour"},
+    {.name = "-s", .kind = CLI_TOGGLE, .at = AT(hcontr),
+     .help = "toggle contrast sensitivity (so -h -s turns it off)"},
+    {.name = "-c", .kind = CLI_TOGGLE, .at = AT(mesopic), .help = "toggle mesopic colour"},
+    {.name = "-l", .kind = CLI_TOGGLE, .at = AT(linear), .help = "toggle linear mapping"},
+    {.name = "-b", .kind = CLI_TOGGLE, .at = AT(bw),
+     .help = "toggle grey (MINISBLACK) output: the input's luminance, no colour\n"
+             "conversion (whatever -p)"},
+    {.name = "-g", .meta = "gamma", .kind = CLI_CALL, .n = 1, .at = AT(gamma),
+     .lo = DT_MIN_GAMMA, .def = DT_DEF_GAMMA, .call = display_value,
+     .help = "display gamma; below " STR(DT_MIN_GAMMA) " it is taken as the default, as\n"
+             "normtiff does"},
+    {.name = "-d", .meta = "Ld", .kind = CLI_CALL, .n = 1, .at = AT(ldyn),
+     .lo = DT_MIN_LDYN, .def = DT_DEF_LDYN, .call = display_value,
+     .help = "display dynamic range Lmax/Lmin; below " STR(DT_MIN_LDYN) " it is taken as\n"
+             "the default, as normtiff does"},
+    {.name = "-u", .meta = "Lm", .kind = CLI_CALL, .n = 1, .at = AT(lmax),
+     .lo = DT_MIN_LMAX, .def = DT_DEF_LMAX, .call = display_value,
+     .help = "display maximum luminance in cd/m2; below " STR(DT_MIN_LMAX) " it is taken\n"
+             "as the default, as normtiff does"},
+    {.name = "-z", .kind = CLI_FLAG, .at = AT(lzw), .set = 1, .help = "LZW compression"},
+    {.name = "-p", .meta = "xr yr xg yg xb yb xw yw", .kind = CLI_REAL, .at = AT(prims),
+     .n = 8, .flags = CLI_NODEF | CLI_MARK, .mark = AT(has_prims),
+     .help = "display primaries and white (CIE x y); also written as TIFF tags"},
+    {.name = "-compat", .kind = CLI_FLAG, .at = AT(compat), .set = 1,
+     .help = "normtiff's fixed-point arithmetic: 8-bit pixels equal normtiff's"},
+    {.name = "-mes442", .meta = "V", .kind = CLI_INT, .at = AT(mes442), .lo = 0, .hi = 255,
+     .def = 255, .flags = CLI_MARK, .mark = AT(mes442_given),
+     .help = "with -compat: the mesopic weight normtiff's build gives brightness\n"
+             "code 442 (undefined in C there): 255 as the pinned wheel's,\n"
+             "0 as Radiance 6.0.2 built by gcc on x86-64 (make radiance)"},
+    {.name = "-w", .kind = CLI_FLAG, .at = AT(weight), .set = 1,
+     .help = "weight the histogram by solid angle (cos latitude) of an equirect"},
+    {.name = "-stack", .meta = "K", .kind = CLI_INT, .at = AT(stack), .lo = 1, .hi = 64,
+     .def = 1,
+     .help = "with -w: the picture is K equirect panels stacked vertically\n"
+             "(2 for an over-under stereo panorama)"},
+    {.name = "-16", .kind = CLI_FLAG, .at = AT(bits16), .set = 1,
+     .help = "16-bit samples (default mode only)"},
+    {.name = "-threads", .meta = "N", .kind = CLI_INT, .at = AT(threads), .lo = 1,
+     .hi = DT_MAX_THREADS, .flags = CLI_NODEF,
+     .help = "worker threads (default: the online CPUs, at most " STR(DT_MAX_THREADS) ");\n"
+             "the output does not depend on N"},
+    {.name = "-exact", .kind = CLI_FLAG, .at = AT(exact), .set = 1, .flags = CLI_HIDDEN,
+     .help = "internal: double precision and libm per pixel (the kernel's reference)"},
+    {.name = "-portable", .kind = CLI_FLAG, .at = AT(portable), .set = 1,
+     .flags = CLI_HIDDEN, .help = "internal: the kernel without AVX2"},
+    {.name = NULL}};
+
+const cli_spec dt_spec = {
+    .prog = "devtone",
+    .synopsis =
+        "usage: devtone [-h] [-s] [-c] [-l] [-b] [-g gamma] [-d Ld] [-u Lm] [-z]\n"
+        "               [-p xr yr xg yg xb yb xw yw] [-compat [-mes442 V]] [-w] [-stack K] [-16]\n"
+        "               [-threads N]\n"
+        "               [in.hdr|-] out.tif\n"
+        "       devtone -help\n",
+    .options = table,
+    .epilog =
+        "Input: RGBE (luminance 179 lm/W x Y / EXPOSURE) or XYZE (Y / EXPOSURE, in cd/m2,\n"
+        "as ra_xyze writes it); PRIMARIES= in the header gives the input's colour space.\n"
+        "Without in.hdr (or with -) the picture is read from stdin.\n",
+    .size = sizeof(dt_options),
+    .operands = CLI_OPERANDS,
+};
 
 /* 1 when path ends in a Radiance picture's suffix (.hdr, .pic, .rgbe, .xyze; any case). */
 static int looks_like_picture(const char *path)
@@ -106,77 +131,16 @@ static int looks_like_picture(const char *path)
     return 0;
 }
 
-/* The options without a value; 0 when a is none of them. */
-static int plain_flag(const char *a, dt_options *o, int *seen_h)
-{
-    if (!strcmp(a, "-h")) {  /* normtiff assigns: earlier -s -c -l -b are undone */
-        o->hcontr = o->mesopic = 1;
-        o->linear = o->bw = 0;
-        *seen_h = 1;
-    } else if (!strcmp(a, "-s")) {
-        o->hcontr = !o->hcontr;
-    } else if (!strcmp(a, "-c")) {
-        o->mesopic = !o->mesopic;
-    } else if (!strcmp(a, "-l")) {
-        o->linear = !o->linear;
-    } else if (!strcmp(a, "-b")) {
-        o->bw = !o->bw;
-    } else if (!strcmp(a, "-z")) {
-        o->lzw = 1;
-    } else if (!strcmp(a, "-compat")) {
-        o->compat = 1;
-    } else if (!strcmp(a, "-exact")) {  /* internal: the reference for the kernel */
-        o->exact = 1;
-    } else if (!strcmp(a, "-portable")) {  /* internal: the kernel without AVX2 */
-        o->portable = 1;
-    } else if (!strcmp(a, "-w")) {
-        o->weight = 1;
-    } else if (!strcmp(a, "-16")) {
-        o->bits16 = 1;
-    } else {
-        return 0;
-    }
-    return 1;
-}
-
-/* Option argv[*i] (and its values): 0, FLAG_HELP, or −1 with a message. */
-static int one_option(int argc, char *const argv[], int *i, dt_options *o, int *seen_h,
-                      char err[ERRLEN])
-{
-    const char *a = argv[*i];
-    if (plain_flag(a, o, seen_h)) return 0;
-    if (!strcmp(a, "-g") || !strcmp(a, "-d") || !strcmp(a, "-u"))
-        return display_arg(argc, argv, i, o, err);
-    if (!strcmp(a, "-p")) return prims_arg(argc, argv, i, o, err);
-    if (!strcmp(a, "-stack")) return int_arg(argc, argv, i, 64, &o->stack, err);
-    if (!strcmp(a, "-threads")) return int_arg(argc, argv, i, DT_MAX_THREADS, &o->threads, err);
-    if (!strcmp(a, "-mes442")) return byte_arg(argc, argv, i, &o->mes442, err);
-    if (cli_is_help(a)) return FLAG_HELP;
-    snprintf(err, ERRLEN, "unknown option '%s' (devtone -help lists them)", a);
-    return -1;
-}
-
-static void defaults(dt_options *o)
-{
-    memset(o, 0, sizeof *o);
-    o->gamma = DT_DEF_GAMMA;
-    o->ldyn = DT_DEF_LDYN;
-    o->lmax = DT_DEF_LMAX;
-    o->stack = 1;
-    o->mes442 = -1;  /* not given */
-    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
-    o->threads = ncpu < 1 ? 1 : ncpu > DT_MAX_THREADS ? DT_MAX_THREADS : (int)ncpu;
-}
-
 int devtone_parse_options(int argc, char *const argv[], dt_options *o, char err[ERRLEN])
 {
-    defaults(o);
-    int seen_h = 0, i;
-    for (i = 1; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
-        int rc = one_option(argc, argv, &i, o, &seen_h, err);
-        if (rc) return rc;
+    int i, rc = cli_parse(&dt_spec, argc, argv, o, &i, err);
+    if (rc) return rc;
+    if (o->has_prims && colour_check_primaries(o->prims, "-p", err) < 0) return -1;
+    if (!o->threads) {
+        long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+        o->threads = ncpu < 1 ? 1 : ncpu > DT_MAX_THREADS ? DT_MAX_THREADS : (int)ncpu;
     }
-    if (seen_h && !o->hcontr)  /* normtiff says nothing; the paper used -h -s */
+    if (o->h_given && !o->hcontr)  /* normtiff says nothing; the paper used -h -s */
         note(o, "note: -s after -h turns human contrast sensitivity off "
                 "(histogram adjustment with mesopic colour only)\n");
     int nfiles = argc - i;
@@ -192,12 +156,11 @@ int devtone_parse_options(int argc, char *const argv[], dt_options *o, char err[
                  "writes a TIFF (devtone [options] in.hdr out.tif)", o->out);
         return -1;
     }
-    if (o->mes442 >= 0 && !o->compat) {
+    if (o->mes442_given && !o->compat) {
         snprintf(err, ERRLEN, "-mes442 %d: a -compat option (normtiff's mesopic table)",
                  o->mes442);
         return -1;
     }
-    if (o->mes442 < 0) o->mes442 = 255;  /* as the pinned wheel's normtiff */
     if (o->compat && (o->weight || o->bits16)) {
         snprintf(err, ERRLEN, "-compat reproduces normtiff: it takes neither -w nor -16");
         return -1;
