@@ -61,7 +61,7 @@ struct cli_option {
     const char *meta;    /* the value's words as the usage shows them ("X Y Z"); NULL: none */
     cli_kind kind;
     size_t at;           /* offsetof the field in the options struct */
-    int n;               /* values taken (1 when 0, for the kinds with a value) */
+    int n;               /* values taken (1 when 0, for the kinds with a value; <= 8) */
     double lo, hi;       /* CLI_INT/CLI_LONG: the range, inclusive; CLI_REAL: the bounds */
     double def;          /* the default, stored before parsing (not CLI_NODEF); CLI_CALL:
                           * into a double field */
