@@ -133,7 +133,7 @@ int aa_store_add(aa_store *s, FILE *list, const char *list_name, FILE *smp,
     pixlist_init(&pl, list, list_name, s->fw, s->fh, "subpixel", "grid of D's render");
     long R, C;
     int k, rc = 0;
-    while ((k = pixlist_next(&pl, &R, &C, err, ERRLEN)) != 0) {
+    while ((k = pixlist_next(&pl, &R, &C, err)) != 0) {
         if (k < 0) {
             rc = -1;
             break;

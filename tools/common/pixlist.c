@@ -38,12 +38,12 @@ static int parse(const pixlist *l, long *row, long *col, const char **why)
     return 0;
 }
 
-int pixlist_next(pixlist *l, long *row, long *col, char *err, size_t errlen)
+int pixlist_next(pixlist *l, long *row, long *col, char err[ERRLEN])
 {
     errno = 0;
     if (getline(&l->line, &l->cap, l->fp) < 0) {
         if (!ferror(l->fp)) return 0;
-        snprintf(err, errlen, "read error on %s after line %ld: %s", l->name, l->lineno,
+        snprintf(err, ERRLEN, "read error on %s after line %ld: %s", l->name, l->lineno,
                  strerror(errno));
         return -1;
     }
@@ -52,16 +52,16 @@ int pixlist_next(pixlist *l, long *row, long *col, char *err, size_t errlen)
     if (parse(l, row, col, &why) < 0) {
         l->line[strcspn(l->line, "\r\n")] = 0;
         if (why)
-            snprintf(err, errlen, "%s line %ld '%.60s': %s", l->name, l->lineno, l->line,
+            snprintf(err, ERRLEN, "%s line %ld '%.60s': %s", l->name, l->lineno, l->line,
                      why);
         else
-            snprintf(err, errlen, "%s line %ld '%.60s': outside the %ld x %ld %s", l->name,
+            snprintf(err, ERRLEN, "%s line %ld '%.60s': outside the %ld x %ld %s", l->name,
                      l->lineno, l->line, l->width, l->height, l->grid);
         return -1;
     }
     long idx = *row * l->width + *col;  /* < 2^40: the grids are bounded far below */
     if (idx <= l->prev) {
-        snprintf(err, errlen, "%s line %ld: %s %ld %ld is not after the line before (a list "
+        snprintf(err, ERRLEN, "%s line %ld: %s %ld %ld is not after the line before (a list "
                  "runs strictly in rtrace's order, row by row)", l->name, l->lineno, l->item,
                  *row, *col);
         return -1;

@@ -4,13 +4,15 @@
  * input and stage F's pass lists (aa.h).
  *
  * Contract: pixlist_next gives 1 and the next pixel, 0 at the end of the list, or −1
- * with a message in err (errlen bytes) naming the list, the line, its text and what is
+ * with a message in err naming the list, the line, its text and what is
  * wrong: not two numbers, text after them, outside the grid, not after the line before,
  * a read error. pixlist_done frees the line buffer; the FILE stays the caller's. The
  * struct holds all the state.
  */
 #ifndef RADPANO_PIXLIST_H
 #define RADPANO_PIXLIST_H
+
+#include "common/errlen.h"
 
 #include <stddef.h>
 #include <stdio.h>
@@ -27,7 +29,7 @@ typedef struct {
 
 void pixlist_init(pixlist *l, FILE *fp, const char *name, long width, long height,
                   const char *item, const char *grid);
-int  pixlist_next(pixlist *l, long *row, long *col, char *err, size_t errlen);
+int  pixlist_next(pixlist *l, long *row, long *col, char err[ERRLEN]);
 void pixlist_done(pixlist *l);
 
 #endif

@@ -80,7 +80,7 @@ int eqray_write_list(const eqray_options *o, FILE *list, const char *list_name, 
     double buf[6];
     long row, col;
     int k, rc = 0;
-    while (rc == 0 && (k = pixlist_next(&pl, &row, &col, err, ERRLEN)) != 0) {
+    while (rc == 0 && (k = pixlist_next(&pl, &row, &col, err)) != 0) {
         if (k < 0) {
             rc = -1;
             break;
