@@ -90,6 +90,17 @@ const cli_spec aa_splat_spec = {
     .operands = CLI_OPERANDS,
 };
 
+/* The pass files come in pairs (after the command's own checks, as they were). */
+static int check_pairs(const aa_options *o, char err[ERRLEN])
+{
+    if (o->nfiles % 2) {
+        snprintf(err, ERRLEN, "'%.200s' has no sample file: passes come as pairs LIST "
+                 "SAMPLES", o->files[o->nfiles - 1]);
+        return -1;
+    }
+    return 0;
+}
+
 /* The table's words, then the grid's and the pass files' checks common to both. */
 static int parse_common(const cli_spec *spec, int argc, char *const argv[], aa_options *o,
                         char err[ERRLEN])
@@ -113,11 +124,6 @@ static int parse_common(const cli_spec *spec, int argc, char *const argv[], aa_o
         snprintf(err, ERRLEN, "-stack %d does not divide -y %ld", o->g.K, o->g.H);
         return -1;
     }
-    if (o->nfiles % 2) {
-        snprintf(err, ERRLEN, "'%.200s' has no sample file: passes come as pairs LIST "
-                 "SAMPLES", o->files[o->nfiles - 1]);
-        return -1;
-    }
     return 0;
 }
 
@@ -134,7 +140,7 @@ int aa_mark_parse_options(int argc, char *const argv[], aa_options *o, char err[
         snprintf(err, ERRLEN, "no pass files: give LIST SAMPLES pairs, or -first");
         return -1;
     }
-    return 0;
+    return check_pairs(o, err);
 }
 
 int aa_splat_parse_options(int argc, char *const argv[], aa_options *o, char err[ERRLEN])
@@ -145,7 +151,7 @@ int aa_splat_parse_options(int argc, char *const argv[], aa_options *o, char err
         snprintf(err, ERRLEN, "no pass files: give LIST SAMPLES pairs");
         return -1;
     }
-    return 0;
+    return check_pairs(o, err);
 }
 
 int aa_load_passes(aa_store *s, const aa_grid *g, char *const files[], int n,
