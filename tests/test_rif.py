@@ -332,7 +332,7 @@ def test_eqrays_compat_az_gives_the_cal_paths_rays_exactly(cal_env):
     assert "-az" not in cmd
     assert "AZ0" not in wc.ray_command("cal", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], view, 1, 0.0)[0]
     p = run([tool("eqrays"), "-x", "8", "-y", "4", "-az", "400"], env=cal_env, check=False)
-    assert p.returncode == 2 and b"-az: azimuth 400" in p.stderr
+    assert p.returncode == 2 and b"-az: '400' is out of range" in p.stderr
 
 
 @pytest.mark.parametrize("raygen", ["eqrays", "cal"])
