@@ -24,7 +24,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from radpano import hdrio, metrics, plan, radenv  # noqa: E402
-from radpano import workflow_config as wc  # noqa: E402
+from radpano import raycmd  # noqa: E402
 from bench_adaptive import sample_spans  # noqa: E402
 
 BIN = Path(os.environ.get("RADPANO_BIN", ROOT / "build" / "bin"))
@@ -49,7 +49,7 @@ def full_samples(res: Path, size: int, cfg: dict, env) -> tuple[Path, Path]:
     opts = " ".join(plan.plan_options(str(res / "plan.json"),
                                       str(res / "pmap" / "calibrated.gpm")))
     parts = []
-    for i, (y0, y1) in enumerate(wc.tile_ranges(n, cfg["tiles"])):
+    for i, (y0, y1) in enumerate(raycmd.tile_ranges(n, cfg["tiles"])):
         amb, part = res / f"bench_all_{i}.amb", res / f"bench_all_{i}.smp"
         amb.write_bytes((res / "overture.amb").read_bytes())
         rays = (f"{BIN}/eqrays -x {n} -y {n} -vp {vp[0]} {vp[1]} {vp[2]} -ipd {v['ipd']} "

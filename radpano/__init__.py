@@ -21,7 +21,9 @@ The stages and studies the rule scripts call:
               photon_noise the photon map's noise in a picture
   figures     the plots, the contact sheet and the previews
   exr         a picture as OpenEXR; provenance how the results were made
-The rest: hdrio (pictures), radenv (Radiance's environment), workflow_config (config and
-scene files), cct (colour temperature), sphere (the integrating sphere's closed form),
-snakemake_lock (a crashed run's lock).
+The workflow's set-up (rules/common.smk): runconfig (the Run the rules share), scene (a
+scene read into a Scene), forward (the forward direction), device (a headset's profile
+and sizes), raycmd (the ray commands, tiles and the overture's bands).
+The rest: hdrio (pictures), radenv (Radiance's environment), cct (colour temperature),
+sphere (the integrating sphere's closed form), snakemake_lock (a crashed run's lock).
 """

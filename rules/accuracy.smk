@@ -16,7 +16,7 @@ rule reference:
     benchmark:
         f"{RES}/benchmarks/reference.tsv"
     params:
-        cmd=f"{TOOLS}/gaussfilt -stack 2 -x /{REF_FACTOR} -y /{REF_FACTOR}",
+        cmd=f"{RUN.tools}/gaussfilt -stack 2 -x /{REF_FACTOR} -y /{REF_FACTOR}",
     resources:
         mem_mb=500,
     shell:

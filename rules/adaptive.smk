@@ -19,7 +19,7 @@ rule adaptive_first:
     wildcard_constraints:
         variant="t[0-9.e+-]+",
     params:
-        cmd=f"{TOOLS}/aamark {F_GRID} -first -seed {config['seed']}",
+        cmd=f"{RUN.tools}/aamark {F_GRID} -first -seed {config['seed']}",
     log:
         f"{RES}/logs/F_first_{{variant}}.log",
     benchmark:
@@ -73,6 +73,7 @@ rule adaptive_samples:
     wildcard_constraints:
         variant="t[0-9.e+-]+",
         k="[0-9]+",
+    localrule: True                # bookkeeping: where snakemake runs
     shell:
         "cat {input} > {output}"
 
@@ -92,7 +93,7 @@ rule adaptive_mark:
         variant="t[0-9.e+-]+",
         k="[1-9][0-9]*",
     params:
-        cmd=lambda w_: f"{TOOLS}/aamark {F_GRID} {f_criterion(w_.variant)}",
+        cmd=lambda w_: f"{RUN.tools}/aamark {F_GRID} {f_criterion(w_.variant)}",
     log:
         f"{RES}/logs/F_mark_{{variant}}_{{k}}.log",
     benchmark:
@@ -113,7 +114,7 @@ rule adaptive_splat:
     wildcard_constraints:
         variant="t[0-9.e+-]+",
     params:
-        cmd=f"{TOOLS}/aasplat {F_GRID} -r {F_RADIUS}",
+        cmd=f"{RUN.tools}/aasplat {F_GRID} -r {F_RADIUS}",
         lists=lambda w_: [f"{RES}/F/{w_.variant}/pass{k}.list" for k in range(F_PASSES + 1)],
     log:
         f"{RES}/logs/F_splat_{{variant}}.log",
@@ -132,6 +133,7 @@ rule stage_adaptive:
         f"{RES}/F/{F_VARIANT}/F.hdr",
     output:
         f"{RES}/F.hdr",
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/stage_F.log",
     shell:

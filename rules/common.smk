@@ -1,7 +1,72 @@
 # What the rule files share, defined once and before use (the Snakefile includes this file
-# first): the plan's options, the stage table, the render table, the sweep's and the
-# accuracy study's factor lists, and the helpers that turn them into command lines. No
-# rule lives here, and no rule file uses a name another rule file defines.
+# first): the run's set-up (config, Radiance's environment, the scene and device: RUN), the
+# plan's options, the stage table, the render table, the sweep's and the accuracy study's
+# factor lists, and the helpers that turn them into command lines. No rule lives here, and
+# no rule file uses a name another rule file defines.
+import json
+import os
+import shlex
+import sys
+from pathlib import Path
+
+from snakemake.utils import validate
+
+BASE = Path(workflow.basedir)      # sources live here; results go to the working directory
+sys.path.insert(0, str(BASE))       # the radpano package (radpano/)
+from radpano import cliconfig, poles, radenv, runconfig, snakemake_lock  # noqa: E402
+from radpano import plan as planner  # noqa: E402
+from radpano import raycmd  # noqa: E402
+from radpano.device import device_flags  # noqa: E402
+from radpano.forward import follow_forward  # noqa: E402
+
+# ---------------------------------------------------------------- the run
+# After a crash the same command resumes: a lock left by a run that is gone is removed, a
+# live run's never (one line either way; radpano/snakemake_lock.py). While the Snakefile is
+# read, because Snakemake stops on a held lock before any `onstart`; the onstart below notes
+# the lock's owner (host, pid) for the next run to check. Not in jobs (they take no lock).
+if workflow.is_main_process and config.get("run", {}).get("folder") is None:
+    _lock_kept, _lock_msg = snakemake_lock.clear_stale_lock(Path.cwd())
+    if _lock_msg:
+        print(_lock_msg, file=sys.stderr)
+
+
+onstart:
+    snakemake_lock.record_owner(Path.cwd())
+
+
+configfile: str(BASE / "config" / "config.yaml")
+# `--config view='{forward: 90}'` gives "90" as a string (Snakemake's YAML base loader):
+# typed as the schema asks before the schema checks it (radpano/cliconfig.py)
+config.update(cliconfig.coerce(dict(config), json.loads(
+    (BASE / "config" / "schema.json").read_text())))
+try:
+    validate(config, str(BASE / "config" / "schema.json"))
+except WorkflowError:
+    # one line naming the key and the problem, instead of the whole schema dump
+    raise WorkflowError(runconfig.config_error(config, BASE / "config" / "schema.json"))
+
+# Every rule's environment: the pictures' dates (CAPDATE=, GMT=; hdrstack) are
+# SOURCE_DATE_EPOCH's, by default the project's last commit time, so two clean runs give
+# the same bytes wherever they run (the run's own time and place are provenance.json's);
+# this Python's bin/ on PATH; Radiance's bin/ on PATH, cal/ + lib/ on RAYPATH. Fail now if
+# Radiance is not there.
+try:
+    os.environ.update(radenv.workflow_env(os.environ, BASE, Path(sys.executable).parent,
+                                          config["radiance"]))
+    RADIANCE_VERSION = radenv.check_radiance(os.environ)
+except radenv.RadianceNotFound as exc:
+    raise WorkflowError(str(exc))
+
+# The run: what every rule file reads of the config, the scene and the device (RUN: a
+# runconfig.Run); its scene (SCENE) and results folder (RES) by their own names.
+try:
+    RUN = runconfig.load_run(config, BASE, Path.cwd())
+except runconfig.RunError as exc:
+    raise WorkflowError(str(exc))
+SCENE = RUN.scene
+RES = RUN.res
+# the scene's own folder is on RAYPATH too (its cal files, data files)
+os.environ.update(radenv.with_scene_dir(os.environ, SCENE.dir))
 
 # ---------------------------------------------------------------- the plan
 PLAN = f"{RES}/plan.json"          # rtrace options: the plan's (user pins included)
@@ -20,7 +85,7 @@ def timed(command, setup=""):
 
 def scene_folder(wildcards):
     """The scene's own folder: oconv and the planner read its files from there."""
-    return SC["dir"]
+    return SCENE.dir
 
 
 def pmap_of(variant):
@@ -64,7 +129,7 @@ SWEEP = config["sweep"]            # radii x factors x jitter (rules/sweep.smk)
 ACC = config["accuracy"]           # the accuracy and lighting studies
 REF_FACTOR = ACC["reference_factor"]
 # the study areas (Figure 8) are given facing +X: moved to stay on the same things
-STUDY_AREAS = wc.follow_forward(ACC["study_areas"], AZIMUTH)
+STUDY_AREAS = follow_forward(ACC["study_areas"], RUN.azimuth)
 
 # ---------------------------------------------------------------- the render table
 # Which renders exist and at what factor: RENDERS[name] = (factor, jitter). "A" = pixel
@@ -73,32 +138,32 @@ STUDY_AREAS = wc.follow_forward(ACC["study_areas"], AZIMUTH)
 # reference's); "pc<N>" = pixel centres at N x (the sweep's; pc1 is A). A factor a stage
 # uses shares its render. Each render is made in row tiles (rules/render.smk).
 VIEW = config["view"]
-VP = SC["viewpoint"]
+VP = SCENE.viewpoint
 # the reference points: the scene's points.csv, or (a scene without one) directions sampled
 # round the viewpoint where the picture is flat (rules/validate.smk sample_points)
-POINTS = f"{SC['dir']}/{SC['points']}" if SC["points"] else f"{RES}/sample_points.csv"
+POINTS = f"{SCENE.dir}/{SCENE.points}" if SCENE.points else f"{RES}/sample_points.csv"
 JITTER = float(config["jitter"])
 RENDERS = {"A": (1, 0.0)}
 RENDERS.update({name: (int(name[2:]), JITTER) for name in STAGE_RENDER.values() if name != "A"})
 RENDERS.update({f"os{n}": (n, JITTER) for n in [*SWEEP["factors"], REF_FACTOR]})
 RENDERS.update({f"pc{n}": (n, 0.0) for n in SWEEP["factors"] if n > 1})
 OVERTURE_FACTOR = float(config["overture"]["factor"])
-OW = max(2, round(W * OVERTURE_FACTOR))              # overture ray set: pixel centres
-OH = max(2, round(H * OVERTURE_FACTOR / 2) * 2)
-OVERTURE_BANDS = wc.overture_parts(OH, int(config["overture"]["processes"]))
+OW = max(2, round(RUN.width * OVERTURE_FACTOR))              # overture ray set: pixel centres
+OH = max(2, round(RUN.height * OVERTURE_FACTOR / 2) * 2)
+OVERTURE_BANDS = raycmd.overture_parts(OH, int(config["overture"]["processes"]))
 OVERTURE_PARTS = len(OVERTURE_BANDS)
 
 
 def render_size(name):
     factor = RENDERS[name][0]
-    return W * factor, H * factor
+    return RUN.width * factor, RUN.height * factor
 
 
 def ray_command(w, h, y0, y1, jitter):
     """Rays for rows y0..y1-1 of a w x h stereo picture, and their format letter for
-    rtrace's -f option (f: binary float, a: text): workflow_config.ray_command."""
-    return wc.ray_command(config["raygen"], TOOLS, w, h, y0, y1, jitter, VP, VIEW,
-                          config["seed"], AZIMUTH, POLE)
+    rtrace's -f option (f: binary float, a: text): raycmd.ray_command."""
+    return raycmd.ray_command(config["raygen"], RUN.tools, w, h, y0, y1, jitter, VP, VIEW,
+                              config["seed"], RUN.azimuth, RUN.pole)
 
 
 def overture_command():
@@ -121,7 +186,7 @@ def overture_command():
 
 
 def tiles_of(name):
-    return wc.tile_ranges(render_size(name)[1], config["tiles"])
+    return raycmd.tile_ranges(render_size(name)[1], config["tiles"])
 
 
 # ---------------------------------------------------------------- the sweep's points
@@ -142,7 +207,7 @@ FCFG = config["stages"]["F"]
 F_FACTOR = config["stages"]["D"]["factor"]
 F_RADIUS = config["stages"]["E"]["radius"]
 F_PASSES = FCFG["max_passes"]
-F_TILES = wc.tile_ranges(H * F_FACTOR, config["tiles"])
+F_TILES = raycmd.tile_ranges(RUN.height * F_FACTOR, config["tiles"])
 
 
 def f_variant(threshold):
@@ -152,7 +217,7 @@ def f_variant(threshold):
 F_VARIANT = f_variant(FCFG["threshold"])
 F_SWEEP = [f_variant(t) for t in SWEEP.get("F_thresholds", [])]
 F_ALL_VARIANTS = sorted({F_VARIANT, *F_SWEEP})     # a fixed order: params compare alike
-F_GRID = f"-x {W} -y {H} -f {F_FACTOR} -stack 2 -wrap"
+F_GRID = f"-x {RUN.width} -y {RUN.height} -f {F_FACTOR} -stack 2 -wrap"
 
 
 def f_criterion(variant):
@@ -167,11 +232,11 @@ def f_ray_command(listfile, y0, y1):
     format letter: eqrays -list with D's options; for raygen cal, eqrays -compat -fa, which
     prints the cnt | rcalc rays number for number (with the forward azimuth as -az and the
     pole merge as -pole, as ray_command turns and fades D's render)."""
-    w, h = W * F_FACTOR, H * F_FACTOR
-    az = f"-az {AZIMUTH:.17g} " if AZIMUTH else ""
-    cmd = (f"{TOOLS}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} {az}"
+    w, h = RUN.width * F_FACTOR, RUN.height * F_FACTOR
+    az = f"-az {RUN.azimuth:.17g} " if RUN.azimuth else ""
+    cmd = (f"{RUN.tools}/eqrays -x {w} -y {h} -vp {VP[0]} {VP[1]} {VP[2]} {az}"
            f"-ipd {VIEW['ipd']} -ex {VIEW['ex']} -ez {VIEW['ez']} -rows {y0} {y1} "
-           f"-list {listfile}{poles.eqrays_option(POLE)}")
+           f"-list {listfile}{poles.eqrays_option(RUN.pole)}")
     if config["raygen"] == "eqrays":
         jit = f" -j {JITTER} -seed {config['seed']}" if JITTER else ""
         return f"{cmd}{jit} -ff", "f"
@@ -200,10 +265,10 @@ ERROR_PARAMS = {
                     **{f"F_{v}": f_jobs(v) for v in F_ALL_VARIANTS}},
     "render_sizes": {n: list(render_size(n)) for n in RENDERS},
     "rays_files": {f"F_{v}": f"{RES}/F/{v}/rays.txt" for v in F_ALL_VARIANTS},
-    "size": [W, H],
+    "size": [RUN.width, RUN.height],
     "edge_fraction": ACC["edge_fraction"],
     # HDR-FLIP judges each picture at the headset-size panorama's pixels per degree
-    "flip_ppd": DEV["max_panorama_px"][0] / 360.0,
+    "flip_ppd": RUN.device_profile["max_panorama_px"][0] / 360.0,
 }
 SWEEP_ENTRIES = [
     {"name": p, "kind": "sweep", "picture": f"{RES}/sweep/{p}.hdr",
@@ -226,16 +291,16 @@ def calibration_input(wildcards):
 def filter_command(factor, radius):
     """Stages C-E: gaussfilt (photometric, wrapped seam, eyes apart) or the paper's pfilt."""
     if config["filter"] == "gaussfilt":
-        return f"{TOOLS}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
+        return f"{RUN.tools}/gaussfilt -stack 2 -wrap -x /{factor} -y /{factor} -r {radius}"
     return f"pfilt -x /{factor} -y /{factor} -r {radius}"
 
 
 def tonemap_command():
     """Stage T: devtone (solid-angle weighted) or normtiff, with the device's flags."""
-    flags = f"{config['tonemap_flags']} {wc.device_flags(DEV)}".strip()
+    flags = f"{config['tonemap_flags']} {device_flags(RUN.device_profile)}".strip()
     if config["tonemap"] == "devtone":
         weight = " -w -stack 2" if config["tonemap_solid_angle"] else ""
-        return f"{TOOLS}/devtone {flags}{weight}"
+        return f"{RUN.tools}/devtone {flags}{weight}"
     return f"normtiff {flags}"
 
 

@@ -54,9 +54,9 @@ rule lighting_point:
     wildcard_constraints:
         setting="|".join(sorted(LIGHTING, key=len, reverse=True)).replace(".", r"\."),
     params:
-        base=wc.rtrace_options(config["rtrace"]).split(),
+        base=runconfig.rtrace_options(config["rtrace"]).split(),
         spec=lambda w_: LIGHTING[w_.setting],
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         samples=ACC["point_samples"],
         grid=ACC["grid"],
     log:
@@ -100,9 +100,9 @@ rule lighting_noise:
     output:
         f"{RES}/lighting_noise.json",
     params:
-        size=[W, H],
-        rays=ray_command(W, H, 0, H, 0.0)[0],
-        fmt=ray_command(W, H, 0, H, 0.0)[1],
+        size=[RUN.width, RUN.height],
+        rays=ray_command(RUN.width, RUN.height, 0, RUN.height, 0.0)[0],
+        fmt=ray_command(RUN.width, RUN.height, 0, RUN.height, 0.0)[1],
         seed=ACC["noise"]["seed"],
         flat_fraction=ACC["noise"]["flat_fraction"],
     log:

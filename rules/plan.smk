@@ -8,22 +8,22 @@
 
 rule plan:
     input:
-        scene=SC["paths"],
+        scene=SCENE.paths,
         lum=f"{RES}/scene/luminaires_nominal.rad",
         oct=f"{RES}/scene/nominal.oct",      # the region the viewpoint sees
     output:
         f"{RES}/plan.json",
     params:
-        files=SC["files"],
+        files=SCENE.files,
         scene_dir=scene_folder,
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         mode=config["plan"]["mode"],
         target_accuracy=config["plan"]["target_accuracy"],
         max_bounces=config["plan"]["max_bounces"],
         photon_map=config["plan"]["photon_map"],
         base=config["plan"]["base"],
         user=config["rtrace"],
-        model=MODEL,
+        model=SCENE.plan_model(),
     log:
         f"{RES}/logs/plan.log",
     priority: 100

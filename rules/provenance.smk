@@ -11,10 +11,11 @@ rule provenance:
     params:
         radiance=RADIANCE_VERSION,
         config=config,
-        device=DEV,
-        size=[W, H],
+        device=RUN.device_profile,
+        size=[RUN.width, RUN.height],
         base=str(BASE),
-        tools=TOOLS,
+        tools=RUN.tools,
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/provenance.log",
     script:

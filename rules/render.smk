@@ -73,7 +73,7 @@ rule assemble:
     log:
         f"{RES}/logs/assemble_{{render}}.log",
     params:
-        cmd=f"{TOOLS}/hdrstack",
+        cmd=f"{RUN.tools}/hdrstack",
     shell:
         "{params.cmd} {input} > {output} 2> {log}"
 
@@ -85,6 +85,7 @@ rule stage_unfiltered:
         f"{RES}/{{stage}}.hdr",
     wildcard_constraints:
         stage="A|B",
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/stage_{{stage}}.log",
     shell:

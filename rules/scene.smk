@@ -4,13 +4,13 @@
 # luminaire file and no flux factor (k = 1); so does a scene without `points:` (nothing to
 # fit to), and points without measured luminances are traced, not fitted.
 
-LUM = SC["luminaire"]
+LUM = SCENE.luminaire
 
 
 rule luminaires:
     input:
         unpack(calibration_input),
-        **({"ies": f"{SC['dir']}/{LUM['ies']}"} if LUM else {}),
+        **({"ies": f"{SCENE.dir}/{LUM.ies}"} if LUM else {}),
     output:
         rad=f"{RES}/scene/luminaires_{{variant}}.rad",
         lum=f"{RES}/scene/luminaire_{{variant}}.rad",
@@ -18,8 +18,8 @@ rule luminaires:
     wildcard_constraints:
         variant="nominal|calibrated",
     params:
-        cct_k=LUM["cct_k"] if LUM else None,
-        positions=LUM["positions"] if LUM else [],
+        cct_k=LUM.cct_k if LUM else None,
+        positions=LUM.positions if LUM else [],
     log:
         f"{RES}/logs/luminaires_{{variant}}.log",
     script:
@@ -29,7 +29,7 @@ rule luminaires:
 rule octree:
     input:
         lum=f"{RES}/scene/luminaires_{{variant}}.rad",
-        scene=SC["paths"],
+        scene=SCENE.paths,
     output:
         f"{RES}/scene/{{variant}}.oct",
     wildcard_constraints:
@@ -38,7 +38,7 @@ rule octree:
         f"{RES}/logs/octree_{{variant}}.log",
     params:
         scene_dir=scene_folder,
-        files=SC["files"],
+        files=SCENE.files,
     script:
         # from the scene's folder, so inline commands and file names in it resolve there;
         # -f freezes the scene into the octree (rtrace then never re-reads scene files).
@@ -60,8 +60,8 @@ rule scene_check:
     output:
         f"{RES}/scene_check.json",
     params:
-        viewpoint=SC["viewpoint"],
-        zone=SC["zone"],
+        viewpoint=SCENE.viewpoint,
+        zone=SCENE.zone,
         rtrace=lambda w_, input: planner.plan_options(input.plan, "none"),
     log:
         f"{RES}/logs/scene_check.log",
@@ -74,20 +74,20 @@ rule calibrate:
     input:
         oct=f"{RES}/scene/nominal.oct",
         check=f"{RES}/scene_check.json",
-        **({"points": POINTS} if SC["points"] else {}),
+        **({"points": POINTS} if SCENE.points else {}),
         plan=PLAN,
         pmap=pmap_of("nominal"),
     output:
         json=f"{RES}/calibration.json",
         csv=f"{RES}/calibration.csv",
     params:
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         rtrace=plan_list,
         samples=config["calibration"]["samples"],
-        enabled=config["calibration"]["enabled"] and LUM is not None and bool(SC["points"]),
-        reason=(None if LUM and SC["points"] else
+        enabled=config["calibration"]["enabled"] and LUM is not None and bool(SCENE.points),
+        reason=(None if LUM and SCENE.points else
                 "the scene has no reference points: nothing calibrated, k = 1"
-                if not SC["points"] else "the scene has no luminaire: no flux factor to fit"),
+                if not SCENE.points else "the scene has no luminaire: no flux factor to fit"),
     log:
         f"{RES}/logs/calibrate.log",
     benchmark:

@@ -7,7 +7,7 @@ rule tonemap:
     input:
         f"{RES}/{FINAL}.hdr",
     output:
-        f"{RES}/{FINAL}_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{RUN.device}.tif",
     params:
         cmd=tonemap_command(),
     log:
@@ -22,9 +22,10 @@ rule tonemap:
 
 rule export_png:
     input:
-        f"{RES}/{FINAL}_{DEVICE}.tif",
+        f"{RES}/{FINAL}_{RUN.device}.tif",
     output:
-        f"{RES}/{FINAL}_{DEVICE}.png",
+        f"{RES}/{FINAL}_{RUN.device}.png",
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/export_png.log",
     shell:
@@ -36,6 +37,7 @@ rule export_exr:
         f"{RES}/{FINAL}.hdr",
     output:
         f"{RES}/{FINAL}.exr",
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/export_exr.log",
     script:

@@ -15,12 +15,12 @@ rule sample_points:
     output:
         f"{RES}/sample_points.csv",
     params:
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         rtrace=plan_list,
         grid=config["validation"]["sample_grid"],
         flat=config["validation"]["sample_flatness"],
-        size=[W, H],               # pixel centres of the output, flat over the widest footprint
-        azimuth=AZIMUTH,
+        size=[RUN.width, RUN.height],  # pixel centres of the output, flat over the widest footprint
+        azimuth=RUN.azimuth,
         stages=FOOTPRINTS,
     log:
         f"{RES}/logs/sample_points.log",
@@ -37,7 +37,7 @@ rule trace_points:
     output:
         f"{RES}/points_traced.json",
     params:
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         rtrace=plan_list,
         samples=config["calibration"]["samples"],
     log:
@@ -61,10 +61,10 @@ rule trace_footprints:
     wildcard_constraints:
         stage="[A-F]",
     params:
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         view=VIEW,
-        azimuth=AZIMUTH,
-        size=[W, H],
+        azimuth=RUN.azimuth,
+        size=[RUN.width, RUN.height],
         rtrace=plan_list,
         stages=lambda w_: {w_.stage: FOOTPRINTS[w_.stage]},   # one stage's: a radius
         samples=config["validation"]["footprint_samples"],     # reruns only its own
@@ -90,9 +90,9 @@ rule validate:
         stage="[A-F]",
     params:
         stage="{stage}",
-        viewpoint=SC["viewpoint"],
+        viewpoint=SCENE.viewpoint,
         view=VIEW,
-        azimuth=AZIMUTH,
+        azimuth=RUN.azimuth,
         max_rmse=config["validation"]["max_rmse"],
         floor=config["validation"]["footprint_floor"],
         sigmas=config["validation"]["footprint_sigmas"],
@@ -110,6 +110,7 @@ rule validation_summary:
     params:
         spread=config["validation"]["stage_spread"],
         flatness=config["validation"]["sample_flatness"],
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/validation_summary.log",
     script:

@@ -9,7 +9,7 @@
 rule viewer_page:
     input:
         stages=expand(f"{RES}/{{stage}}.hdr", stage=VIEWER_STAGES),
-        device_png=f"{RES}/{FINAL}_{DEVICE}.png",
+        device_png=f"{RES}/{FINAL}_{RUN.device}.png",
         page=[str(BASE / "viewer" / f) for f in
               ("index.html", "viewer.js", "package.json", "package-lock.json")],
     output:
@@ -17,9 +17,10 @@ rule viewer_page:
     params:
         stages=VIEWER_STAGES,
         source_stage=FINAL,        # stage T is it tone-mapped (rules/tonemap.smk)
-        gamma=DEV["gamma"],
-        title=f"{SC['name']} · {DEV['name']}",
-        forward=AZIMUTH,           # the scene azimuth the centre column faces
+        gamma=RUN.device_profile["gamma"],
+        title=f"{SCENE.name} · {RUN.device_profile['name']}",
+        forward=RUN.azimuth,       # the scene azimuth the centre column faces
+    localrule: True                # bookkeeping: where snakemake runs
     log:
         f"{RES}/logs/viewer.log",
     script:

@@ -1,4 +1,4 @@
-"""The overture in processes side by side: its rows split (workflow_config.overture_parts)
+"""The overture in processes side by side: its rows split (raycmd.overture_parts)
 and their ambient files merged (radpano/ambfile.py) into one cache rtrace reads whole."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from radpano import ambfile
-from radpano.workflow_config import overture_parts
+from radpano.raycmd import overture_parts
 
 from conftest import run
 

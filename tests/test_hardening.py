@@ -691,8 +691,8 @@ def test_scene_without_luminaire_calibrates_nothing(tmp_path):
     """hard/black_room has no `luminaire:` (lamp.rad is a plain Radiance light): the
     luminaire file is empty and the calibration, though enabled, fits no flux factor."""
     import json
-    from radpano import workflow_config as wc
-    assert wc.load_scene("hard/black_room", ROOT)["luminaire"] is None
+    from radpano.scene import load_scene
+    assert load_scene("hard/black_room", ROOT).luminaire is None
     cfg = merged(scene="hard/black_room")
     cfg["calibration"] = {"enabled": True, "samples": 1}
     p = smk(tmp_path, cfg, "results/hard/black_room/calibration.json")
@@ -781,9 +781,9 @@ HARD = sorted(p.parent.name for p in (ROOT / "scenes" / "hard").glob("*/scene.ya
 def test_hard_scene_loads_and_compiles(tmp_path, rad_env, scene):
     """Each hard-case scene is a valid scene description whose files oconv accepts
     (bin/run_hard.py runs the whole workflow on them)."""
-    from radpano import workflow_config as wc
-    sc = wc.load_scene(f"hard/{scene}", ROOT)
-    p = run(["oconv", "-f", *sc["files"]], env=rad_env, cwd=sc["dir"])
+    from radpano.scene import load_scene
+    sc = load_scene(f"hard/{scene}", ROOT)
+    p = run(["oconv", "-f", *sc.files], env=rad_env, cwd=sc.dir)
     assert len(p.stdout) > 100, p.stderr
 
 

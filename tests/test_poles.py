@@ -18,7 +18,7 @@ import pytest
 from conftest import ROOT, run, tool
 from test_eqrays import rays_fd
 from radpano import footprint, points, poles
-from radpano import workflow_config as wc
+from radpano import raycmd
 
 POLE = (60.0, 75.0)
 VIEW = {"ipd": 0.06, "ex": 0.0, "ez": 0.0}
@@ -32,14 +32,14 @@ def test_cal_path_fade_equals_eqrays_compat(rad_both, jitter, pole):
     """cnt | rcalc with the cal file's EY redefined (ray_command's cal path) prints what
     eqrays -compat -pole prints, as text; and the fade changes the rays it should."""
     W, H, vp = 24, 40, [1.0, 2.0, 1.5]
-    cmd, _ = wc.ray_command("cal", str(ROOT / "build/bin"), W, H, 0, H, jitter, vp, VIEW,
+    cmd, _ = raycmd.ray_command("cal", str(ROOT / "build/bin"), W, H, 0, H, jitter, vp, VIEW,
                             1, 0.0, pole)
     ref = run(["sh", "-c", cmd], env=rad_both).stdout.decode()
     args = ["-x", W, "-y", H, "-vp", *vp, "-ipd", 0.06, "-ex", 0, "-ez", 0, "-compat",
             "-pole", *pole, *(["-j", jitter] if jitter else []), "-fa"]
     ours = run([tool("eqrays"), *map(str, args)]).stdout.decode()
     assert ours.count("\n") == W * H and ours == ref
-    plain, _ = wc.ray_command("cal", str(ROOT / "build/bin"), W, H, 0, H, jitter, vp, VIEW,
+    plain, _ = raycmd.ray_command("cal", str(ROOT / "build/bin"), W, H, 0, H, jitter, vp, VIEW,
                               1, 0.0, None)
     unfaded = run(["sh", "-c", plain], env=rad_both).stdout.decode().splitlines()
     changed = sum(a != b for a, b in zip(ref.splitlines(), unfaded))
@@ -48,9 +48,9 @@ def test_cal_path_fade_equals_eqrays_compat(rad_both, jitter, pole):
 
 def test_cal_path_tiles_keep_the_fade(rad_env):
     W, H = 16, 24
-    whole = run(["sh", "-c", wc.ray_command("cal", "x", W, H, 0, H, 1.2, [0, 0, 0], VIEW, 1,
+    whole = run(["sh", "-c", raycmd.ray_command("cal", "x", W, H, 0, H, 1.2, [0, 0, 0], VIEW, 1,
                                             0.0, POLE)[0]], env=rad_env).stdout
-    parts = b"".join(run(["sh", "-c", wc.ray_command("cal", "x", W, H, y0, y1, 1.2,
+    parts = b"".join(run(["sh", "-c", raycmd.ray_command("cal", "x", W, H, y0, y1, 1.2,
                                                      [0, 0, 0], VIEW, 1, 0.0, POLE)[0]],
                          env=rad_env).stdout for y0, y1 in ((0, 7), (7, 24)))
     assert parts == whole
@@ -149,10 +149,10 @@ def test_footprint_rays_are_eqrays_rays_with_the_fade():
 # ---------------------------------------------------------------- the workflow's side
 
 def test_ray_commands_carry_the_fade():
-    cmd, _ = wc.ray_command("eqrays", "T", 8, 4, 0, 4, 1.2, [0, 0, 0], VIEW, 1, 0.0, POLE)
+    cmd, _ = raycmd.ray_command("eqrays", "T", 8, 4, 0, 4, 1.2, [0, 0, 0], VIEW, 1, 0.0, POLE)
     assert cmd.endswith("-pole 60 75 -j 1.2 -seed 1 -ff")
-    assert "-pole" not in wc.ray_command("eqrays", "T", 8, 4, 0, 4, 0, [0, 0, 0], VIEW, 1)[0]
-    cal, _ = wc.ray_command("cal", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], VIEW, 1, 0.0, POLE)
+    assert "-pole" not in raycmd.ray_command("eqrays", "T", 8, 4, 0, 4, 0, [0, 0, 0], VIEW, 1)[0]
+    cal, _ = raycmd.ray_command("cal", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], VIEW, 1, 0.0, POLE)
     assert "if(altitude,altitude,-altitude)" in cal and "*FADE" in cal
 
 

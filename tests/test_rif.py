@@ -18,7 +18,9 @@ import pytest
 from conftest import ROOT, run, tool
 from radpano import guards, hdrio, points, radscene, rif
 from radpano import plan as pl
-from radpano import workflow_config as wc
+from radpano import raycmd
+from radpano.forward import ForwardError, follow_forward, forward_azimuth, parse_forward
+from radpano.scene import SceneError, load_scene, resolve_scene
 
 DATA = ROOT / "tests" / "data" / "rif"
 MIST, DAY, YARD = (DATA / n / "model.rif" for n in ("mist_room", "daylit_room", "courtyard"))
@@ -276,36 +278,36 @@ def test_standard_views_as_rad_places_them():
 
 
 def test_a_scene_from_anywhere(tmp_path):
-    assert wc.resolve_scene("office", ROOT)[0] == "bundled"
+    assert resolve_scene("office", ROOT)[0] == "bundled"
     # a scene folder and its scene.yaml, given relative to the working directory
     folder = tmp_path / "elsewhere" / "room"
     shutil.copytree(ROOT / "scenes" / "hard" / "black_room", folder)
     (folder / "scene.yaml").write_text((folder / "scene.yaml").read_text().replace(
         "name: hard/black_room", "name: my_room").replace("points: points.csv\n", ""))
     for spec in ("elsewhere/room", "elsewhere/room/scene.yaml", str(folder)):
-        sc = wc.load_scene(spec, ROOT, tmp_path)
-        assert (sc["name"], sc["dir"], sc["points"]) == ("my_room", str(folder), None)
-    sc = wc.load_scene(os.path.relpath(MIST, tmp_path), ROOT, tmp_path)
-    assert sc["name"] == "model" and sc["dir"] == str(MIST.parent) and sc["rif"]["render"]
-    assert sc["paths"] == [str(MIST.parent / f) for f in sc["files"]]
-    with pytest.raises(wc.SceneError, match="neither a bundled scene.*office"):
-        wc.load_scene("nowhere/at/all", ROOT, tmp_path)
+        sc = load_scene(spec, ROOT, tmp_path)
+        assert (sc.name, sc.dir, sc.points) == ("my_room", str(folder), None)
+    sc = load_scene(os.path.relpath(MIST, tmp_path), ROOT, tmp_path)
+    assert sc.name == "model" and sc.dir == str(MIST.parent) and sc.rif.render
+    assert sc.paths == [str(MIST.parent / f) for f in sc.files]
+    with pytest.raises(SceneError, match="neither a bundled scene.*office"):
+        load_scene("nowhere/at/all", ROOT, tmp_path)
     (folder / "scene.yaml").write_text((folder / "scene.yaml").read_text().replace(
         "name: my_room", "name: ../up"))
-    with pytest.raises(wc.SceneError, match="cannot name a results/ folder"):
-        wc.load_scene(str(folder), ROOT)
+    with pytest.raises(SceneError, match="cannot name a results/ folder"):
+        load_scene(str(folder), ROOT)
 
 
 def test_forward_direction_parsing_and_study_areas():
-    assert wc.parse_forward(None, "x") is None
-    assert np.allclose(wc.parse_forward(90, "x"), [0, 1, 0])
-    assert wc.forward_azimuth([0, -1, -0.2]) == pytest.approx(-90)
-    assert wc.forward_azimuth(None) == 0.0
-    with pytest.raises(wc.SceneError, match="no horizontal part"):
-        wc.parse_forward([0, 0, 1], "x")
+    assert parse_forward(None, "x") is None
+    assert np.allclose(parse_forward(90, "x"), [0, 1, 0])
+    assert forward_azimuth([0, -1, -0.2]) == pytest.approx(-90)
+    assert forward_azimuth(None) == 0.0
+    with pytest.raises(ForwardError, match="no horizontal part"):
+        parse_forward([0, 0, 1], "x")
     areas = {"a": [0.1, 0.2, 0.2, 0.3], "b": [0.9, 0.2, 0.98, 0.3]}
-    assert wc.follow_forward(areas, 0) == areas
-    moved = wc.follow_forward(areas, 90)       # things move a quarter width right
+    assert follow_forward(areas, 0) == areas
+    moved = follow_forward(areas, 90)       # things move a quarter width right
     assert moved["a"] == pytest.approx([0.35, 0.2, 0.45, 0.3])
     assert moved["b"] == pytest.approx([0.15, 0.2, 0.23, 0.3])    # wrapped at the seam
 
@@ -322,16 +324,16 @@ def cal_env(rad_env):
 def test_eqrays_compat_az_gives_the_cal_paths_rays_exactly(cal_env):
     view = {"ipd": 0.06, "ex": 0.01, "ez": 0.02}
     for jitter in (0.0, 1.2):
-        cal, _ = wc.ray_command("cal", "", 16, 8, 0, 8, jitter, [1, 2, 1.2], view, 1, -37.5)
+        cal, _ = raycmd.ray_command("cal", "", 16, 8, 0, 8, jitter, [1, 2, 1.2], view, 1, -37.5)
         ref = run(cal, shell=True, env=cal_env).stdout
         eq = [tool("eqrays"), "-x", "16", "-y", "8", "-vp", "1", "2", "1.2", "-az", "-37.5",
               "-ipd", "0.06", "-ex", "0.01", "-ez", "0.02", "-compat", "-fa",
               *(["-j", "1.2"] if jitter else [])]
         assert run(eq, env=cal_env).stdout == ref
     # +X: the commands are the ones the office has always run
-    cmd, _ = wc.ray_command("eqrays", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], view, 1, 0.0)
+    cmd, _ = raycmd.ray_command("eqrays", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], view, 1, 0.0)
     assert "-az" not in cmd
-    assert "AZ0" not in wc.ray_command("cal", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], view, 1, 0.0)[0]
+    assert "AZ0" not in raycmd.ray_command("cal", "T", 8, 4, 0, 4, 0.0, [0, 0, 0], view, 1, 0.0)[0]
     p = run([tool("eqrays"), "-x", "8", "-y", "4", "-az", "400"], env=cal_env, check=False)
     assert p.returncode == 2 and b"-az: azimuth 400" in p.stderr
 
@@ -350,7 +352,7 @@ def test_a_marker_at_the_forward_azimuth_lands_in_the_centre_column(tmp_path, ca
     octree = tmp_path / "m.oct"
     octree.write_bytes(run(["oconv", str(tmp_path / "m.rad")], env=cal_env).stdout)
     w, h = 33, 18                   # 9 rows an eye: the middle one at altitude 0
-    cmd, fmt = wc.ray_command(raygen, str(Path(tool("eqrays")).parent), w, h, 0, h, 0.0,
+    cmd, fmt = raycmd.ray_command(raygen, str(Path(tool("eqrays")).parent), w, h, 0, h, 0.0,
                               [0, 0, 0], {"ipd": 0.06, "ex": 0, "ez": 0}, 1, az)
     pic = tmp_path / "p.hdr"
     run(f"{cmd} | rtrace -f{fmt}c -x {w} -y {h} -ab 0 {octree} > {pic}", shell=True,
@@ -367,12 +369,12 @@ def test_a_marker_at_the_forward_azimuth_lands_in_the_centre_column(tmp_path, ca
 # --- the plan: media, daylight, pinned options, inline commands -----------------------------
 
 def plan_of(rif_path: Path, rad_env, view: str | None = None, **kw) -> dict:
-    sc = wc.load_scene(str(rif_path), ROOT, view=view)
+    sc = load_scene(str(rif_path), ROOT, view=view)
     env = dict(rad_env)
-    env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc["dir"]])
-    return pl.build_plan(sc["files"], sc["dir"], sc["viewpoint"], env,
+    env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc.dir])
+    return pl.build_plan(sc.files, sc.dir, sc.viewpoint, env,
                          base={"ad": 1024, "as": 512, "ar": 256, "aa": 0.15},
-                         user={"u": False}, model=wc.plan_model(sc), **kw)
+                         user={"u": False}, model=sc.plan_model(), **kw)
 
 
 def test_plan_of_the_mist_room(rad_env, tmp_path):
@@ -478,11 +480,11 @@ def guard_scene(tmp_path_factory, rad_env):
 
 
 def check(d: Path, name: str, view: str | None, env, av=()) -> dict:
-    sc = wc.load_scene(str(d / name), ROOT, view=view)
-    p = pl.build_plan(sc["files"], sc["dir"], sc["viewpoint"], env, model=wc.plan_model(sc))
+    sc = load_scene(str(d / name), ROOT, view=view)
+    p = pl.build_plan(sc.files, sc.dir, sc.viewpoint, env, model=sc.plan_model())
     octree = d / f"{name}.oct"
-    octree.write_bytes(run(["oconv", "-f", *sc["files"]], env=env, cwd=d).stdout)
-    return guards.check_scene(str(octree), sc["viewpoint"], p, sc["zone"],
+    octree.write_bytes(run(["oconv", "-f", *sc.files], env=env, cwd=d).stdout)
+    return guards.check_scene(str(octree), sc.viewpoint, p, sc.zone,
                               ["-av", *av] if av else [], env)
 
 
@@ -508,13 +510,13 @@ def test_guard_rails(guard_scene, rad_env, tmp_path):
 
 
 def test_the_sun_window_hard_case_warns_of_the_sun_in_view(tmp_path, rad_env):
-    sc = wc.load_scene("hard/sun_window", ROOT)
+    sc = load_scene("hard/sun_window", ROOT)
     env = dict(rad_env)
-    env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc["dir"]])
-    p = pl.build_plan(sc["files"], sc["dir"], sc["viewpoint"], env)
+    env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc.dir])
+    p = pl.build_plan(sc.files, sc.dir, sc.viewpoint, env)
     octree = tmp_path / "s.oct"
-    octree.write_bytes(run(["oconv", "-f", *sc["files"]], env=env, cwd=sc["dir"]).stdout)
-    r = guards.check_scene(str(octree), sc["viewpoint"], p, None, [], env)
+    octree.write_bytes(run(["oconv", "-f", *sc.files], env=env, cwd=sc.dir).stdout)
+    r = guards.check_scene(str(octree), sc.viewpoint, p, None, [], env)
     assert not r["errors"] and any("the sun (source sun) is seen" in w for w in r["warnings"])
     assert p["daylight"]["suns"] == ["source sun"]
 

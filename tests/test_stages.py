@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from radpano import hdrio
-from radpano import workflow_config as wc
+from radpano import device, raycmd
 from conftest import ROOT, radiance_or_skip, run
 from wfutil import TINY, job_counts, merged, run_ok, smk
 
@@ -139,7 +139,7 @@ def test_no_tile_seams(staged, single_tile, rad_env):
         single = hdrio.luminance(pixels(single_tile / RES / f"{render}.hdr", rad_env))
         h = tiled.shape[0]
         step = np.abs(np.diff(tiled, axis=0)).mean(axis=1)        # step[r]: rows r → r+1
-        seams = {y0 - 1 for y0, _ in wc.tile_ranges(h, TINY.get("tiles", 4))[1:]}
+        seams = {y0 - 1 for y0, _ in raycmd.tile_ranges(h, TINY.get("tiles", 4))[1:]}
         seams.discard(h // 2 - 1)      # the eye split: left nadir next to right zenith
         others = [r for r in range(h - 1) if r not in seams and r != h // 2 - 1]
         assert seams and step[sorted(seams)].max() <= step[others].max(), render
@@ -248,20 +248,20 @@ def test_paper_toolchain_end_to_end(staged, tmp_path, rad_env):
 
 
 def test_device_profiles_derive_the_panorama_size():
-    dev = wc.load_device("quest2", ROOT)
-    assert wc.device_panorama(dev) == (5760, 5760)          # 1832/104 x 360 = 6342, capped
+    dev = device.load_device("quest2", ROOT)
+    assert device.device_panorama(dev) == (5760, 5760)          # 1832/104 x 360 = 6342, capped
     paper = yaml.safe_load((ROOT / "config/paper.yaml").read_text())
-    assert wc.output_size(paper["output"], dev) == (5760, 5760)
+    assert device.output_size(paper["output"], dev) == (5760, 5760)
     default = yaml.safe_load((ROOT / "config/config.yaml").read_text())
-    w, h = wc.output_size(default["output"], dev)
+    w, h = device.output_size(default["output"], dev)
     assert w == h and h % 2 == 0 and w < 5760
     for name in ("quest3", "index"):
-        d = wc.load_device(name, ROOT)
-        w, h = wc.device_panorama(d)
+        d = device.load_device(name, ROOT)
+        w, h = device.device_panorama(d)
         assert w == h and w % 2 == 0 and w <= d["max_panorama_px"][0]
         assert d["sources"]
-    with pytest.raises(wc.DeviceError, match="does not exist"):
-        wc.load_device("nosuch", ROOT)
+    with pytest.raises(device.DeviceError, match="does not exist"):
+        device.load_device("nosuch", ROOT)
 
 
 # The paper's options, as its text gives them (Methods and Results; the design notes list
@@ -292,12 +292,12 @@ def test_paper_yaml_pins_every_option_of_the_paper():
                       yaml.safe_load((ROOT / "config/paper.yaml").read_text()))
     pinned = {k: v for k, v in cfg["rtrace"].items() if k in PAPER_RTRACE}
     assert pinned == PAPER_RTRACE, set(PAPER_RTRACE.items()) ^ set(pinned.items())
-    dev = wc.load_device(cfg["device"], ROOT)
-    assert wc.output_size(cfg["output"], dev) == (5760, 5760)
+    dev = device.load_device(cfg["device"], ROOT)
+    assert device.output_size(cfg["output"], dev) == (5760, 5760)
     assert {s: (cfg["stages"][s]["factor"], cfg["stages"][s]["radius"])
             for s in PAPER_STAGES} == PAPER_STAGES
     assert cfg["tonemap_flags"].split() == ["-h", "-s"]
-    assert wc.device_flags(dev).split() == PAPER_DEVICE.split()
+    assert device.device_flags(dev).split() == PAPER_DEVICE.split()
     assert cfg["validation"]["max_rmse"] == 15.65
 
 
@@ -306,8 +306,8 @@ def test_bad_device_profile_is_named(tmp_path):
     bad.mkdir(parents=True)
     (bad / "schema.json").write_text((ROOT / "config/devices/schema.json").read_text())
     (bad / "x.yaml").write_text("name: X\nper_eye_px: [10]\n")
-    with pytest.raises(wc.DeviceError, match="x.yaml"):
-        wc.load_device("x", tmp_path)
+    with pytest.raises(device.DeviceError, match="x.yaml"):
+        device.load_device("x", tmp_path)
 
 
 @pytest.fixture(scope="module")

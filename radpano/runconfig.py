@@ -1,0 +1,105 @@
+"""A run's config turned into what the rules read: one typed Run (`load_run`), the
+config's first schema violation in one line (`config_error`), the headset target's config
+(`headset_config`) and the config's rtrace block as options (`rtrace_options`).
+
+Contract: `load_run(config, base, cwd)` takes a config the schema has checked and returns
+the Run — the scene (radpano.scene), where its centre column faces, the pole merge, the
+device and the panorama's size, the results folder — or raises RunError with one line
+naming the key or file and the problem. Nothing here prints, exits or touches the
+environment (rules/common.smk does that, before and after this call).
+"""
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from radpano import poles
+from radpano.device import DeviceError, load_device, output_size
+from radpano.forward import ForwardError, forward_azimuth, parse_forward
+from radpano.scene import Scene, SceneError, load_scene
+
+
+class RunError(ValueError):
+    """A config naming a scene, device, view or size the workflow cannot run."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """What the rule files share about this run (rules/common.smk's RUN)."""
+    scene: Scene
+    res: str                          # every output's folder: results/<scene>[/<folder>]
+    folder: str | None                # config run.folder (the headset target's run)
+    tools: str                        # build/bin: the C tools
+    azimuth: float                    # degrees from +X the centre column faces
+    pole: poles.Pole                  # view.pole_merge's (from_deg, to_deg), or None
+    device: str                       # config device: its name (E_<device>.tif)
+    device_profile: dict[str, Any]    # config/devices/<device>.yaml
+    width: int                        # the panorama: over-under, left eye on top
+    height: int
+
+
+def load_run(config: dict[str, Any], base: Path, cwd: Path) -> Run:
+    """The Run of a checked config, `base` the project's folder, `cwd` the working one.
+
+    The forward direction is config view.forward, else the scene's own (a .rif view's
+    -vd), else +X; the size is config output's, else the device's (output_size)."""
+    view = config["view"]
+    try:
+        scene = load_scene(config["scene"], base, cwd, view.get("name"))
+        forward = parse_forward(view.get("forward"), "config view.forward") or scene.forward
+    except (SceneError, ForwardError) as exc:
+        raise RunError(str(exc)) from exc
+    try:
+        pole = poles.pole_range(view)
+    except ValueError as exc:
+        raise RunError(str(exc)) from exc
+    try:
+        device = load_device(config["device"], base)
+    except DeviceError as exc:
+        raise RunError(str(exc)) from exc
+    width, height = output_size(config["output"], device)
+    if height % 2:
+        raise RunError(f"output: height {height} must be even (two eyes stacked)")
+    folder = config["run"]["folder"]
+    return Run(scene=scene, res=f"results/{scene.name}" + (f"/{folder}" if folder else ""),
+               folder=folder, tools=str(base / "build" / "bin"),
+               azimuth=forward_azimuth(forward), pole=pole, device=config["device"],
+               device_profile=device, width=width, height=height)
+
+
+def config_error(config: dict[str, Any], schema_path: Path) -> str:
+    """A one-line description of the first schema violation: the key path and the problem."""
+    import jsonschema
+
+    schema = json.loads(Path(schema_path).read_text())
+    err = jsonschema.exceptions.best_match(
+        jsonschema.Draft202012Validator(schema).iter_errors(config))
+    if err is None:
+        return "config: invalid (no schema error found)"
+    where = ".".join(str(p) for p in err.absolute_path) or "(top level)"
+    return f"config: ValidationError at {where}: {err.message}"
+
+
+def headset_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The config of the headset target's run (the Snakefile's module of itself): this one
+    at headset.output's size and headset.tiles (null: the same tiles), in
+    results/<scene>/<headset.folder>/, stage T, the EXR and the viewer of headset.stage
+    alone."""
+    hs = config["headset"]
+    out = copy.deepcopy(config)
+    out["output"] = copy.deepcopy(hs["output"])
+    if hs["tiles"] is not None:
+        out["tiles"] = hs["tiles"]
+    out["run"] = {"folder": hs["folder"], "final_stage": hs["stage"],
+                  "viewer_stages": [hs["stage"]]}
+    return out
+
+
+def rtrace_options(opts: dict[str, Any]) -> str:
+    """The config's rtrace block as a command-line fragment, in a stable order
+    (booleans as Radiance's switches: u: false -> -u-)."""
+    return " ".join(f"-{k}{'+' if v else '-'}" if isinstance(v, bool) else f"-{k} {v}"
+                    for k, v in opts.items())
