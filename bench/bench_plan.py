@@ -118,8 +118,8 @@ def argv(opts: dict) -> list[str]:
 
 def make_plan(env, sc, lum, user) -> dict:
     """The office's plan with the paper's set as base values and `user` pinned."""
-    return pl.build_plan(sc["files"], SCENE, sc["viewpoint"], env, base=PAPER, user=user,
-                         extra=[lum])
+    return pl.build_plan(pl.PlanScene(sc["files"], SCENE, sc["viewpoint"], extra=[lum]),
+                         pl.PlanConfig(base=PAPER, user=user or {}), env)
 
 
 def main(args: list[str] | None = None) -> None:

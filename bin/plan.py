@@ -18,7 +18,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from radpano import radenv  # noqa: E402
-from radpano.plan import build_plan, plan_options, write_plan  # noqa: E402
+from radpano.plan import PlanConfig, PlanScene, build_plan, plan_options, write_plan  # noqa: E402
 from radpano.radscene import PlanError  # noqa: E402
 
 
@@ -70,9 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     ns = ap.parse_args(argv)
     env = radenv.radiance_env()
     try:
-        plan = build_plan(ns.files, ns.scene_dir, tuple(ns.viewpoint), env, _kv(ns.base),
-                          _kv(ns.user), ns.target_accuracy, ns.max_bounces, ns.extra, ns.mode,
-                          _kv(ns.photon_map))
+        plan = build_plan(PlanScene(ns.files, ns.scene_dir, tuple(ns.viewpoint), ns.extra),
+                          PlanConfig(ns.mode, ns.target_accuracy, ns.max_bounces, _kv(ns.base),
+                                     _kv(ns.user), _kv(ns.photon_map)), env)
     except PlanError as exc:
         print(f"plan: {exc}", file=sys.stderr)
         return 1

@@ -1,12 +1,12 @@
 """The simulation plan (plan.json): a scene's rtrace options, each with a value, a reason
 and a source, built from the scene, written, shown as a table, and read back.
 
-Contract: `build_plan` expands and reads the scene (radpano.radscene), measures it
-(radpano.enclosure) and plans (radpano.policy): the dict written to plan.json, which
-`write_plan` writes whole (then renames) and shows as a table on stderr and the log.
-The render rules read it back with `plan_options(path, photon_map_file)` (rtrace's
-arguments) and `uses_photon_map(path)`; a plan with a photon map names it `<pmap>` in
-its -ap value, the file of the octree traced. The command `bin/plan.py` builds a plan or
+Contract: `build_plan(PlanScene, PlanConfig, env)` expands and reads the scene
+(radpano.radscene), measures it (radpano.enclosure) and plans (radpano.policy): the dict
+written to plan.json, which `write_plan` writes whole (then renames) and shows as a
+table on stderr and the log. The render rules read it back with `plan_options(path,
+photon_map_file)` (rtrace's arguments) and `uses_photon_map(path)`; a plan with a photon
+map names it `<pmap>` in its -ap value, the file of the octree traced. The command `bin/plan.py` builds a plan or
 prints its options for a shell rule; the `plan` rule runs scripts/rule_plan.py.
 """
 from __future__ import annotations
@@ -14,8 +14,9 @@ from __future__ import annotations
 import json
 import os
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Iterable
+from typing import IO, Any, Sequence
 
 from radpano.enclosure import analyse
 from radpano.geometry import Vec
@@ -65,41 +66,66 @@ def plan_options(path: Path | str, pmap: Path | str | None = None) -> list[str]:
     return out
 
 
-def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
-               env: dict[str, str], base: dict[str, Any] | None = None,
-               user: dict[str, Any] | None = None, target_accuracy: float = 0.05,
-               max_bounces: int = 8, extra: Iterable[Path | str] = (),
-               mode: str = "auto", photon_map: dict[str, Any] | None = None,
-               model: dict[str, Any] | None = None,
-               octree: Path | str | None = None) -> dict[str, Any]:
-    """Expand, analyse and plan; the dict written to plan.json.
+@dataclass(frozen=True)
+class PlanScene:
+    """What the plan reads of a scene: its files (oconv's arguments, relative to `dir` or
+    absolute) after the generated `extra` ones (the luminaires), from `viewpoint`; `model`:
+    what a .rif gives the plan (radpano.scene.Scene.plan_model: name, render, quality,
+    zone, notes; {} for none); `octree`: the nominal octree, to probe the region the
+    viewpoint sees (guards.view_region: the plan's "view"; a .rif's DETAIL sets -ar from
+    it, an open view takes no windows)."""
+    files: Sequence[Path | str]
+    dir: Path | str
+    viewpoint: Vec
+    extra: Sequence[Path | str] = ()
+    model: dict[str, Any] = field(default_factory=dict)
+    octree: Path | str | None = None
 
-    files: scene files (relative to scene_dir or absolute); extra: generated files (the
-    luminaires) added after them. base: values for options the scene does not decide or
-    calls for (default: rtrace's own defaults); user: the config's rtrace block.
-    mode "off": the plan is base + user, every option reported as such.
-    photon_map: the config's plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks).
-    model: what a .rif gives the plan (policy.make_plan's `model`: name, render, quality,
-    zone, notes); its QUALITY sets the target accuracy (QUALITY_TARGET). octree: the
-    nominal octree, to probe the region the viewpoint sees (guards.view_region: the
-    plan's "view"; a .rif's DETAIL sets -ar from it, an open view takes no windows)."""
-    base = {**rtrace_defaults(env), **(base or {})}
-    user = dict(user or {})
-    model = dict(model or {})
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """How to plan (config plan: and rtrace:). mode "off": the plan is base + user, every
+    option reported as such. base: values for options the scene does not decide or calls
+    for (over rtrace's own defaults); user: the config's rtrace block, which wins;
+    photon_map: config plan.photon_map (PHOTON_MAP_DEFAULTS fill what it lacks). A .rif's
+    QUALITY overrides target_accuracy (QUALITY_TARGET)."""
+    mode: str = "auto"
+    target_accuracy: float = 0.05
+    max_bounces: int = 8
+    base: dict[str, Any] = field(default_factory=dict)
+    user: dict[str, Any] = field(default_factory=dict)
+    photon_map: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, plan: dict[str, Any], rtrace: dict[str, Any]) -> PlanConfig:
+        """From the config's plan and rtrace blocks."""
+        return cls(mode=plan["mode"], target_accuracy=float(plan["target_accuracy"]),
+                   max_bounces=int(plan["max_bounces"]), base=dict(plan["base"]),
+                   user=dict(rtrace), photon_map=dict(plan["photon_map"]))
+
+
+def build_plan(scene: PlanScene, config: PlanConfig, env: dict[str, str]) -> dict[str, Any]:
+    """Expand, analyse and plan `scene` as `config` says; the dict written to plan.json."""
+    base = {**rtrace_defaults(env), **config.base}
+    user = dict(config.user)
+    model = dict(scene.model)
+    mode, max_bounces, viewpoint = config.mode, config.max_bounces, scene.viewpoint
+    target_accuracy = config.target_accuracy
     quality = model.get("quality", {})
     target_reason = None
     if quality.get("QUALITY"):
         target_accuracy = QUALITY_TARGET[quality["QUALITY"]]
         target_reason = (f"the .rif's QUALITY={quality['QUALITY']}: interreflected light "
                          f"left out at most {target_accuracy:g}")
-    commands = inline_commands(files, scene_dir)
-    text = expand([*(str(Path(e).resolve()) for e in extra), *files], scene_dir, env)
+    files = list(scene.files)
+    commands = inline_commands(files, scene.dir)
+    text = expand([*(str(Path(e).resolve()) for e in scene.extra), *files], scene.dir, env)
     prims = parse(text, "xform output")
     a = analyse(prims, tuple(float(x) for x in viewpoint))
     zone_enclosure(a, model.get("zone"))
-    if octree is not None:
+    if scene.octree is not None:
         from radpano.guards import view_region
-        a.view = view_region(str(octree), viewpoint, env)
+        a.view = view_region(str(scene.octree), viewpoint, env)
     extras: dict[str, Any] = {}
     pinned = dict(model.get("render", {}))
     if mode == "off":
@@ -115,8 +141,8 @@ def build_plan(files: list[Path | str], scene_dir: Path | str, viewpoint: Vec,
         lighting = {"method": "ambient", "reason": "plan: off (the base -ab)"}
     else:
         lighting = {}
-        options = make_plan(a, base, user, target_accuracy, max_bounces, photon_map, lighting,
-                            model, extras)
+        options = make_plan(a, base, user, target_accuracy, max_bounces, config.photon_map,
+                            lighting, model, extras)
     doc: dict[str, Any] = {
         "inline_commands": commands,
     }

@@ -17,13 +17,9 @@ rule plan:
         files=SCENE.files,
         scene_dir=scene_folder,
         viewpoint=SCENE.viewpoint,
-        mode=config["plan"]["mode"],
-        target_accuracy=config["plan"]["target_accuracy"],
-        max_bounces=config["plan"]["max_bounces"],
-        photon_map=config["plan"]["photon_map"],
-        base=config["plan"]["base"],
-        user=config["rtrace"],
         model=SCENE.plan_model(),
+        plan=config["plan"],
+        rtrace=config["rtrace"],       # the user's options: they win
     log:
         f"{RES}/logs/plan.log",
     priority: 100

@@ -44,8 +44,9 @@ def sphere_oct(tmp_path_factory, rad_env) -> Path:
 
 def sphere_plan(rad_env, **kw) -> dict:
     sc = yaml.safe_load((SPHERE_DIR / "scene.yaml").read_text())
-    return pl.build_plan(sc["files"], SPHERE_DIR, sc["viewpoint"], rad_env, base=FAST,
-                         user={"u": False}, target_accuracy=0.01, max_bounces=64, **kw)
+    return pl.build_plan(pl.PlanScene(sc["files"], SPHERE_DIR, sc["viewpoint"]),
+                         pl.PlanConfig(base=FAST, user={"u": False}, target_accuracy=0.01,
+                                       max_bounces=64, **kw), rad_env)
 
 
 # ---------------------------------------------------------------- the closed form
@@ -135,8 +136,9 @@ def test_deep_ab_when_the_photon_map_is_not_wanted(rad_env, why, kw, expect):
 
 def test_a_users_ab_is_its_own_method(rad_env):
     sc = yaml.safe_load((SPHERE_DIR / "scene.yaml").read_text())
-    p = pl.build_plan(sc["files"], SPHERE_DIR, sc["viewpoint"], rad_env, base=FAST,
-                      user={"ab": 3, "lw": 0.2}, target_accuracy=0.01, max_bounces=64)
+    p = pl.build_plan(pl.PlanScene(sc["files"], SPHERE_DIR, sc["viewpoint"]),
+                      pl.PlanConfig(base=FAST, user={"ab": 3, "lw": 0.2}, target_accuracy=0.01,
+                                    max_bounces=64), rad_env)
     assert p["lighting"]["method"] == "ambient" and "pins -ab 3" in p["lighting"]["reason"]
     assert p["lighting"]["left_out"] == pytest.approx(0.8 ** 4, rel=1e-3)
     assert "WARNING: -lw 0.2 > 0.5^3" in p["options"]["lw"]["reason"]
@@ -148,8 +150,8 @@ def test_distant_sources_get_deep_ab(rad_env, tmp_path):
         "white bubble shell\n0\n0\n4 0 0 0 3\n"
         "void light sunlight\n0\n0\n3 1e5 1e5 1e5\nsunlight source sun\n0\n0\n4 0 0 1 0.5\n"
         "void light lamp\n0\n0\n3 100 100 100\nlamp sphere bulb\n0\n0\n4 1 0 0 .05\n")
-    p = pl.build_plan(["scene.rad"], tmp_path, (0, 0, 0), rad_env, base=FAST,
-                      target_accuracy=0.01, max_bounces=64)
+    p = pl.build_plan(pl.PlanScene(["scene.rad"], tmp_path, (0, 0, 0)),
+                      pl.PlanConfig(base=FAST, target_accuracy=0.01, max_bounces=64), rad_env)
     assert p["lighting"]["method"] == "ambient"
     assert "distant" in p["lighting"]["reason"] and "ap" not in p["options"]
 
@@ -398,10 +400,9 @@ def test_office_photon_map_and_deep_ab_agree(office_oct, rad_env):
     (relative RMS over the points; each point within 1.5 %)."""
     d, sc = office_oct
     cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())["plan"]
-    p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
-                      base=cfg["base"], user={"u": False},
-                      target_accuracy=cfg["target_accuracy"], max_bounces=cfg["max_bounces"],
-                      extra=[d / "luminaires.rad"], photon_map=cfg["photon_map"])
+    p = pl.build_plan(pl.PlanScene(sc["files"], ROOT / "scenes/office", sc["viewpoint"],
+                                   extra=[d / "luminaires.rad"]),
+                      pl.PlanConfig.from_config(cfg, {"u": False}), rad_env)
     assert p["lighting"]["method"] == "photon_map"
     plan_json = d / "plan.json"
     pl.write_plan(p, plan_json)

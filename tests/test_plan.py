@@ -55,9 +55,10 @@ def make(tmp_path: Path, body: str, *, rho: float = 0.7, lamp: str = SMALL_LAMP,
     options, so the photon map is off unless asked for (tests/test_lighting.py has its)."""
     f = tmp_path / "scene.rad"
     f.write_text(room(rho) + lamp + body)
-    return pl.build_plan(["scene.rad"], tmp_path, VP, env, base=base or PAPER, user=user,
-                         target_accuracy=eps, max_bounces=max_bounces,
-                         photon_map=photon_map or {"use": "off"})
+    return pl.build_plan(pl.PlanScene(["scene.rad"], tmp_path, VP),
+                         pl.PlanConfig(base=base or PAPER, user=user or {}, target_accuracy=eps,
+                                       max_bounces=max_bounces,
+                                       photon_map=photon_map or {"use": "off"}), env)
 
 
 def opt(plan: dict, k: str) -> dict:
@@ -330,11 +331,11 @@ def test_user_settings_win(tmp_path, rad_env):
 
 def test_off_mode_is_base_plus_user(tmp_path, rad_env):
     (tmp_path / "scene.rad").write_text(room() + SMALL_LAMP)
-    p = pl.build_plan(["scene.rad"], tmp_path, VP, rad_env, base=PAPER, user={"ab": 1},
-                      mode="off")
+    p = pl.build_plan(pl.PlanScene(["scene.rad"], tmp_path, VP),
+                      pl.PlanConfig(base=PAPER, user={"ab": 1}, mode="off"), rad_env)
     assert {k: o["value"] for k, o in p["options"].items() if k in PAPER} == {**PAPER, "ab": 1}
-    p = pl.build_plan(["scene.rad"], tmp_path, VP, rad_env, base=PAPER, user={"u": False},
-                      mode="off")
+    p = pl.build_plan(pl.PlanScene(["scene.rad"], tmp_path, VP),
+                      pl.PlanConfig(base=PAPER, user={"u": False}, mode="off"), rad_env)
     assert p["options"]["u"] == {"value": False, "source": "user", "reason": "config rtrace.u"}
 
 
@@ -371,8 +372,9 @@ def office(tmp_path_factory, rad_env):
 
 def test_office_plan(office, rad_env):
     d, sc = office
-    p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
-                      base=PAPER, extra=[d / "luminaires.rad"], target_accuracy=0.01)
+    p = pl.build_plan(pl.PlanScene(sc["files"], ROOT / "scenes/office", sc["viewpoint"],
+                                   extra=[d / "luminaires.rad"]),
+                      pl.PlanConfig(base=PAPER, target_accuracy=0.01), rad_env)
     a = p["analysis"]
     assert [s["kind"] for s in a["sources"]] == ["IES (ies2rad)"] * 2
     assert 0.80 < a["enclosure"]["rho_diffuse"] < 0.90
@@ -396,8 +398,9 @@ def test_office_switched_off_options_change_nothing(office, rad_env):
     quality)."""
     d, sc = office
     cheap = {"u": False, "ab": 1, "aa": 0.2, "ar": 64, "ad": 128, "as": 0}
-    p = pl.build_plan(sc["files"], ROOT / "scenes/office", sc["viewpoint"], rad_env,
-                      base=PAPER, user=cheap, extra=[d / "luminaires.rad"])
+    p = pl.build_plan(pl.PlanScene(sc["files"], ROOT / "scenes/office", sc["viewpoint"],
+                                   extra=[d / "luminaires.rad"]),
+                      pl.PlanConfig(base=PAPER, user=cheap), rad_env)
     out = d / "plan.json"
     pl.write_plan(p, out)
     planned = pl.plan_options(out)
@@ -454,7 +457,7 @@ def test_trans_diffuse_only_is_not_specular(tmp_path, rad_env):
 
 def test_xform_failure_is_one_message(tmp_path, rad_env):
     with pytest.raises(radscene.PlanError, match="xform .*nosuch.rad"):
-        pl.build_plan(["nosuch.rad"], tmp_path, VP, rad_env)
+        pl.build_plan(pl.PlanScene(["nosuch.rad"], tmp_path, VP), pl.PlanConfig(), rad_env)
 
 
 def test_options_cli(tmp_path, rad_env):

@@ -62,7 +62,8 @@ def planned(tmp_path: Path, text: str, vp, env, model=None) -> dict:
     oct_ = tmp_path / "s.oct"
     with open(oct_, "wb") as fo:
         subprocess.run(["oconv", "-f", "s.rad"], cwd=tmp_path, env=env, stdout=fo, check=True)
-    return pl.build_plan(["s.rad"], tmp_path, vp, env, model=model, octree=oct_)
+    return pl.build_plan(pl.PlanScene(["s.rad"], tmp_path, vp, model=model or {}, octree=oct_),
+                         pl.PlanConfig(), env)
 
 
 def test_ambient_resolution_from_what_the_viewpoint_sees(tmp_path, rad_env):
@@ -80,7 +81,8 @@ def test_ambient_resolution_from_what_the_viewpoint_sees(tmp_path, rad_env):
     assert "region the viewpoint sees" in ar["reason"]
     # without the probe (no octree) it is rad's: the zone's size
     (tmp_path / "s.rad").write_text(ROOM + GROUND)
-    rad = pl.build_plan(["s.rad"], tmp_path, (2, 1.5, 1.5), rad_env, model=model)
+    rad = pl.build_plan(pl.PlanScene(["s.rad"], tmp_path, (2, 1.5, 1.5), model=model),
+                        pl.PlanConfig(), rad_env)
     assert rad["options"]["ar"]["value"] == 16 and rad["analysis"]["view"] is None
 
 
@@ -108,7 +110,8 @@ def test_a_viewpoint_far_from_everything_is_warned_of(tmp_path, rad_env):
     with open(oct_, "wb") as fo:
         subprocess.run(["oconv", "-f", "s.rad"], cwd=tmp_path, env=rad_env, stdout=fo,
                        check=True)
-    plan = pl.build_plan(["s.rad"], tmp_path, (2, 1.5, 1.5), rad_env)
+    plan = pl.build_plan(pl.PlanScene(["s.rad"], tmp_path, (2, 1.5, 1.5)), pl.PlanConfig(),
+                         rad_env)
     opts: list[str] = []
     far = guards.check_scene(str(oct_), (150, 1.5, 1.5), plan, None, opts, rad_env)
     assert any("from the nearest surface" in w or "sees no surface" in w

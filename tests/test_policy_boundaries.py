@@ -192,9 +192,9 @@ def test_a_rifs_quality_reaches_the_plan(tmp_path, rad_env, word, target, ab):
     (tmp_path / "m.rif").write_text(f"scene= room.rad\nQUALITY= {word}\n"
                                     "view= v -vp 2 1.5 1.2 -vd 1 0 0\n")
     r = rif.load_rif(tmp_path / "m.rif")
-    p = pl.build_plan(r.files, tmp_path, r.viewpoint, rad_env, base={"lw": 1e-5},
-                      model={"quality": r.quality}, max_bounces=100,
-                      photon_map={"use": "off"})
+    p = pl.build_plan(pl.PlanScene(r.files, tmp_path, r.viewpoint, model={"quality": r.quality}),
+                      pl.PlanConfig(base={"lw": 1e-5}, max_bounces=100,
+                                    photon_map={"use": "off"}), rad_env)
     assert p["target_accuracy"] == target
     assert p["options"]["ab"]["value"] == ab
     assert 0.7 ** (ab + 1) <= target < 0.7 ** ab

@@ -372,9 +372,9 @@ def plan_of(rif_path: Path, rad_env, view: str | None = None, **kw) -> dict:
     sc = load_scene(str(rif_path), ROOT, view=view)
     env = dict(rad_env)
     env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc.dir])
-    return pl.build_plan(sc.files, sc.dir, sc.viewpoint, env,
-                         base={"ad": 1024, "as": 512, "ar": 256, "aa": 0.15},
-                         user={"u": False}, model=sc.plan_model(), **kw)
+    return pl.build_plan(pl.PlanScene(sc.files, sc.dir, sc.viewpoint, model=sc.plan_model()),
+                         pl.PlanConfig(base={"ad": 1024, "as": 512, "ar": 256, "aa": 0.15},
+                                       user={"u": False}, **kw), env)
 
 
 def test_plan_of_the_mist_room(rad_env, tmp_path):
@@ -481,7 +481,8 @@ def guard_scene(tmp_path_factory, rad_env):
 
 def check(d: Path, name: str, view: str | None, env, av=()) -> dict:
     sc = load_scene(str(d / name), ROOT, view=view)
-    p = pl.build_plan(sc.files, sc.dir, sc.viewpoint, env, model=sc.plan_model())
+    p = pl.build_plan(pl.PlanScene(sc.files, sc.dir, sc.viewpoint, model=sc.plan_model()),
+                      pl.PlanConfig(), env)
     octree = d / f"{name}.oct"
     octree.write_bytes(run(["oconv", "-f", *sc.files], env=env, cwd=d).stdout)
     return guards.check_scene(str(octree), sc.viewpoint, p, sc.zone,
@@ -513,7 +514,7 @@ def test_the_sun_window_hard_case_warns_of_the_sun_in_view(tmp_path, rad_env):
     sc = load_scene("hard/sun_window", ROOT)
     env = dict(rad_env)
     env["RAYPATH"] = os.pathsep.join([env["RAYPATH"], sc.dir])
-    p = pl.build_plan(sc.files, sc.dir, sc.viewpoint, env)
+    p = pl.build_plan(pl.PlanScene(sc.files, sc.dir, sc.viewpoint), pl.PlanConfig(), env)
     octree = tmp_path / "s.oct"
     octree.write_bytes(run(["oconv", "-f", *sc.files], env=env, cwd=sc.dir).stdout)
     r = guards.check_scene(str(octree), sc.viewpoint, p, None, [], env)
