@@ -22,7 +22,7 @@ from pathlib import Path
 import yaml
 
 from radpano import hdrio, metrics, plan, radenv
-from radpano import workflow_config as wc
+from radpano import raycmd
 
 from .shared import ROOT, asked_sizes, results, sample_spans
 
@@ -48,7 +48,7 @@ def full_samples(res: Path, size: int, cfg: dict, env) -> tuple[Path, Path]:
     opts = " ".join(plan.plan_options(str(res / "plan.json"),
                                       str(res / "pmap" / "calibrated.gpm")))
     parts = []
-    for i, (y0, y1) in enumerate(wc.tile_ranges(n, cfg["tiles"])):
+    for i, (y0, y1) in enumerate(raycmd.tile_ranges(n, cfg["tiles"])):
         amb, part = res / f"bench_all_{i}.amb", res / f"bench_all_{i}.smp"
         amb.write_bytes((res / "overture.amb").read_bytes())
         rays = (f"{BIN}/eqrays -x {n} -y {n} -vp {vp[0]} {vp[1]} {vp[2]} -ipd {v['ipd']} "

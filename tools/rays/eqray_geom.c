@@ -109,7 +109,7 @@ static double eye_offset(const eqray_options *o, long row, double alt)
     double rr = (double)row, YD = (double)o->height;
     if (o->compat) {  /* the cal's test: row H/2 still gets the left eye */
         double ey = (rr - YD / 2 > 0) ? -0.5 * o->ipd : 0.5 * o->ipd;
-        /* the cal path's EY redefined as that times FADE (workflow_config.pole_cal) */
+        /* the cal path's EY redefined as that times FADE (radpano/poles.py cal_expressions) */
         return o->pole ? ey * pole_fade(o, alt) : ey;
     }
     double ey = (row >= o->height / 2 ? -0.5 : 0.5) * o->ipd;
