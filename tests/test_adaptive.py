@@ -6,7 +6,7 @@ its ray (tests/test_stages.py::test_tiles_assemble_to_the_single_run_picture), s
 samples are D's render's pixels exactly and the comparisons can be bit for bit. (With
 ambient bounces each tile's cache grows with the rays it traced before: F traces fewer, so
 its samples differ from D's by that noise; F determinism with bounces:
-test_stages.py::test_two_clean_runs_are_bit_identical.)
+test_resume.py::test_two_directories_give_the_same_bytes, F included.)
 """
 from __future__ import annotations
 

@@ -29,7 +29,7 @@ from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1},
              validation={"max_rmse": 1000.0})
 RES = "results/office"
-FINAL = ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "E.exr"]
+FINAL = ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "F.hdr", "E.exr"]
 # the pictures' date (the workflow's default is the project's last commit time, which moves
 # when someone commits between two of these runs)
 ENV = dict(os.environ, SOURCE_DATE_EPOCH="1767225600")

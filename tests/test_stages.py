@@ -1,5 +1,5 @@
 """The staged workflow (A–F, T, V, exports) on a tiny office config: the DAG, caching,
-tiles, eye order, reproducibility, the device-derived size and the paper's toolchain."""
+tiles, eye order, the device-derived size and the paper's toolchain."""
 from __future__ import annotations
 
 import json
@@ -158,19 +158,6 @@ def test_no_tile_seams(staged, single_tile, rad_env):
         assert seams and step[sorted(seams)].max() <= step[others].max(), render
         rel = np.abs(tiled - single).mean() / single.mean()
         assert rel < 0.03, (render, rel)
-
-
-@pytest.mark.workflow
-def test_two_clean_runs_are_bit_identical(staged, tmp_path, rad_env):
-    again = run_ok(tmp_path, TINY, *(f"{RES}/{s}.hdr" for s in STAGES))
-    for s in STAGES:
-        a = (staged / RES / f"{s}.hdr").read_bytes()
-        b = (again / RES / f"{s}.hdr").read_bytes()
-        # byte for byte, but for the work directory itself, which oconv's command line
-        # (copied into every header by rtrace) names, and rtrace's CAPDATE=/GMT= times
-        a, b = (re.sub(rb"(CAPDATE|GMT)=[^\n]*\n", b"", x.replace(str(d).encode(), b"WORKDIR"))
-                for x, d in ((a, staged), (b, again)))
-        assert a == b, s
 
 
 @pytest.mark.workflow
