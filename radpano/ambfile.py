@@ -7,8 +7,11 @@ every record of one it is given, so the records of several files made with the s
 options, one after another behind one header, are one cache holding all their values.
 
 Contract: `split(path)` gives a file's header (through its empty line), its magic and its
-records; `merge(out, parts)` writes parts[0]'s header and magic, then every part's
-records in order, to `out` (through a temporary file, renamed: no partial output). A part
+records; `merge(out, parts, epoch)` writes parts[0]'s header and magic, then every part's
+records in order, to `out` (through a temporary file, renamed: no partial output). rtrace
+dates the header from its clock (CAPDATE=, GMT=); given an epoch (the workflow's
+SOURCE_DATE_EPOCH, as hdrstack dates the pictures), both lines are that time instead, so
+two clean runs give the same bytes. A part
 that is not an ambient file, or whose rtrace command line differs from the first part's,
 raises ValueError naming the file and what is wrong; a missing part FileNotFoundError.
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from pathlib import Path
 
 MAGIC = (561).to_bytes(2, "big")
@@ -51,11 +55,25 @@ def command_line(header: bytes) -> bytes:
     return b""
 
 
-def merge(out: str | os.PathLike[str], parts: list[str | os.PathLike[str]]) -> None:
-    """One ambient file of every part's values (parts[0]'s header)."""
+def dated(header: bytes, epoch: int) -> bytes:
+    """The header with its CAPDATE= and GMT= lines at `epoch` (UTC), as Radiance writes them."""
+    stamp = time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(epoch)).encode()
+    lines = header.split(b"\n")
+    for i, line in enumerate(lines):
+        for key in (b"CAPDATE=", b"GMT="):
+            if line.startswith(key):
+                lines[i] = key + b" " + stamp
+    return b"\n".join(lines)
+
+
+def merge(out: str | os.PathLike[str], parts: list[str | os.PathLike[str]],
+          epoch: int | None = None) -> None:
+    """One ambient file of every part's values (parts[0]'s header, dated at `epoch`)."""
     if not parts:
         raise ValueError(f"merging into {out}: no parts given")
     header, records = split(parts[0])
+    if epoch is not None:
+        header = dated(header, epoch)
     first = command_line(header)
     chunks = [records]
     for part in parts[1:]:
@@ -80,8 +98,13 @@ def main(argv: list[str]) -> int:
         print("usage: ambfile.py OUT PART...  (the parts' values in one ambient file)",
               file=sys.stderr)
         return 2
+    given = os.environ.get("SOURCE_DATE_EPOCH", "")
+    if given and not given.isdigit():
+        print(f"ambfile: SOURCE_DATE_EPOCH={given!r} is not a whole number of seconds",
+              file=sys.stderr)
+        return 2
     try:
-        merge(argv[0], argv[1:])
+        merge(argv[0], argv[1:], int(given) if given else None)
     except (OSError, ValueError) as e:
         print(f"ambfile: {e}", file=sys.stderr)
         return 1

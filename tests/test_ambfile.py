@@ -2,6 +2,7 @@
 and their ambient files merged (radpano/ambfile.py) into one cache rtrace reads whole."""
 from __future__ import annotations
 
+import re
 import subprocess
 from pathlib import Path
 
@@ -146,4 +147,29 @@ def test_the_command_line_exits_non_zero_naming_a_missing_part(tmp_path, capsys)
     a = _fake(tmp_path / "a.amb")
     assert ambfile.main([str(tmp_path / "out.amb"), str(a), str(tmp_path / "gone.amb")]) == 1
     assert "gone.amb is missing" in capsys.readouterr().err
+    assert not (tmp_path / "out.amb").exists()
+
+
+def test_the_merged_header_is_dated_at_source_date_epoch(box, rad_env, monkeypatch):
+    """rtrace dates an ambient file from its clock; the merged file is dated at
+    SOURCE_DATE_EPOCH (as hdrstack dates the pictures), its records untouched, so two
+    clean runs of the workflow give the same overture.amb."""
+    a = _cache(box, "d.amb", 5, rad_env)
+    head, records = ambfile.split(a)
+    assert b"\nCAPDATE= " in head and b"\nGMT= " in head       # rtrace's own dates
+    out = box / "dated.amb"
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1767225600")     # 2026-01-01 00:00:00 UTC
+    assert ambfile.main([str(out), str(a)]) == 0
+    h, r = ambfile.split(out)
+    assert b"\nCAPDATE= 2026:01:01 00:00:00\nGMT= 2026:01:01 00:00:00\n" in h, h
+    assert r == records and h.replace(b"2026:01:01 00:00:00", b"") == \
+        re.sub(rb"(CAPDATE|GMT)= [^\n]*", rb"\1= ", head)
+    assert _values(out, rad_env) == _values(a, rad_env)
+
+
+def test_a_source_date_epoch_that_is_not_a_number_is_named(tmp_path, monkeypatch, capsys):
+    a = _fake(tmp_path / "a.amb")
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
+    assert ambfile.main([str(tmp_path / "out.amb"), str(a)]) == 2
+    assert "SOURCE_DATE_EPOCH='yesterday'" in capsys.readouterr().err
     assert not (tmp_path / "out.amb").exists()

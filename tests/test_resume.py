@@ -129,7 +129,7 @@ def clean_runs(tmp_path_factory) -> tuple[Path, Path]:
 @pytest.mark.workflow
 def test_two_directories_give_the_same_bytes(clean_runs):
     one, two = clean_runs
-    for name in finals(one):
+    for name in [*finals(one), "overture.amb"]:   # the cache too, dated as the pictures
         assert (one / RES / name).read_bytes() == (two / RES / name).read_bytes(), name
     # nothing in results names the working directory, but provenance.json (and the
     # timings, which differ anyway, name nothing)
