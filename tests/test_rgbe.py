@@ -8,9 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import read_hdr, run, tool, write_hdr
-from conftest import PLAIN_BIN
-from radpano.testbed import rle_const_row
+from conftest import PLAIN_BIN, read_hdr, run, tool, write_hdr
+from radpano.testbed import rle_const_row, rle_line
 from pictures import (GOOD20, PIX, READERS, assert_clean_failure, complete_picture_bytes, header,
                       read_with, tiff_pixels)
 
@@ -147,13 +146,6 @@ def test_header_fields(tmp_path, rad_env):
     assert out[13] == "1"
 
 
-GOOD = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2 +X 20\n"
-
-
-def rle_line(w: int, comps: list[bytes]) -> bytes:
-    return bytes([2, 2, w >> 8, w & 255]) + b"".join(comps)
-
-
 MALFORMED = {
     "empty": (b"", "empty file"),
     "no magic": (b"hello\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 1\n\0\0\0\0", "not a Radiance"),
@@ -169,12 +161,12 @@ MALFORMED = {
                      "bad exposure"),
     "truncated flat": (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2 +X 3\n" + b"\x80\x80\x80\x80" * 4,
                        "unexpected end of file"),
-    "truncated rle": (GOOD + rle_line(20, [bytes([148, 7])]), "unexpected end of file"),
-    "run overruns": (GOOD + rle_line(20, [bytes([128 + 21, 7])]), "overruns the scanline"),
-    "literal overruns": (GOOD + rle_line(20, [bytes([10]) + b"x" * 10, bytes([11]) + b"y" * 11]),
+    "truncated rle": (GOOD20 + rle_line(20, [bytes([148, 7])]), "unexpected end of file"),
+    "run overruns": (GOOD20 + rle_line(20, [bytes([128 + 21, 7])]), "overruns the scanline"),
+    "literal overruns": (GOOD20 + rle_line(20, [bytes([10]) + b"x" * 10, bytes([11]) + b"y" * 11]),
                          "overruns the scanline"),
-    "zero count": (GOOD + rle_line(20, [bytes([0])]), "is zero"),
-    "length mismatch": (GOOD + rle_line(19, []), "marker gives length 19"),
+    "zero count": (GOOD20 + rle_line(20, [bytes([0])]), "is zero"),
+    "length mismatch": (GOOD20 + rle_line(19, []), "marker gives length 19"),
     "repeat first": (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 3\n\1\1\1\2", "nothing to repeat"),
     "repeat overrun": (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 3\n\x80\0\0\x80\1\1\1\x09",
                        "overruns the scanline"),

@@ -4,7 +4,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import shutil
 import subprocess
 
 import numpy as np
@@ -122,8 +121,7 @@ def test_thresholds_between_the_runs_own_values(tiny_run, tmp_path):
     a flat point's pixel/footprint ratios across A-F fails the summary naming only the
     worst point. Only validation reruns (a copy of the tiny run)."""
     from radpano import footprint as fpm
-    wd = tmp_path / "wd"
-    shutil.copytree(tiny_run, wd, symlinks=True)
+    wd = copy_run(tiny_run, tmp_path / "wd")
     res = wd / "results/office"
 
     def runs() -> dict[str, dict]:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -52,7 +53,6 @@ def merged(**over) -> dict:
 def copy_run(src: Path, dst: Path) -> Path:
     """A copy of a finished run's work directory (results, Snakemake's records), for a test
     that runs more targets on it without touching the shared run (conftest.tiny_all)."""
-    import shutil
     shutil.copytree(src, dst, symlinks=True)
     return dst
 
