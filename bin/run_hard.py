@@ -209,6 +209,23 @@ def check_scene(scene: str, wd: Path, env, rep: Report) -> None:
                             str(res / "A.hdr"), str(tif)], capture_output=True, text=True)
         if rep.check("devtone on stage A (the sun's pixel)", p.returncode == 0, p.stderr.strip()):
             tiff_monotonic(tif, stages["A"], rep)
+    if scene == "small_lamps" and (res / "suns" / "samples.json").is_file():
+        # four lamps far smaller than a pixel (scenes/hard/small_lamps/lamps.rad), conserved
+        # (radpano/lamps.py): each stage less the same stage without them holds, over the
+        # pixels' solid angles, the lamps' traced flux in both eyes
+        flux = sunsplat.samples_flux(json.loads((res / "suns" / "samples.json").read_text()))
+        for s in "ABCDEF":
+            if s not in stages or not (res / "nosun" / f"{s}.hdr").is_file():
+                continue
+            h = stages[s].shape[0] // 2
+            om = sunsplat.cell_solid_angles(stages[s].shape[1], h)[:, None]
+            add = hdrio.luminance(stages[s]) - hdrio.luminance(
+                hdrio.read_with_pvalue(res / "nosun" / f"{s}.hdr", env))
+            for i, eye in enumerate(("left", "right")):
+                got = float((add[i * h:(i + 1) * h] * om).sum())
+                want = float(hdrio.EFFICACY * flux[i] @ hdrio.LUM_WEIGHTS)
+                rep.check(f"{s} {eye} eye: the small lamps' flux held",
+                          abs(got / want - 1) < 0.01, f"{got:.4g} of {want:.4g} lx")
     if scene == "poles_seam" and "B" in stages:
         lum = hdrio.luminance(stages["B"])
         h = lum.shape[0] // 2

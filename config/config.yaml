@@ -66,6 +66,14 @@ sky: null
 # pixel whose ray meets the disc holds its luminance, the others none).
 suns: {conserve: true, samples: 1024}
 
+# Small lamps conserved (radpano/lamps.py, rules/suns.smk): a lamp of the model's own files
+# (a sphere, polygon, ring or cylinder of a `light` material) whose largest extent spans at
+# most `max_pixels` of the output's pixels from the viewpoint is hidden from the renders'
+# view rays, as a sun is, and its light added to each stage by the share of it each pixel
+# holds, traced from each eye. Larger lamps are traced (enough of the renders' rays meet
+# them); a glow or spotlight is always traced.
+small_lamps: {conserve: true, max_pixels: 1.0}
+
 # Lighting scenes (rules/presets.smk): each light group is rendered once, through the same
 # rays and settings as the full scene (the same plan, calibration, stage F samples; its own
 # overture and photon map), every other group's sources dark, in results/<scene>/groups/<g>/;

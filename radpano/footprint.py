@@ -98,6 +98,24 @@ def eye_origin(az: float, alt: float, d: np.ndarray, viewpoint, ipd: float, ex: 
                              math.cos(alt)]))
 
 
+def eye_ray_to(point, viewpoint, ipd: float, ex: float, ez: float, eye: str,
+               pole: poles.Pole = None, iterations: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """(origin, unit direction) of the ray eqrays would trace toward a world point from
+    `eye`: the origin depends on the direction (eye_origin), so the direction is found by
+    fixed-point iteration from the neck's."""
+    vp = np.asarray(viewpoint, dtype=float)
+    p = np.asarray(point, dtype=float)
+    d = p - vp
+    o = vp
+    for _ in range(iterations):
+        d = d / np.linalg.norm(d)
+        az = math.atan2(d[1], d[0])
+        alt = math.asin(max(-1.0, min(1.0, d[2])))
+        o = eye_origin(az, alt, d, vp, ipd, ex, ez, eye, pole)
+        d = p - o
+    return o, d / np.linalg.norm(d)
+
+
 def footprint_rays(pixel: tuple[int, int], fp: Footprint, width: int, height: int,
                    viewpoint, ipd: float, ex: float, ez: float,
                    azimuth_deg: float, pole: poles.Pole = None) -> list[str]:

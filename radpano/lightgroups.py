@@ -134,13 +134,20 @@ def scene_sources(files: Sequence[str], scene_dir: str, env: Mapping[str, str],
     """The light sources of a scene's own files (expanded by xform from its folder); with
     `sky` (a config sky's Radiance text, radpano.sky) those of the sky, first, in place of
     the model's distant sources."""
+    return classify(scene_primitives(files, scene_dir, env, sky))
+
+
+def scene_primitives(files: Sequence[str], scene_dir: str, env: Mapping[str, str],
+                     sky: str | None = None) -> list[Primitive]:
+    """A scene's own files expanded by xform from its folder and parsed; with `sky` (a
+    config sky's Radiance text) the sky first, in place of the model's distant sources."""
     from radpano.sky import replace_model_sky
 
     try:
         prims = parse(expand(list(files), scene_dir, dict(env)), "xform output")
         if sky is not None:
             prims = [*parse(sky, "config sky"), *replace_model_sky(prims)[0]]
-        return classify(prims)
+        return prims
     except PlanError as exc:
         raise LightingError(f"lighting groups: {exc}") from exc
 
@@ -461,6 +468,7 @@ class Lighting:
 
 
 _SOURCES: dict[tuple[tuple[str, ...], str], list[Source]] = {}
+_PRIMS: dict[tuple[tuple[str, ...], str, str | None], list[Primitive]] = {}
 
 
 def load_lighting(cfg: Mapping[str, Any], scene: Any, env: Mapping[str, str],
@@ -516,8 +524,17 @@ def sources_of(scene: Any, env: Mapping[str, str], sky: str | None = None) -> li
     it is read: the light groups and the suns the renders hide)."""
     key = (tuple(scene.files), scene.dir, sky)
     if key not in _SOURCES:
-        _SOURCES[key] = scene_sources(scene.files, scene.dir, env, sky)
+        _SOURCES[key] = classify(primitives_of(scene, env, sky))
     return _SOURCES[key]
+
+
+def primitives_of(scene: Any, env: Mapping[str, str], sky: str | None = None) -> list[Primitive]:
+    """scene_primitives of a Scene, expanded once per process (the sources and the small
+    lamps the renders hide are both read from them)."""
+    key = (tuple(scene.files), scene.dir, sky)
+    if key not in _PRIMS:
+        _PRIMS[key] = scene_primitives(scene.files, scene.dir, env, sky)
+    return _PRIMS[key]
 
 
 def darken(prims: list[Primitive], names: set[str] | None = None) -> list[Primitive]:

@@ -22,7 +22,7 @@ import subprocess
 from pathlib import Path
 from typing import Mapping
 
-from radpano import radenv, scenefiles, sunsplat
+from radpano import lamps, radenv, scenefiles, sunsplat
 from radpano.lightgroups import darken
 from radpano.radscene import PlanError, parse, run_xform
 from radpano.sky import replace_model_sky
@@ -48,14 +48,16 @@ def expand_checked(lum: str, files: list[str], scene_dir: str,
 
 def build_octree(lum: str, files: list[str], scene_dir: str, out: str, log: str,
                  env: Mapping[str, str], dark: list[str] | None = None,
-                 sky: str | None = None, hide: list[str] | None = None) -> None:
+                 sky: str | None = None, hide: list[str] | None = None,
+                 hide_surfaces: list[str] | None = None) -> None:
     """The octree at `out` (see the module's docstring); `dark`: source materials of the
     scene's files whose emission is set to 0 (a light group's render: the expanded scene,
     those sources darkened, on standard input); `sky`: a sky file (radpano.sky) that
     replaces the model's own distant sources (every `source` primitive), first in the
     expanded scene on standard input; `hide`: sun materials made invisible to all but
     shadow rays (radpano.sunsplat.hide: their light is added to the stages by its share
-    of each pixel)."""
+    of each pixel); `hide_surfaces`: the small lamps' surfaces (radpano.lamps.surface_key)
+    given a hidden copy of their material (radpano.lamps.hide_surfaces), the same way."""
     text, missing, xerr = expand_checked(lum, files, scene_dir, env)
     out_abs = Path(out).resolve()
     with open(log, "w") as lg:
@@ -79,7 +81,12 @@ def build_octree(lum: str, files: list[str], scene_dir: str, out: str, log: str,
             print(f"suns hidden from view rays (their light is added by its share of each "
                   f"pixel): {' '.join(hide)}", file=lg)
             prims = sunsplat.hide(prims, set(hide))
-        if dark or sky or hide or scenefiles.needs_relocation(prims):
+        if hide_surfaces:
+            print(f"{len(hide_surfaces)} lamp surface(s) smaller than the pixel limit hidden "
+                  "from view rays (their light is added by its share of each pixel)",
+                  file=lg)
+            prims = lamps.hide_surfaces(prims, set(hide_surfaces))
+        if dark or sky or hide or hide_surfaces or scenefiles.needs_relocation(prims):
             names = sorted({r.name for r in scenefiles.references(prims)
                             if r.name.startswith(".")})
             if names:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from radpano import hdrio, poles
-from radpano.footprint import eye_origin, pixel_ray
+from radpano.footprint import eye_ray_to, pixel_ray
 from radpano.radenv import radiance_error
 
 FIELDS = ["point", "x", "y", "z", "measured_cd_m2", "surface"]
@@ -130,12 +130,7 @@ def eye_pixel(point: tuple[float, float, float], viewpoint: tuple[float, float, 
     """
     vp = np.asarray(viewpoint, dtype=float)
     p = np.asarray(point, dtype=float)
-    d = p - vp
-    for _ in range(20):
-        d /= np.linalg.norm(d)
-        az = math.atan2(d[1], d[0])
-        alt = math.asin(max(-1.0, min(1.0, d[2])))
-        d = p - eye_origin(az, alt, d, vp, ipd, ex, ez, eye, pole)
+    _o, d = eye_ray_to(p, vp, ipd, ex, ez, eye, pole)
     half = height // 2
     fr, fc = _cell(d, width, half, azimuth_deg)
     col = round(fc) % width                     # wraps at the seam

@@ -42,7 +42,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from radpano import hdrio, poles
-from radpano.footprint import eye_origin
+from radpano import lamps as lamps_
+from radpano.footprint import eye_origin, eye_ray_to
 from radpano.points import direction_cells
 from radpano.radenv import radiance_error
 from radpano.radscene import Primitive
@@ -107,13 +108,24 @@ def sample_count(angle_deg: float, finest_width: int, least: int = SAMPLES,
 def trace_samples(suns: list[dict[str, Any]], visible: str, hidden: str, viewpoint,
                   ipd: float, ex: float, ez: float, azimuth_deg: float, pole: poles.Pole,
                   rtrace_opts: list[str], env: Mapping[str, str],
-                  n: int = SAMPLES, finest_width: int = 0) -> dict[str, Any]:
-    """Each sun's samples for each eye: their directions and visible-minus-hidden
-    radiances (RGB; traced from each eye's origin for the direction, footprint.eye_origin),
-    and the solid angle each stands for. `suns`: plan.json's analysis
-    sources of the suns (direction, angular_size_rad, material); at least n samples a
-    disc, more where it covers many cells of a render finest_width wide (sample_count)."""
-    out: dict[str, Any] = {"samples": n, "suns": []}
+                  n: int = SAMPLES, finest_width: int = 0,
+                  lamps: Sequence[lamps_.Lamp] = ()) -> dict[str, Any]:
+    """Each sun's and small lamp's samples for each eye: their directions and
+    visible-minus-hidden radiances (RGB), and the solid angle each stands for. `suns`:
+    plan.json's analysis sources of the suns (direction, angular_size_rad, material),
+    traced from each eye's origin for the sample's direction (footprint.eye_origin); at
+    least n samples a disc, more where it covers many cells of a render finest_width
+    wide (sample_count). `lamps` (radpano.lamps): each traced from the origin eqrays
+    gives the ray toward its centre (footprint.eye_ray_to), lamps.eye_samples' points.
+    Every ray goes through one rtrace per octree."""
+    out: dict[str, Any] = {"samples": n, "suns": [], "lamps": []}
+    rays: list[str] = []
+    slots: list[tuple[dict[str, Any], int, int]] = []      # (eye record, first, count)
+
+    def add(rec: dict[str, Any], origins: np.ndarray, dirs: np.ndarray) -> None:
+        slots.append((rec, len(rays), len(dirs)))
+        rays.extend(" ".join(f"{x:.9g}" for x in (*o, *d)) for o, d in zip(origins, dirs))
+
     for s in suns:
         ang = math.degrees(float(s["angular_size_rad"]))
         k = sample_count(ang, finest_width, n) if finest_width else n
@@ -125,14 +137,33 @@ def trace_samples(suns: list[dict[str, Any]], visible: str, hidden: str, viewpoi
         az = np.arctan2(dirs[:, 1], dirs[:, 0])
         alt = np.arcsin(np.clip(dirs[:, 2], -1, 1))
         for eye in ("left", "right"):
-            origins = [eye_origin(a, b, d, viewpoint, ipd, ex, ez, eye, pole)
-                       for a, b, d in zip(az, alt, dirs)]
-            rays = "".join(" ".join(f"{x:.9g}" for x in (*o, *d)) + "\n"
-                           for o, d in zip(origins, dirs))
-            vals = [_trace(o, rays, rtrace_opts, env) for o in (visible, hidden)]
-            rec["eyes"][eye] = {"directions": dirs.tolist(),
-                                "difference": (vals[0] - vals[1]).tolist()}
+            origins = np.array([eye_origin(a, b, d, viewpoint, ipd, ex, ez, eye, pole)
+                                for a, b, d in zip(az, alt, dirs)])
+            rec["eyes"][eye] = {"directions": dirs.tolist()}
+            add(rec["eyes"][eye], origins, dirs)
         out["suns"].append(rec)
+    for lamp in lamps:
+        rec = {"material": lamp.material, "surface": lamp.surface, "type": lamp.type,
+               "centre": list(lamp.centre), "eyes": {}}
+        for eye in ("left", "right"):
+            o, _d = eye_ray_to(lamp.centre, viewpoint, ipd, ex, ez, eye, pole)
+            try:
+                smp = lamps_.eye_samples(lamp, o, finest_width, lamps_.LEAST)
+            except lamps_.LampError as exc:
+                raise SunSplatError(str(exc)) from exc
+            e = {"origin": o.tolist(), "directions": smp["directions"].tolist(),
+                 "omega": np.asarray(smp["omega"]).tolist()}
+            if "disc" in smp:
+                e["disc"] = smp["disc"]
+            rec["eyes"][eye] = e
+            add(e, np.broadcast_to(o, smp["directions"].shape), smp["directions"])
+        out["lamps"].append(rec)
+    if rays:
+        text = "\n".join(rays) + "\n"
+        vals = [_trace(o, text, rtrace_opts, env) for o in (visible, hidden)]
+        for rec, first, count in slots:
+            rec["difference"] = (vals[0][first:first + count]
+                                 - vals[1][first:first + count]).tolist()
     return out
 
 
@@ -140,13 +171,13 @@ def _trace(octree: str, rays: str, opts: list[str], env: Mapping[str, str]) -> n
     cmd = ["rtrace", "-h", "-ov", *opts, octree]
     p = subprocess.run(cmd, input=rays, env=dict(env), capture_output=True, text=True)
     if p.returncode != 0:
-        raise SunSplatError(f"rtrace on {octree} (the sun's samples) failed "
+        raise SunSplatError(f"rtrace on {octree} (the suns' and lamps' samples) failed "
                             f"({p.returncode}): {radiance_error(p.stderr)}")
     v = np.array([[float(x) for x in ln.split()[:3]] for ln in p.stdout.splitlines()
                   if ln.strip()])
     if v.shape != (rays.count("\n"), 3):
         raise SunSplatError(f"rtrace on {octree} gave {len(v)} values for "
-                            f"{rays.count(chr(10))} sun samples")
+                            f"{rays.count(chr(10))} samples")
     return v
 
 
@@ -248,36 +279,72 @@ def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half
     return {key: x * scale for key, x in out.items()}
 
 
+def _cells(d: np.ndarray, width: int, half: int, azimuth_deg: float) -> np.ndarray:
+    """Each direction's cell of an eye's half, as row * width + col."""
+    rc = direction_cells(d, width, half, azimuth_deg)
+    rows = np.clip(np.floor(rc[:, 0] + 0.5).astype(int), 0, half - 1)
+    cols = np.floor(rc[:, 1] + 0.5).astype(int) % width
+    return rows.astype(np.int64) * width + cols
+
+
+def _disc_cells(e: dict[str, Any], over: dict[tuple[int, int], float], width: int,
+                half: int, azimuth_deg: float) -> dict[tuple[int, int], np.ndarray]:
+    """A disc's radiance times solid angle per cell: the mean difference of the samples
+    in the cell (none: the eye's mean) times the disc's exact share of it."""
+    d = np.asarray(e["directions"], dtype=float)
+    # a source darker than what it hides (a light group's dark sun): nothing
+    diff = np.maximum(np.asarray(e["difference"], dtype=float), 0.0)
+    keys = _cells(d, width, half, azimuth_deg)
+    uk, inv = np.unique(keys, return_inverse=True)
+    sums = np.stack([np.bincount(inv, weights=diff[:, i]) for i in range(3)], axis=1)
+    counts = np.bincount(inv)
+    means = {(int(k // width), int(k % width)): sums[j] / counts[j] for j, k in enumerate(uk)}
+    mean_all = diff.mean(axis=0)
+    return {rc: means.get(rc, mean_all) * om for rc, om in over.items()}
+
+
+def _sampled_cells(e: dict[str, Any], width: int, half: int,
+                   azimuth_deg: float) -> dict[tuple[int, int], np.ndarray]:
+    """A sampled lamp's radiance times solid angle per cell: Σ omega x difference of the
+    samples in the cell."""
+    d = np.asarray(e["directions"], dtype=float)
+    diff = np.maximum(np.asarray(e["difference"], dtype=float), 0.0)
+    w = np.asarray(e["omega"], dtype=float)
+    keys = _cells(d, width, half, azimuth_deg)
+    uk, inv = np.unique(keys, return_inverse=True)
+    sums = np.stack([np.bincount(inv, weights=diff[:, i] * w) for i in range(3)], axis=1)
+    return {(int(k // width), int(k % width)): sums[j] for j, k in enumerate(uk)}
+
+
 def cell_additions(samples: dict[str, Any], width: int, height: int,
                    azimuth_deg: float) -> dict[tuple[int, int], np.ndarray]:
     """(row, col) of a width x height over-under grid → the RGB radiance its cell adds:
-    the mean difference of the samples in it (none: the eye's mean) times the disc's
-    exact share of the cell (disc_overlaps), so no cell holds more than the sun's own
-    radiance and the total is the disc's."""
+    a sun's (or a spherical lamp's) the mean difference of the samples in it times the
+    disc's exact share of the cell (disc_overlaps), so no cell holds more than the
+    source's own radiance and the total is the disc's; a flat or cylindrical lamp's
+    Σ omega x difference of its samples in the cell over the cell's solid angle."""
     half = height // 2
     omega_row = cell_solid_angles(width, half)
     adds: dict[tuple[int, int], np.ndarray] = {}
+
+    def put(eye: str, cells: dict[tuple[int, int], np.ndarray]) -> None:
+        base = 0 if eye == "left" else half
+        for (r, c), v in cells.items():
+            key = (base + r, c)
+            adds[key] = adds.get(key, 0.0) + v / omega_row[r]
+
     for s in samples["suns"]:
         over = disc_overlaps(s["direction"], s["angle_deg"], width, half, azimuth_deg)
         for eye, e in s["eyes"].items():
-            d = np.asarray(e["directions"], dtype=float)
-            # a sun darker than the sky it hides (a light group's dark sun): nothing
-            diff = np.maximum(np.asarray(e["difference"], dtype=float), 0.0)
-            rc = direction_cells(d, width, half, azimuth_deg)
-            rows = np.clip(np.floor(rc[:, 0] + 0.5).astype(int), 0, half - 1)
-            cols = np.floor(rc[:, 1] + 0.5).astype(int) % width
-            sums: dict[tuple[int, int], list] = {}
-            for r, c, v in zip(rows, cols, diff):
-                acc = sums.setdefault((int(r), int(c)), [np.zeros(3), 0])
-                acc[0] += v
-                acc[1] += 1
-            mean_all = diff.mean(axis=0)
-            base = 0 if eye == "left" else half
-            for (r, c), om in over.items():
-                acc = sums.get((r, c))
-                v = acc[0] / acc[1] if acc else mean_all
-                key = (base + r, c)
-                adds[key] = adds.get(key, 0.0) + v * om / omega_row[r]
+            put(eye, _disc_cells(e, over, width, half, azimuth_deg))
+    for s in samples.get("lamps", []):
+        for eye, e in s["eyes"].items():
+            if "disc" in e:
+                over = disc_overlaps(e["disc"]["direction"], e["disc"]["angle_deg"],
+                                     width, half, azimuth_deg)
+                put(eye, _disc_cells(e, over, width, half, azimuth_deg))
+            else:
+                put(eye, _sampled_cells(e, width, half, azimuth_deg))
     return adds
 
 
@@ -364,11 +431,18 @@ def flux(adds: dict[tuple[int, int], np.ndarray], width: int, height: int) -> np
 
 
 def samples_flux(samples: dict[str, Any]) -> np.ndarray:
-    """Σ difference × solid angle of the traced samples, per eye (2 x 3)."""
+    """Σ difference (none below 0: what cell_additions adds) × solid angle of the traced
+    samples, per eye (2 x 3)."""
     out = np.zeros((2, 3))
     for s in samples["suns"]:
         for i, eye in enumerate(("left", "right")):
-            out[i] += np.asarray(s["eyes"][eye]["difference"]).sum(axis=0) * s["omega_sr"]
+            out[i] += np.maximum(np.asarray(s["eyes"][eye]["difference"]), 0.0).sum(
+                axis=0) * s["omega_sr"]
+    for s in samples.get("lamps", []):
+        for i, eye in enumerate(("left", "right")):
+            e = s["eyes"][eye]
+            out[i] += (np.maximum(np.asarray(e["difference"]), 0.0)
+                       * np.asarray(e["omega"])[:, None]).sum(axis=0)
     return out
 
 

@@ -4,6 +4,7 @@
 # factor lists, and the helpers that turn them into command lines. No rule lives here, and
 # no rule file uses a name another rule file defines.
 import json
+import math
 import os
 import shlex
 import sys
@@ -14,6 +15,7 @@ from snakemake.utils import validate
 BASE = Path(workflow.basedir)      # sources live here; results go to the working directory
 sys.path.insert(0, str(BASE))       # the radpano package (radpano/)
 from radpano import cliconfig, lightgroups, poles, radenv, runconfig, snakemake_lock  # noqa: E402
+from radpano import lamps as lamplib  # noqa: E402
 from radpano import plan as planner  # noqa: E402
 from radpano import raycmd  # noqa: E402
 from radpano import sky as skylib  # noqa: E402
@@ -111,13 +113,21 @@ SHARED = RUN.parent or RES
 # each pixel (radpano/sunsplat.py, rules/suns.smk): the stage rules then write NOSUN/ and
 # rule sun_stage the stages. nominal_visible.oct keeps them in view (the guard rails, the
 # suns' samples): SEEN_OCTREE.
+# Small lamps likewise (radpano/lamps.py): the model's light surfaces no more than
+# small_lamps.max_pixels output pixels across seen from the viewpoint (LAMPS; LAMP_KEYS
+# the surfaces the octrees hide).
 try:
     SUNS = (sorted({s.name for s in lightgroups.sources_of(SCENE, os.environ, SKY_TEXT)
                     if s.kind == "sun"}) if config["suns"]["conserve"] else [])
+    LAMPS = (lamplib.find_small(lightgroups.primitives_of(SCENE, os.environ, SKY_TEXT),
+                                SCENE.viewpoint, config["small_lamps"]["max_pixels"]
+                                * 2 * math.pi / RUN.width)
+             if config["small_lamps"]["conserve"] else [])
 except lightgroups.LightingError as exc:
     raise WorkflowError(str(exc))
-NOSUN = f"{RES}/nosun" if SUNS else RES
-SEEN_OCTREE = "nominal_visible" if SUNS else "nominal"
+LAMP_KEYS = [x.key for x in LAMPS]
+NOSUN = f"{RES}/nosun" if SUNS or LAMPS else RES
+SEEN_OCTREE = "nominal_visible" if SUNS or LAMPS else "nominal"
 # the groups' runs: results/<scene>/[<folder>/]groups/<group>/ (none in a group's own run)
 GROUPS = [g.name for g in LIGHT.groups] if LIGHT and GROUP is None else []
 PRESETS = list(LIGHT.presets) if GROUPS else []

@@ -44,8 +44,9 @@ rule luminaires:
 
 
 rule octree:
-    # nominal_visible: the nominal octree with its suns in view (the guard rails and the
-    # suns' samples, rules/suns.smk); the others hide them from view rays (SUNS)
+    # nominal_visible: the nominal octree with its suns and small lamps in view (the guard
+    # rails and their samples, rules/suns.smk); the others hide them from view rays (SUNS,
+    # LAMP_KEYS)
     input:
         lum=lambda w_: f"{RES}/scene/luminaires_{w_.variant.split('_')[0]}.rad",
         scene=SCENE.paths,
@@ -61,6 +62,7 @@ rule octree:
         files=SCENE.files,
         dark=lightgroups.dark_modifiers(GROUP, LIGHT.sources) if GROUP else [],
         hide=lambda w_: [] if w_.variant.endswith("_visible") else SUNS,
+        hide_surfaces=lambda w_: [] if w_.variant.endswith("_visible") else LAMP_KEYS,
     script:
         # from the scene's folder, so inline commands and file names in it resolve there;
         # -f freezes the scene into the octree (rtrace then never re-reads scene files).

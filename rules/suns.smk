@@ -1,5 +1,6 @@
-# Suns conserved (radpano/sunsplat.py): the renders never see a sun (rules/common.smk SUNS:
-# its material is `illum` in their octrees, a light for shadow rays only); its light is
+# Suns and small lamps conserved (radpano/sunsplat.py, radpano/lamps.py): the renders never
+# see a sun or a lamp smaller than small_lamps.max_pixels (rules/common.smk SUNS, LAMPS: its
+# material is `illum` in their octrees, a light for shadow rays only); its light is
 # added to each stage by the disc's share of each pixel. sun_samples traces the disc from
 # each eye through the octree with the sun in view and the one without (their difference:
 # the sun as the eye sees it, glass and mullions included); sun_additions gives each
@@ -7,7 +8,7 @@
 # stage's own filter); sun_stage adds them to the stage (pixadd, streaming). Without a sun
 # none of this runs and the stage rules write the stages themselves.
 
-if SUNS:
+if SUNS or LAMPS:
     rule sun_samples:
         input:
             plan=PLAN,
@@ -17,6 +18,7 @@ if SUNS:
             f"{RES}/suns/samples.json",
         params:
             materials=SUNS,
+            lamps=[x.as_dict() for x in LAMPS],
             viewpoint=VP,
             view=VIEW,
             azimuth=RUN.azimuth,

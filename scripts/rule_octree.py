@@ -1,6 +1,6 @@
 """Rule script: a scene's octree (radpano/octree.py build_octree).
 
-input: lum (the luminaires), scene (the scene's files), sky (config sky's file, if any); params: scene_dir, files, dark (source materials a light group's render darkens), hide (suns hidden from view rays);
+input: lum (the luminaires), scene (the scene's files), sky (config sky's file, if any); params: scene_dir, files, dark (source materials a light group's render darkens), hide (suns hidden from view rays), hide_surfaces (the small lamps' surfaces hidden);
 output: the octree; log: oconv's and xform's messages, the files the scene names.
 A file the scene names that Radiance would not find stops the run here, before any render,
 with one message per file (no traceback).
@@ -17,6 +17,7 @@ if "snakemake" in globals():
     try:
         octree.build_octree(sm.input.lum, list(sm.params.files), sm.params.scene_dir,
                             sm.output[0], sm.log[0], dict(os.environ), list(sm.params.dark),
-                            getattr(sm.input, "sky", None), list(sm.params.hide))
+                            getattr(sm.input, "sky", None), list(sm.params.hide),
+                            list(sm.params.hide_surfaces))
     except octree.OctreeError as exc:
         sys.exit(str(exc))

@@ -23,7 +23,7 @@ def main(sm) -> None:
     except sunsplat.SunSplatError as exc:
         sys.exit(f"suns: {exc}")
     got, want = sunsplat.flux(adds, int(w), int(h)), sunsplat.samples_flux(samples)
-    sunsplat.write_additions(sm.output[0], adds, f"suns: {len(adds)} pixel(s)")
+    sunsplat.write_additions(sm.output[0], adds, f"suns and small lamps: {len(adds)} pixel(s)")
     with open(sm.log[0], "w") as log:
         print(f"{len(adds)} pixel(s) of {w} x {h}; flux per eye (lx): "
               + ", ".join(f"{float(hdrio.luminance(g)):.6g} of "

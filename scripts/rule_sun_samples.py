@@ -1,7 +1,8 @@
-"""Rule script: the suns' samples (radpano/sunsplat.py trace_samples).
+"""Rule script: the suns' and small lamps' samples (radpano/sunsplat.py trace_samples).
 
 input: plan (its analysis names the suns: direction, angle, material), visible (the
-nominal octree, suns in view), hidden (the same with them hidden); params: materials (the suns hidden), viewpoint, view
+nominal octree, suns and lamps in view), hidden (the same with them hidden); params:
+materials (the suns hidden), lamps (radpano.lamps.Lamp's dicts), viewpoint, view
 (ipd, ex, ez, pole merge), azimuth, samples (the least), finest (the finest render's
 width), rtrace (the plan's options); output: the
 samples (JSON); log: each sun's and eye's flux.
@@ -12,7 +13,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from radpano import hdrio, poles, sunsplat  # noqa: E402
+from radpano import hdrio, lamps, poles, sunsplat  # noqa: E402
 
 
 def main(sm) -> None:
@@ -27,7 +28,8 @@ def main(sm) -> None:
                                      float(p.view["ez"]), float(p.azimuth),
                                      poles.pole_range(p.view),
                                      sunsplat.trace_options(list(p.rtrace)),
-                                     dict(os.environ), int(p.samples), int(p.finest))
+                                     dict(os.environ), int(p.samples), int(p.finest),
+                                     [lamps.Lamp.from_dict(x) for x in p.lamps])
     except sunsplat.SunSplatError as exc:
         sys.exit(f"suns: {exc}")
     tmp = Path(sm.output[0] + ".tmp")
@@ -37,9 +39,12 @@ def main(sm) -> None:
         for s in doc["suns"]:
             print(f"sun {s['surface']} ({s['angle_deg']:.3g} deg, {s['samples']} samples)",
                   file=log)
+        for s in doc["lamps"]:
+            print(f"lamp {s['surface']} of {s['material']} at {s['centre']} "
+                  f"({len(s['eyes']['left']['directions'])} samples an eye)", file=log)
         f = sunsplat.samples_flux(doc)
         for eye, v in zip(("left", "right"), f):
-            print(f"  {eye} eye: sun minus the sky it hides, x solid angle: "
+            print(f"  {eye} eye: the suns and lamps minus what they hide, x solid angle: "
                   f"{float(hdrio.luminance(v)):.6g} lx", file=log)
 
 
