@@ -193,6 +193,11 @@ def _basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(n, u)
 
 
+def _polygon_area(px: np.ndarray, py: np.ndarray) -> float:
+    """The area of a polygon in its plane's coordinates (the shoelace formula)."""
+    return 0.5 * abs(float(np.dot(px, np.roll(py, -1)) - np.dot(py, np.roll(px, -1))))
+
+
 def _inside_polygon(x: np.ndarray, y: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
     """Even-odd test of points (x, y) against the polygon (px, py)."""
     inside = np.zeros(x.shape, dtype=bool)
@@ -321,3 +326,98 @@ def eye_samples(lamp: Lamp, origin: Sequence[float], finest_width: int = 0,
         wgt = (length / ka) * (2 * math.pi * r / kp) * cos[keep] / dist[keep] ** 2
         return {"directions": dirs[keep], "omega": wgt}
     raise LampError(f"{where}: type {lamp.type} is not one of {', '.join(SHAPES)}")
+
+
+# ---------------------------------------------------------------- each cell's share
+def _plane_hits(o: np.ndarray, v: np.ndarray, c: np.ndarray, nrm: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Where rays o + t v meet the plane through c of normal nrm (points relative to c),
+    and whether they do ahead (t > 0)."""
+    den = v @ nrm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((c - o) @ nrm) / den
+    ahead = np.isfinite(t) & (t > 0)
+    return o + np.where(ahead, t, 0.0)[:, None] * v - c, ahead
+
+
+def overlaps(lamp_type: str, fargs: Sequence[float], origin: Sequence[float], width: int,
+             half: int, azimuth_deg: float, total: float | None = None,
+             n: int | None = None) -> dict[tuple[int, int], float]:
+    """(row in the half, col) → the solid angle of a polygon, ring or cylinder lamp seen
+    from `origin` inside that cell of a width x (2 half) grid: sunsplat.disc_overlaps over
+    the cap that bounds the lamp, counting the directions whose ray from origin meets it
+    (each cell's own n x n grid: its edges exact, the lamp's sampled; n by default 96
+    across the lamp's narrowest width, 48 to 512); the total made `total` (None: a flat
+    lamp's exact solid angle, a cylinder's as counted)."""
+    from radpano.sunsplat import disc_overlaps
+    o = np.asarray(origin, dtype=float)
+    a = np.asarray(fargs, dtype=float)
+    if lamp_type == "polygon":
+        v = a.reshape(-1, 3)
+        c = v.mean(axis=0)
+        nrm = np.zeros(3)
+        for i in range(len(v)):
+            p0, p1 = v[i], v[(i + 1) % len(v)]
+            nrm += [(p0[1] - p1[1]) * (p0[2] + p1[2]), (p0[2] - p1[2]) * (p0[0] + p1[0]),
+                    (p0[0] - p1[0]) * (p0[1] + p1[1])]
+        nrm /= np.linalg.norm(nrm)
+        u, w = _basis(nrm)
+        px, py = (v - c) @ u, (v - c) @ w
+        reach = float(np.max(np.linalg.norm(v - c, axis=1)))
+        narrow = _polygon_area(px, py) / reach            # its mean width, about
+        exact: float | None = polygon_solid_angle(o, v)
+
+        def hits(d: np.ndarray) -> np.ndarray:
+            q, ahead = _plane_hits(o, d, c, nrm)
+            return ahead & _inside_polygon(q @ u, q @ w, px, py)
+    elif lamp_type == "ring":
+        c, r0, r1 = a[:3], min(abs(a[6]), abs(a[7])), max(abs(a[6]), abs(a[7]))
+        nrm = a[3:6] / np.linalg.norm(a[3:6])
+        u, w = _basis(nrm)
+        reach, narrow = r1, r1 - r0
+        exact = polygon_solid_angle(o, _circle(c, u, w, r1))
+        if r0 > 0:
+            exact -= polygon_solid_angle(o, _circle(c, u, w, r0))
+
+        def hits(d: np.ndarray) -> np.ndarray:
+            q, ahead = _plane_hits(o, d, c, nrm)
+            rr = np.linalg.norm(q, axis=1)
+            return ahead & (rr <= r1) & (rr >= r0)
+    elif lamp_type == "cylinder":
+        p0, p1, r = a[:3], a[3:6], abs(a[6])
+        length = float(np.linalg.norm(p1 - p0))
+        ax = (p1 - p0) / length
+        c = (p0 + p1) / 2
+        reach, narrow = math.hypot(length / 2, r), min(2 * r, length)
+        exact = None
+
+        def hits(d: np.ndarray) -> np.ndarray:
+            # |(o + t d - p0) x ax| = r, 0 <= (o + t d - p0) . ax <= length, t > 0
+            m = o - p0
+            dp = d - np.outer(d @ ax, ax)
+            mp = m - (m @ ax) * ax
+            qa = np.einsum("ij,ij->i", dp, dp)
+            qb = 2 * dp @ mp
+            qc = mp @ mp - r * r
+            disc = qb * qb - 4 * qa * qc
+            ok = (disc >= 0) & (qa > 0)
+            sq = np.sqrt(np.where(ok, disc, 0.0))
+            out = np.zeros(len(d), dtype=bool)
+            for sign in (-1.0, 1.0):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t = (-qb + sign * sq) / (2 * qa)
+                h = (m @ ax) + t * (d @ ax)
+                out |= ok & (t > 0) & (h >= 0) & (h <= length)
+            return out
+    else:
+        raise LampError(f"lamp overlaps: type {lamp_type} is not polygon, ring or cylinder")
+    to = c - o
+    dist = float(np.linalg.norm(to))
+    if dist <= reach:
+        raise LampError(f"lamp {lamp_type} at {c.tolist()}: the eye at {o.tolist()} is "
+                        "within its reach")
+    ang = 2 * math.degrees(math.asin(reach / dist)) * 1.01
+    if n is None:
+        n = int(min(512, max(48, math.ceil(96 * 2 * reach / max(narrow, 1e-12)))))
+    return disc_overlaps(to / dist, ang, width, half, azimuth_deg, n, hits,
+                         exact if total is None else total)

@@ -37,7 +37,7 @@ import math
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -144,7 +144,7 @@ def trace_samples(suns: list[dict[str, Any]], visible: str, hidden: str, viewpoi
         out["suns"].append(rec)
     for lamp in lamps:
         rec = {"material": lamp.material, "surface": lamp.surface, "type": lamp.type,
-               "centre": list(lamp.centre), "eyes": {}}
+               "fargs": list(lamp.fargs), "centre": list(lamp.centre), "eyes": {}}
         for eye in ("left", "right"):
             o, _d = eye_ray_to(lamp.centre, viewpoint, ipd, ex, ez, eye, pole)
             try:
@@ -214,12 +214,16 @@ def cell_solid_angles(width: int, half: int) -> np.ndarray:
 
 
 def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half: int,
-                  azimuth_deg: float, n: int = 48) -> dict[tuple[int, int], float]:
+                  azimuth_deg: float, n: int = 48,
+                  hits: Callable[[np.ndarray], np.ndarray] | None = None,
+                  total: float | None = None) -> dict[tuple[int, int], float]:
     """(row in the half, col) → the solid angle of the disc inside that cell of a
     width x (2 half) grid. Each cell the disc's box in altitude and azimuth touches gets
     an n x n grid over its part of the box (weights cos(alt) dalt daz), its points inside
     the disc counted: a cell far larger than the disc is sampled at the disc's scale, one
-    far smaller at its own. The total is made the cap's exact solid angle. A disc round a
+    far smaller at its own. The total is made the cap's exact solid angle. With `hits`
+    (directions → whether each meets a shape inside the disc: radpano.lamps.overlaps)
+    only those count, and the total is made `total` (None: left as counted). A disc round a
     pole: one fine grid over the polar cap instead."""
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
@@ -261,6 +265,8 @@ def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half
         A, Z = np.meshgrid(alt, az, indexing="ij")
         v = np.stack([np.cos(A) * np.cos(Z), np.cos(A) * np.sin(Z), np.sin(A)], -1)
         inside = v @ d >= math.cos(r)
+        if hits is not None and inside.any():
+            inside[inside] = hits(v[inside])
         if not inside.any():
             continue
         wgt = np.cos(A) * (hi_a - lo_a) / k * (hi_z - lo_z) / k
@@ -274,8 +280,11 @@ def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half
         uk, inv = np.unique(np.concatenate(keys), return_inverse=True)
         sums = np.bincount(inv, weights=np.concatenate(weights))
         out = {(int(key // width), int(key % width)): float(x) for key, x in zip(uk, sums)}
-    total = sum(out.values())
-    scale = cap_solid_angle(angle_deg) / total if total > 0 else 0.0
+    got = sum(out.values())
+    want = cap_solid_angle(angle_deg) if hits is None else total
+    if want is None:
+        return out
+    scale = want / got if got > 0 else 0.0
     return {key: x * scale for key, x in out.items()}
 
 
@@ -303,26 +312,14 @@ def _disc_cells(e: dict[str, Any], over: dict[tuple[int, int], float], width: in
     return {rc: means.get(rc, mean_all) * om for rc, om in over.items()}
 
 
-def _sampled_cells(e: dict[str, Any], width: int, half: int,
-                   azimuth_deg: float) -> dict[tuple[int, int], np.ndarray]:
-    """A sampled lamp's radiance times solid angle per cell: Σ omega x difference of the
-    samples in the cell."""
-    d = np.asarray(e["directions"], dtype=float)
-    diff = np.maximum(np.asarray(e["difference"], dtype=float), 0.0)
-    w = np.asarray(e["omega"], dtype=float)
-    keys = _cells(d, width, half, azimuth_deg)
-    uk, inv = np.unique(keys, return_inverse=True)
-    sums = np.stack([np.bincount(inv, weights=diff[:, i] * w) for i in range(3)], axis=1)
-    return {(int(k // width), int(k % width)): sums[j] for j, k in enumerate(uk)}
-
-
 def cell_additions(samples: dict[str, Any], width: int, height: int,
                    azimuth_deg: float) -> dict[tuple[int, int], np.ndarray]:
     """(row, col) of a width x height over-under grid → the RGB radiance its cell adds:
-    a sun's (or a spherical lamp's) the mean difference of the samples in it times the
-    disc's exact share of the cell (disc_overlaps), so no cell holds more than the
-    source's own radiance and the total is the disc's; a flat or cylindrical lamp's
-    Σ omega x difference of its samples in the cell over the cell's solid angle."""
+    the mean difference of a source's samples in it (none: the eye's mean) times the
+    source's share of the cell — a sun's or a spherical lamp's disc exactly
+    (disc_overlaps), a flat or cylindrical lamp's by the directions that meet it
+    (radpano.lamps.overlaps) — over the cell's solid angle, so no cell holds more than the
+    source's own radiance."""
     half = height // 2
     omega_row = cell_solid_angles(width, half)
     adds: dict[tuple[int, int], np.ndarray] = {}
@@ -342,9 +339,15 @@ def cell_additions(samples: dict[str, Any], width: int, height: int,
             if "disc" in e:
                 over = disc_overlaps(e["disc"]["direction"], e["disc"]["angle_deg"],
                                      width, half, azimuth_deg)
-                put(eye, _disc_cells(e, over, width, half, azimuth_deg))
             else:
-                put(eye, _sampled_cells(e, width, half, azimuth_deg))
+                try:
+                    # the total its samples hold (a flat lamp's exact solid angle; a
+                    # cylinder's side dA cos θ / d²), the directions' count shares it
+                    over = lamps_.overlaps(s["type"], s["fargs"], e["origin"], width, half,
+                                           azimuth_deg, float(np.sum(e["omega"])))
+                except lamps_.LampError as exc:
+                    raise SunSplatError(str(exc)) from exc
+            put(eye, _disc_cells(e, over, width, half, azimuth_deg))
     return adds
 
 

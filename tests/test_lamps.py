@@ -112,9 +112,9 @@ def test_polygon_solid_angle_is_the_rectangles_closed_form(a, b, d):
         rect_on_axis(a, b, d), rel=1e-9)                           # either winding
 
 
-def lamp_of(text: str) -> lamps.Lamp:
+def lamp_of(text: str, max_deg: float = 10) -> lamps.Lamp:
     found = lamps.find_small(parse("void light led 0 0 3 1 1 1\n" + text, "t"), (0, 0, 0),
-                             math.radians(10))
+                             math.radians(max_deg))
     assert len(found) == 1
     return found[0]
 
@@ -155,15 +155,62 @@ def test_a_lamp_seen_edge_on_or_from_behind_keeps_its_projected_size():
     assert behind["omega"].sum() == pytest.approx(rect_on_axis(.02, .02, 3), rel=1e-4)
 
 
+def test_a_flat_lamps_share_of_each_cell_is_the_directions_that_meet_it():
+    """lamps.overlaps of a square 0.6 m across, 1 m away and turned 50 deg, on a 64-wide
+    grid (5.6 deg cells, ~40 of them): a cell the square covers whole holds that cell's
+    solid angle to 0.5 % (exact: cell_solid_angles); the cells partly covered hold the
+    rest of the square's exact solid angle; none lies outside the square's directions."""
+    t = math.radians(50)
+    c, n = np.array([1.0, 0.2, 0.1]), np.array([-math.cos(t), -math.sin(t), 0.0])
+    u = np.array([-n[1], n[0], 0.0])
+    w = np.array([0.0, 0.0, 1.0])
+    v = np.array([c + 0.3 * (a * u + b * w) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    width = half = 64
+    over = lamps.overlaps("polygon", v.ravel(), (0, 0, 0), width, half, 0.0)
+    om = sunsplat.cell_solid_angles(width, half)
+    total = lamps.polygon_solid_angle((0, 0, 0), v)
+    assert sum(over.values()) == pytest.approx(total, rel=1e-9)
+
+    def corners_in(r: int, cc: int) -> int:
+        """How many of the cell's four corner directions meet the square."""
+        k = 0
+        for alt in (((half - r) / half - 0.5) * math.pi, ((half - r - 1) / half - 0.5) * math.pi):
+            for az in (2 * math.pi * ((width - 1) / 2 - cc + s) / width for s in (0.5, -0.5)):
+                d = np.array([math.cos(alt) * math.cos(az), math.cos(alt) * math.sin(az),
+                              math.sin(alt)])
+                p = d * (c @ n) / (d @ n) - c
+                k += abs(p @ u) <= 0.3 and abs(p @ w) <= 0.3
+        return k
+    full = [key for key in over if corners_in(*key) == 4]
+    assert len(full) >= 10
+    for key in full:
+        assert over[key] == pytest.approx(om[key[0]], rel=5e-3), key
+    assert all(corners_in(*key) > 0 or over[key] < om[key[0]] for key in over)
+
+
+def test_a_tubes_share_is_its_silhouette():
+    """A cylinder (no closed form but far away: its silhouette 2rL/d²) by lamps.overlaps
+    (directions that meet it) and by its samples (its side's dA cos θ / d²) agree."""
+    fargs = (3, 0, -.02, 3, 0, .02, 0.005)
+    over = lamps.overlaps("cylinder", fargs, (0, 0, 0), 4096, 2048, 0.0)
+    lamp = lamp_of("led cylinder c 0 0 7 " + " ".join(map(str, fargs)))
+    smp = lamps.eye_samples(lamp, (0, 0, 0), 4096)
+    assert sum(over.values()) == pytest.approx(2 * 0.005 * 0.04 / 9, rel=5e-3)
+    assert sum(over.values()) == pytest.approx(smp["omega"].sum(), rel=5e-3)
+
+
 def test_sampled_cells_hold_the_samples_flux():
     """A flat lamp's additions over a grid: Σ addition x cell solid angle is Σ omega x
-    difference of its samples, in both eyes, and the cells lie round its direction."""
+    difference of its samples (both its exact solid angle times the difference), in both
+    eyes, and the cells lie round its direction."""
     lamp = lamp_of("led polygon p 0 0 12 3 -.05 -.05 3 .05 -.05 3 .05 .05 3 -.05 .05")
-    doc = {"samples": 0, "suns": [], "lamps": [{"surface": lamp.surface, "eyes": {}}]}
+    doc = {"samples": 0, "suns": [], "lamps": [{"surface": lamp.surface, "type": lamp.type,
+                                                 "fargs": list(lamp.fargs), "eyes": {}}]}
     for i, eye in enumerate(("left", "right")):
         o, _ = eye_ray_to(lamp.centre, (0, 0, 0), 0.064, 0, 0, eye)
         s = lamps.eye_samples(lamp, o, 64)
-        doc["lamps"][0]["eyes"][eye] = {"directions": s["directions"].tolist(),
+        doc["lamps"][0]["eyes"][eye] = {"origin": o.tolist(),
+                                        "directions": s["directions"].tolist(),
                                         "omega": s["omega"].tolist(),
                                         "difference": [[1e4 * (i + 1)] * 3] * len(s["omega"])}
     adds = sunsplat.cell_additions(doc, 64, 64, 0.0)

@@ -232,7 +232,12 @@ def sphere_config(tmp: Path, size: int = 32, tiles: int = 2, per_m2: int = 10000
            # stage V reads a point's pixel, whose centre looks up to 5.6° away from the
            # point at 32 x 32: ~2 % off where the lamp's direct light varies (the pixels
            # themselves are checked against the closed form along their own rays)
-           "validation": {"max_rmse": 3.0, "stage_spread": 0.05}}
+           "validation": {"max_rmse": 3.0, "stage_spread": 0.05},
+           # the lamp traced, not conserved (it is a quarter of a pixel at 32: by default
+           # hidden and added afterwards, radpano/lamps.py, checked by test_lamps.py): the
+           # closed-form checks follow the renders' own rays through the lamp, and C-E's
+           # through their Gaussian, which is what checks the filters' width near it
+           "small_lamps": {"conserve": False, "max_pixels": 1.0}}
     path = tmp / "config.yaml"
     path.write_text(yaml.safe_dump(cfg))
     return path
