@@ -94,8 +94,10 @@ def _unit(rgb: Sequence[float]) -> tuple[float, float, float]:
     return tuple(float(c) / y for c in rgb)  # type: ignore[return-value]
 
 
-def classify(prims: list[Primitive]) -> list[Source]:
-    """The source materials of expanded primitives, in order of first definition."""
+def classify(prims: list[Primitive], strict: bool = True) -> list[Source]:
+    """The source materials of expanded primitives, in order of first definition; an
+    `illum` stops it when `strict` (the light groups: its light is the sky's and the
+    sun's together), and is passed over otherwise (what the suns conserved ask)."""
     by_name = {p.name: p for p in prims}
     distant: dict[str, float] = {}
     for p in prims:
@@ -103,7 +105,7 @@ def classify(prims: list[Primitive]) -> list[Source]:
             distant[p.modifier] = max(distant.get(p.modifier, 0.0), p.fargs[3])
     out: dict[str, Source] = {}
     for p in prims:
-        if p.type == "illum":
+        if p.type == "illum" and strict:
             raise LightingError(
                 f"lighting groups: the scene's illum '{p.name}' carries the sky's and the "
                 "sun's light together, so no group can hold it (not supported yet)")
@@ -467,7 +469,7 @@ class Lighting:
         return next(g for g in self.groups if g.name == name)
 
 
-_SOURCES: dict[tuple[tuple[str, ...], str], list[Source]] = {}
+_SOURCES: dict[tuple[tuple[str, ...], str, str | None, bool], list[Source]] = {}
 _PRIMS: dict[tuple[tuple[str, ...], str, str | None], list[Primitive]] = {}
 
 
@@ -519,12 +521,14 @@ def first_time(line: str) -> bool:
     return True
 
 
-def sources_of(scene: Any, env: Mapping[str, str], sky: str | None = None) -> list[Source]:
+def sources_of(scene: Any, env: Mapping[str, str], sky: str | None = None,
+               strict: bool = True) -> list[Source]:
     """scene_sources of a Scene, read once per process (the workflow asks for them while
-    it is read: the light groups and the suns the renders hide)."""
-    key = (tuple(scene.files), scene.dir, sky)
+    it is read: the light groups, strict, and the suns the renders hide, not: a model
+    with mkillum's `illum` windows has suns as any other)."""
+    key = (tuple(scene.files), scene.dir, sky, strict)
     if key not in _SOURCES:
-        _SOURCES[key] = classify(primitives_of(scene, env, sky))
+        _SOURCES[key] = classify(primitives_of(scene, env, sky), strict)
     return _SOURCES[key]
 
 

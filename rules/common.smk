@@ -117,7 +117,8 @@ SHARED = RUN.parent or RES
 # small_lamps.max_pixels output pixels across seen from the viewpoint (LAMPS; LAMP_KEYS
 # the surfaces the octrees hide).
 try:
-    SUNS = (sorted({s.name for s in lightgroups.sources_of(SCENE, os.environ, SKY_TEXT)
+    SUNS = (sorted({s.name for s in lightgroups.sources_of(SCENE, os.environ, SKY_TEXT,
+                                                           strict=False)
                     if s.kind == "sun"}) if config["suns"]["conserve"] else [])
     LAMPS = (lamplib.find_small(lightgroups.primitives_of(SCENE, os.environ, SKY_TEXT),
                                 SCENE.viewpoint, config["small_lamps"]["max_pixels"]

@@ -208,3 +208,24 @@ def test_sun_in_view_is_stable(sun_run, rad_env):
         assert (lum >= nosun * (1 - 1 / 128)).all(), stage          # RGBE's rounding
     info = hdrio.header_info(sun_run / "A.hdr", rad_env)
     assert info["width"] == W and info["height"] == H
+
+
+def test_a_model_with_an_illum_has_its_sun_conserved(tmp_path):
+    """mkillum's `illum` windows stop the light groups (their light is the sky's and the
+    sun's together), not the parse: the suns and small lamps are read past them (before,
+    every model with an illum failed at the workflow's parse since suns were conserved)."""
+    scene = tmp_path / "model"
+    scene.mkdir()
+    (scene / "scene.rad").write_text(
+        "void light solar 0 0 3 1e6 1e6 1e6\nsolar source sun 0 0 4 .5 0 .866 .5\n"
+        "void light led 0 0 3 1e4 1e4 1e4\nled sphere bulb 0 0 4 3 0 1.5 0.005\n"
+        "void illum window_light 1 void 0 3 5 5 5\n"
+        "window_light polygon window 0 0 12 4 -1 1 4 1 1 4 1 2 4 -1 2\n"
+        "void plastic grey 0 0 5 .5 .5 .5 0 0\n"
+        "grey polygon floor 0 0 12 -5 -5 0 5 -5 0 5 5 0 -5 5 0\n")
+    (scene / "scene.yaml").write_text("name: model\ndescription: a sun, a lamp, an illum\n"
+                                      "files: [scene.rad]\n"
+                                      "viewpoint: [0, 0, 1.5]\n")
+    p = smk(tmp_path / "wd", merged(scene=str(scene)), "all", extra=("-n",))
+    assert p.returncode == 0, p.out[-2000:]
+    assert "sun_samples" in p.out and "sun_stage" in p.out
