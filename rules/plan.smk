@@ -21,6 +21,12 @@ rule plan:
         model=SCENE.plan_model(),
         plan=config["plan"],
         rtrace=config["rtrace"],       # the user's options: they win
+        # the suns and small lamps hidden from the renders and added to the stages
+        # (rules/common.smk SUNS, LAMPS; rules/suns.smk)
+        conserved={"suns": SUNS, "max_pixels": config["small_lamps"]["max_pixels"],
+                   "lamps": [{"surface": x.surface, "material": x.material,
+                              "angle_deg": round(math.degrees(x.angle_rad), 4)}
+                             for x in LAMPS]},
     log:
         f"{RES}/logs/plan.log",
     priority: 100

@@ -2,7 +2,8 @@
 
 input: lum (the nominal luminaires, planned after the scene's files), oct (the nominal
 octree, for the region the viewpoint sees), sky (config sky's file, if any); params: files, scene_dir, viewpoint, model
-(Scene.plan_model), plan (config plan), rtrace (config rtrace); output: plan.json;
+(Scene.plan_model), plan (config plan), rtrace (config rtrace), conserved (the suns and
+small lamps the renders hide and the stages add: plan.json "conserved"); output: plan.json;
 log: the table.
 """
 
@@ -27,6 +28,12 @@ def main(sm) -> None:
         except PlanError as exc:
             print(f"plan: {exc}", file=log)
             sys.exit(f"plan: {exc}")
+        plan["conserved"] = dict(p.conserved)
+        if p.conserved["lamps"]:
+            print(f"{len(p.conserved['lamps'])} lamp(s) of at most "
+                  f"{p.conserved['max_pixels']:g} pixel(s) conserved (rules/suns.smk): "
+                  + ", ".join(x["surface"] for x in p.conserved["lamps"][:10])
+                  + (" ..." if len(p.conserved["lamps"]) > 10 else ""), file=log)
         write_plan(plan, sm.output[0], log)
 
 

@@ -257,6 +257,11 @@ def test_the_parse_finds_the_four_lamps_and_the_octrees_hide_them(lamp_run):
     assert sorted(x["surface"] for x in doc["lamps"]) == [
         "cylinder filament", "polygon chip", "ring spot", "sphere bulb"]
     assert doc["suns"] == []
+    plan = json.loads((lamp_run / "plan.json").read_text())["conserved"]
+    assert plan["suns"] == [] and plan["max_pixels"] == 1.0
+    assert sorted(x["surface"] for x in plan["lamps"]) == sorted(
+        x["surface"] for x in doc["lamps"])
+    assert all(0.3 < x["angle_deg"] < 0.8 for x in plan["lamps"])       # 0.38-0.75
     log = (lamp_run / "logs/octree_calibrated.log").read_text()
     assert "4 lamp surface(s)" in log
     assert "lamp surface" not in (lamp_run / "logs/octree_nominal_visible.log").read_text()
