@@ -346,9 +346,9 @@ def overlaps(lamp_type: str, fargs: Sequence[float], origin: Sequence[float], wi
     """(row in the half, col) → the solid angle of a polygon, ring or cylinder lamp seen
     from `origin` inside that cell of a width x (2 half) grid: sunsplat.disc_overlaps over
     the cap that bounds the lamp, counting the directions whose ray from origin meets it
-    (each cell's own n x n grid: its edges exact, the lamp's sampled; n by default 96
-    across the lamp's narrowest width, 48 to 512); the total made `total` (None: a flat
-    lamp's exact solid angle, a cylinder's as counted)."""
+    (each cell's own grid, its share of n across the bounding cap: the cells' edges exact,
+    the lamp's sampled; n by default 192 across the lamp's narrowest width, 48 to 768); the
+    total made `total` (None: a flat lamp's exact solid angle, a cylinder's as counted)."""
     from radpano.sunsplat import disc_overlaps
     o = np.asarray(origin, dtype=float)
     a = np.asarray(fargs, dtype=float)
@@ -418,6 +418,6 @@ def overlaps(lamp_type: str, fargs: Sequence[float], origin: Sequence[float], wi
                         "within its reach")
     ang = 2 * math.degrees(math.asin(reach / dist)) * 1.01
     if n is None:
-        n = int(min(512, max(48, math.ceil(96 * 2 * reach / max(narrow, 1e-12)))))
+        n = int(min(768, max(48, math.ceil(192 * 2 * reach / max(narrow, 1e-12)))))
     return disc_overlaps(to / dist, ang, width, half, azimuth_deg, n, hits,
-                         exact if total is None else total)
+                         exact if total is None else total, across=True)

@@ -216,15 +216,19 @@ def cell_solid_angles(width: int, half: int) -> np.ndarray:
 def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half: int,
                   azimuth_deg: float, n: int = 48,
                   hits: Callable[[np.ndarray], np.ndarray] | None = None,
-                  total: float | None = None) -> dict[tuple[int, int], float]:
+                  total: float | None = None,
+                  across: bool = False) -> dict[tuple[int, int], float]:
     """(row in the half, col) → the solid angle of the disc inside that cell of a
     width x (2 half) grid. Each cell the disc's box in altitude and azimuth touches gets
     an n x n grid over its part of the box (weights cos(alt) dalt daz), its points inside
     the disc counted: a cell far larger than the disc is sampled at the disc's scale, one
     far smaller at its own. The total is made the cap's exact solid angle. With `hits`
     (directions → whether each meets a shape inside the disc: radpano.lamps.overlaps)
-    only those count, and the total is made `total` (None: left as counted). A disc round a
-    pole: one fine grid over the polar cap instead."""
+    only those count, and the total is made `total` (None: left as counted). `across`:
+    n is the grid's count across the whole disc instead, each cell's part getting its
+    share of it (at least 32): the same resolution however many cells the disc covers (a
+    lamp's shape at the headset's size). A disc round a pole: one fine grid over the
+    polar cap instead."""
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     r = math.radians(angle_deg) / 2
@@ -257,7 +261,11 @@ def disc_overlaps(direction: Sequence[float], angle_deg: float, width: int, half
                 lo_a, hi_a = max(r_lo, a_lo), min(r_hi, a_hi)
                 lo_z, hi_z = max(z_lo, az0 - w), min(z_hi, az0 + w)
                 if hi_a > lo_a and hi_z > lo_z:
-                    boxes.append((lo_a, hi_a, lo_z, hi_z, n))
+                    k = n
+                    if across:
+                        part = max(hi_a - lo_a, (hi_z - lo_z) * math.cos(alt0))
+                        k = min(n, max(32, math.ceil(n * part / (2 * r))))
+                    boxes.append((lo_a, hi_a, lo_z, hi_z, k))
     keys, weights = [], []
     for lo_a, hi_a, lo_z, hi_z, k in boxes:
         alt = lo_a + (np.arange(k) + 0.5) * (hi_a - lo_a) / k
