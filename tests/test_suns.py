@@ -210,6 +210,7 @@ def test_sun_in_view_is_stable(sun_run, rad_env):
     assert info["width"] == W and info["height"] == H
 
 
+@pytest.mark.workflow
 def test_a_model_with_an_illum_has_its_sun_conserved(tmp_path):
     """mkillum's `illum` windows stop the light groups (their light is the sky's and the
     sun's together), not the parse: the suns and small lamps are read past them (before,
