@@ -187,6 +187,17 @@ def _circle(c: np.ndarray, u: np.ndarray, w: np.ndarray, r: float, n: int = 256)
     return c + r * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * w)
 
 
+def _newell(v: np.ndarray) -> tuple[np.ndarray, float]:
+    """A planar polygon's unit normal (Newell's method: the vertices' order sets its side)
+    and its area; a zero normal for a polygon of no area."""
+    p0, p1 = v, np.roll(v, -1, axis=0)
+    n = np.array([((p0[:, 1] - p1[:, 1]) * (p0[:, 2] + p1[:, 2])).sum(),
+                  ((p0[:, 2] - p1[:, 2]) * (p0[:, 0] + p1[:, 0])).sum(),
+                  ((p0[:, 0] - p1[:, 0]) * (p0[:, 1] + p1[:, 1])).sum()])
+    length = float(np.linalg.norm(n))
+    return (n / length if length > 0 else n), length / 2
+
+
 def _basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     u = np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [1.0, 0.0, 0.0])
     u /= np.linalg.norm(u)
@@ -265,15 +276,9 @@ def eye_samples(lamp: Lamp, origin: Sequence[float], finest_width: int = 0,
                 "disc": {"direction": (v / dist).tolist(), "angle_deg": ang}}
     if lamp.type == "polygon":
         v = a.reshape(-1, 3)
-        nrm = np.zeros(3)
-        for i in range(len(v)):                     # Newell's normal
-            p0, p1 = v[i], v[(i + 1) % len(v)]
-            nrm += [(p0[1] - p1[1]) * (p0[2] + p1[2]), (p0[2] - p1[2]) * (p0[0] + p1[0]),
-                    (p0[0] - p1[0]) * (p0[1] + p1[1])]
-        area = float(np.linalg.norm(nrm)) / 2
+        nrm, area = _newell(v)
         if area <= 0:
             raise LampError(f"{where}: a polygon of no area")
-        nrm /= 2 * area
         c = v.mean(axis=0)
         u, w = _basis(nrm)
         px, py = (v - c) @ u, (v - c) @ w
@@ -355,12 +360,7 @@ def overlaps(lamp_type: str, fargs: Sequence[float], origin: Sequence[float], wi
     if lamp_type == "polygon":
         v = a.reshape(-1, 3)
         c = v.mean(axis=0)
-        nrm = np.zeros(3)
-        for i in range(len(v)):
-            p0, p1 = v[i], v[(i + 1) % len(v)]
-            nrm += [(p0[1] - p1[1]) * (p0[2] + p1[2]), (p0[2] - p1[2]) * (p0[0] + p1[0]),
-                    (p0[0] - p1[0]) * (p0[1] + p1[1])]
-        nrm /= np.linalg.norm(nrm)
+        nrm, _area = _newell(v)
         u, w = _basis(nrm)
         px, py = (v - c) @ u, (v - c) @ w
         reach = float(np.max(np.linalg.norm(v - c, axis=1)))

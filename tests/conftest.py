@@ -96,6 +96,32 @@ def read_hdr(path: Path, env: dict[str, str]) -> np.ndarray:
     return hdrio.read_with_pvalue(path, env)
 
 
+def rtrace_illuminance(run: Path, ray: str, env: dict[str, str]) -> float:
+    """rtrace -I (lx) of a finished run's calibrated octree with its plan's options, from
+    the run's work directory: `ray` "x y z dx dy dz"."""
+    from radpano.plan import plan_options
+    opts = plan_options(run / "plan.json", None)
+    out = subprocess.run(["rtrace", "-h", "-I", *opts, str(run / "scene/calibrated.oct")],
+                         input=ray + "\n", capture_output=True, text=True, env=env,
+                         check=True, cwd=run.parents[2]).stdout
+    return float(out.split()[0]) * hdrio.EFFICACY
+
+
+def forward_illuminance(lum: np.ndarray) -> list[float]:
+    """Each eye's cosine-weighted sum over the hemisphere ahead (+X, the centre column) of
+    an over-under luminance picture (H x W, cd/m²), times each pixel's solid angle: the
+    vertical illuminance it gives (lx), the left eye's first."""
+    h, w = lum.shape
+    half = h // 2
+    r, c = np.meshgrid(np.arange(half), np.arange(w), indexing="ij")
+    az = 2 * np.pi * ((w - 1) / 2 - c) / w
+    top = ((half - r) / half - 0.5) * np.pi
+    alt = top - np.pi / (2 * half)
+    cos = np.maximum(0, np.cos(alt) * np.cos(az))
+    om = 2 * np.pi / w * (np.sin(top) - np.sin(top - np.pi / half))
+    return [float((lum[e * half:(e + 1) * half] * cos * om).sum()) for e in (0, 1)]
+
+
 # ------------------------------------------------------------------ tiers and the shared run
 # `workflow`: the test runs Snakemake (a whole run or a dry run), itself or through a
 # fixture. `make test-fast` leaves these out (-m "not workflow"); there a test that starts

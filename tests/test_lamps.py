@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import read_hdr
+from conftest import forward_illuminance, read_hdr, rtrace_illuminance
 from radpano import lamps, sunsplat
 from radpano.footprint import eye_ray_to
 from radpano.points import eye_pixel
@@ -315,21 +315,9 @@ def test_stage_a_holds_each_lamp_in_the_pixel_that_sees_it(lamp_run, rad_env):
 def test_vertical_illuminance_of_each_stage_is_rtraces(lamp_run, rad_env, stage):
     """The cosine-weighted sum over the hemisphere ahead (+X) of each eye's panorama
     against rtrace -I at the viewpoint facing +X (the lamps: 90 % of it)."""
-    from radpano.plan import plan_options
-    opts = plan_options(lamp_run / "plan.json", None)
-    ev = float(subprocess.run(["rtrace", "-h", "-I", *opts,
-                               str(lamp_run / "scene/calibrated.oct")],
-                              input="1 2 1.5 1 0 0\n", capture_output=True, text=True,
-                              env=rad_env, check=True, cwd=lamp_run.parents[2]
-                              ).stdout.split()[0]) * 179
+    ev = rtrace_illuminance(lamp_run, "1 2 1.5 1 0 0", rad_env)
     pic = read_hdr(lamp_run / f"{stage}.hdr", rad_env) @ LUM
-    half = H // 2
-    r, c = np.meshgrid(np.arange(half), np.arange(W), indexing="ij")
-    az = 2 * np.pi * ((W - 1) / 2 - c) / W
-    alt = ((half - 0.5 - r) / half - 0.5) * np.pi
-    cos = np.maximum(0, np.cos(alt) * np.cos(az))
-    for eye in (0, 1):
-        got = float((pic[eye * half:(eye + 1) * half] * cos * omega_rows()[:, None]).sum())
+    for eye, got in enumerate(forward_illuminance(pic)):
         assert got == pytest.approx(ev, rel=0.02), (stage, eye, got, ev)
 
 

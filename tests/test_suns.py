@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import read_hdr
+from conftest import forward_illuminance, read_hdr, rtrace_illuminance
 from radpano import hdrio, sunsplat
 from radpano.radscene import parse
 from wfutil import merged, smk
@@ -175,23 +175,11 @@ def test_vertical_illuminance_of_each_stage_is_rtraces(sun_run, rad_env, stage):
     """The cosine-weighted sum over the hemisphere ahead (+X) of each eye's panorama
     against rtrace -I at the viewpoint facing +X (the sun through the glass dominates)."""
     plan = json.loads((sun_run / "plan.json").read_text())
-    from radpano.plan import plan_options
-    opts = plan_options(sun_run / "plan.json", None) if plan["lighting"]["method"] != \
-        "photon_map" else pytest.skip("photon map")
-    oct_ = sun_run / "scene/calibrated.oct"
-    ev = float(subprocess.run(["rtrace", "-h", "-I", *opts, str(oct_)],
-                              input="2 1.5 1.2 1 0 0\n", capture_output=True, text=True,
-                              env=rad_env, check=True, cwd=sun_run.parents[2]
-                              ).stdout.split()[0]) * 179
+    if plan["lighting"]["method"] == "photon_map":
+        pytest.skip("photon map")
+    ev = rtrace_illuminance(sun_run, "2 1.5 1.2 1 0 0", rad_env)
     pic = read_hdr(sun_run / f"{stage}.hdr", rad_env) @ LUM
-    half = H // 2
-    r, c = np.meshgrid(np.arange(half), np.arange(W), indexing="ij")
-    az = 2 * np.pi * ((W - 1) / 2 - c) / W
-    alt = ((half - 0.5 - r) / half - 0.5) * np.pi
-    cos = np.maximum(0, np.cos(alt) * np.cos(az))
-    om = omega_rows(W, H)[:, None]
-    for eye in (0, 1):
-        got = float((pic[eye * half:(eye + 1) * half] * cos * om).sum())
+    for eye, got in enumerate(forward_illuminance(pic)):
         assert got == pytest.approx(ev, rel=0.02), (stage, eye, got, ev)
 
 
