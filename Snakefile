@@ -27,6 +27,7 @@ include: "rules/lighting.smk"    # lighting/<setting>.json, lighting.csv/.png, l
 include: "rules/report.smk"      # the report's previews and tables (preview/, report/)
 include: "rules/presets.smk"     # presets/<preset>/: each stage composed from the light groups, T, V
 include: "rules/viewer.smk"      # viewer/: the WebXR headset page, its libraries, T.png, A–E.hdr
+include: "rules/glare.smk"       # glare/<eye>.json, glare.csv/.json/.png: glare by gaze direction
 
 
 # ---------------------------------------------------------------- targets
@@ -46,6 +47,7 @@ rule all:
         PRESET_OUTPUTS,                   # lighting presets, when config or scene has some
         sky_outputs(STAGES),              # a sky sweep's other skies
         sky_preset_outputs,               # ... and the presets each one composes
+        GLARE_DEFAULT,                    # glare by gaze direction (glare.enabled)
     default_target: RUN.folder is None    # not the headset run's `all` (below)
     localrule: True
 
@@ -65,6 +67,7 @@ rule study:
         PRESET_OUTPUTS,
         sky_outputs([FINAL]),
         sky_preset_outputs,
+        GLARE_DEFAULT,
     localrule: True
 
 

@@ -74,6 +74,22 @@ suns: {conserve: true, samples: 1024}
 # them); a glow or spotlight is always traced.
 small_lamps: {conserve: true, max_pixels: 1.0}
 
+# Glare by gaze direction (radpano/glare.py, rules/glare.smk; `snakemake glare`, and with
+# `enabled` part of `all`, `study` and `headset`): for each gaze direction (azimuths every
+# `azimuth_step_deg` from +X counter-clockwise, as view.forward counts; `elevations_deg`)
+# and each eye, a 180° angular fisheye of `resolution` pixels (no finer than the
+# panorama's 180°) resampled from `stage` (null: run.final_stage) with its luminance
+# conserved (eq2fish), evaluated by evalglare -d (`evalglare`: its extra options, e.g.
+# [-b, "2000"] for a fixed source threshold): glare.csv, glare.json, glare.png.
+glare:
+  enabled: true
+  stage: null
+  azimuth_step_deg: 15
+  elevations_deg: [0]
+  resolution: 800
+  eyes: [left, right]
+  evalglare: []
+
 # Lighting scenes (rules/presets.smk): each light group is rendered once, through the same
 # rays and settings as the full scene (the same plan, calibration, stage F samples; its own
 # overture and photon map), every other group's sources dark, in results/<scene>/groups/<g>/;

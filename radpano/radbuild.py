@@ -51,12 +51,13 @@ LIBTIFF_DIGEST = "a2649dc8d6263417441aeb748ceca3560895608be4be07d3fb05077a43ca79
 
 # What the workflow, its tests and its benchmarks run, and what models' inline commands
 # call (Radiance's generators, replmarks, obj2mesh, pkgBSDF; lookamb reads ambient
-# files): nothing else is compiled.
+# files; evalglare the glare study's, vwrays its bench's direct fisheyes): nothing else
+# is compiled.
 PROGRAMS = (
     "rtrace", "oconv", "mkpmap", "rcalc", "cnt", "total", "pfilt", "pvalue", "pcomb",
     "getinfo", "normtiff", "ra_xyze", "xform", "genbox", "gensurf", "genrev", "genprism",
     "gensky", "gendaylit", "ies2rad", "mkillum", "getbbox", "genblinds", "genworm",
-    "genclock", "replmarks", "obj2mesh", "pkgBSDF", "lookamb",
+    "genclock", "replmarks", "obj2mesh", "pkgBSDF", "lookamb", "evalglare", "vwrays",
 )
 
 

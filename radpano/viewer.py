@@ -115,7 +115,8 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
           gamma: float, title: str, env: dict[str, str],
           node_modules: Path = PAGE_DIR / "node_modules", forward_deg: float = 0.0,
           lighting: dict[str, Any] | None = None,
-          skies: list[dict[str, Any]] | None = None, sky: str | None = None) -> dict:
+          skies: list[dict[str, Any]] | None = None, sky: str | None = None,
+          glare: Path | None = None) -> dict:
     """Write the viewer folder: page, libraries, pictures (copied) and viewer.json.
 
     stages: stage name -> its linear picture (.hdr), in the switcher's order;
@@ -127,8 +128,10 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
     skies (optional, a sky sweep): the other skies' {name, device_png, linear}, each shown
     as two more entries of the switcher, "<sky> T" (its stage T) and "<sky> <stage>" (its
     linear picture, at this run's device exposure, so the skies compare on one mapping);
-    sky: this run's sky's name (the manifest's "skies" lists it first). Returns the
-    manifest."""
+    sky: this run's sky's name (the manifest's "skies" lists it first). glare
+    (optional, issue 33): glare.json (radpano.glare.viewer_json), copied as glare.json
+    and named by the manifest's "glare": the page reads the DGP and Ev of the gaze
+    direction it shows. Returns the manifest."""
     from PIL import Image
 
     out_dir = Path(out_dir)
@@ -173,6 +176,9 @@ def build(out_dir: Path, stages: dict[str, Path], device_png: Path, source_stage
     }
     if skies:
         manifest["skies"] = [sky or "sky", *(sk["name"] for sk in skies)]
+    if glare is not None:
+        shutil.copyfile(glare, out_dir / "glare.json")
+        manifest["glare"] = "glare.json"
     if lighting is not None:
         manifest["lighting"] = lighting_manifest(out_dir, lighting, gamma, env,
                                                  (manifest["width"], manifest["height"]),

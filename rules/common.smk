@@ -15,6 +15,7 @@ from snakemake.utils import validate
 BASE = Path(workflow.basedir)      # sources live here; results go to the working directory
 sys.path.insert(0, str(BASE))       # the radpano package (radpano/)
 from radpano import cliconfig, lightgroups, poles, radenv, runconfig, snakemake_lock  # noqa: E402
+from radpano import glare as glarelib  # noqa: E402
 from radpano import lamps as lamplib  # noqa: E402
 from radpano import plan as planner  # noqa: E402
 from radpano import raycmd  # noqa: E402
@@ -406,6 +407,21 @@ def tonemap_command():
 
 # ---------------------------------------------------------------- the viewer
 VIEWER_DIR = f"{RES}/viewer"       # the headset viewer's static folder (rules/viewer.smk)
+
+# ---------------------------------------------------------------- glare (rules/glare.smk)
+# The glare stage (glare.stage, else the final stage), the gaze grid, the fisheye's side
+# (no finer than the panorama's 180°), the eyes, and what `glare` (and, with
+# glare.enabled, `all` and `study`) asks for.
+GLARE_STAGE = config["glare"]["stage"] or FINAL
+try:
+    GLARE_GRID = glarelib.gaze_grid(config["glare"]["azimuth_step_deg"],
+                                    config["glare"]["elevations_deg"])
+except glarelib.GlareError as exc:
+    raise WorkflowError(str(exc))
+GLARE_SIZE = glarelib.fisheye_size(RUN.width, config["glare"]["resolution"])
+GLARE_EYES = list(config["glare"]["eyes"])
+GLARE_OUTPUTS = [f"{RES}/glare.csv", f"{RES}/glare.json", f"{RES}/glare.png"]
+GLARE_DEFAULT = GLARE_OUTPUTS if config["glare"]["enabled"] else []
 # a sky sweep's other skies (SKIES): each one's results folder, and what `all` and
 # `study` ask of it (its own viewer is not made: this run's viewer switches between them)
 SKY_RES = {n: f"{RES}/skies/{n}" for n in SKIES}

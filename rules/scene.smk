@@ -54,7 +54,7 @@ rule octree:
     output:
         f"{RES}/scene/{{variant}}.oct",
     wildcard_constraints:
-        variant="nominal|calibrated|nominal_visible",
+        variant="nominal|calibrated|nominal_visible|calibrated_visible",
     log:
         f"{RES}/logs/octree_{{variant}}.log",
     params:

@@ -51,6 +51,8 @@ rule viewer_page:
                   [f for p in VIEWER_LIGHTING["presets"] for f in (p["device_png"], p["linear"])]
                   if VIEWER_LIGHTING else []),
         skies=[f for sk in VIEWER_SKIES for f in (sk["device_png"], sk["linear"])],
+        # the glare by gaze direction the page reads out (rules/glare.smk, glare.enabled)
+        **({"glare": f"{RES}/glare.json"} if GLARE_DEFAULT else {}),
     output:
         directory(VIEWER_DIR),
     params:

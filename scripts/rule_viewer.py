@@ -23,5 +23,6 @@ if "snakemake" in globals():
     viewer.build(Path(smk.output[0]), stages, Path(smk.input.device_png),
                  smk.params.source_stage, smk.params.gamma, smk.params.title, dict(os.environ),
                  modules, float(smk.params.forward), lighting=lighting or None,
-                 skies=list(smk.params.skies) or None, sky=smk.params.sky)
+                 skies=list(smk.params.skies) or None, sky=smk.params.sky,
+                 glare=Path(smk.input.glare) if "glare" in smk.input.keys() else None)
     Path(smk.log[0]).write_text(f"viewer: {smk.output[0]} ({', '.join(['T', *stages])})\n")

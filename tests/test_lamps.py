@@ -332,3 +332,21 @@ def test_small_lamps_are_stable(lamp_run, rad_env):
         assert lum.max() <= LED * 179 * 1.001, stage
         nosun = read_hdr(lamp_run / "nosun" / f"{stage}.hdr", rad_env) @ LUM
         assert (lum >= nosun * (1 - 1 / 128)).all(), stage
+
+
+@pytest.mark.workflow
+def test_glare_sees_the_lamps(lamp_run, rad_env):
+    """Glare by gaze direction (rules/glare.smk) from the final stage: looking ahead (+X),
+    the fisheye eq2fish extracts gives evalglare the vertical illuminance rtrace -I gives
+    at the viewpoint, to 2 % in each eye (the lamps conserved: without them it would be
+    a tenth), and a glare source ahead; looking back (-X) at the dim room, less than a
+    fifth of it."""
+    from radpano import glare
+    ev = rtrace_illuminance(lamp_run, "1 2 1.5 1 0 0", rad_env)
+    rows = {(r["eye"], r["azimuth_deg"]): r for r in glare.read_table(lamp_run / "glare.csv")}
+    doc = json.loads((lamp_run / "glare.json").read_text())
+    for eye in ("left", "right"):
+        assert rows[(eye, 0.0)]["ev_lx"] == pytest.approx(ev, rel=0.02), eye
+        assert rows[(eye, 180.0)]["ev_lx"] < 0.2 * ev
+        ahead = next(d for d in doc["eyes"][eye] if d["azimuth_deg"] == 0.0)
+        assert any(s["direction"][0] > 0.95 for s in ahead["sources"]), ahead["sources"]

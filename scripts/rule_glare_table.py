@@ -1,0 +1,32 @@
+"""Rule script: glare.csv, glare.json and glare.png from each eye's rows
+(radpano/glare.py write_table, viewer_json, polar_plot).
+
+input: each eye's rows (JSON); params: stage, size (the fisheye's side), forward (the
+azimuth the centre column faces), viewpoint, title; output:
+csv, json, png; log: the worst direction of each eye.
+"""
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from radpano import glare  # noqa: E402
+
+
+def main(sm) -> None:
+    rows = [r for f in sm.input for r in json.loads(Path(f).read_text())]
+    glare.write_table(rows, sm.output.csv)
+    glare.write_json(glare.viewer_json(rows, sm.params.stage, int(sm.params.size),
+                                       float(sm.params.forward), sm.params.viewpoint),
+                     sm.output.json)
+    glare.polar_plot(rows, sm.output.png, sm.params.title)
+    with open(sm.log[0], "w") as log:
+        for eye in sorted({r["eye"] for r in rows}):
+            worst = max((r for r in rows if r["eye"] == eye), key=lambda r: r["dgp"])
+            print(f"{eye} eye: highest DGP {worst['dgp']:.3f} at azimuth "
+                  f"{worst['azimuth_deg']:g}, elevation {worst['elevation_deg']:g} "
+                  f"(Ev {worst['ev_lx']:.4g} lx)", file=log)
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821
