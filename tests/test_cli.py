@@ -1,4 +1,4 @@
-"""The one command-line convention of the eight C tools (tools/cli/cli.h, docs/DESIGN.md):
+"""The one command-line convention of the nine C tools (tools/cli/cli.h, docs/DESIGN.md):
 -help/--help prints the usage on stdout and exits 0; a usage error prints `tool: message`
 and the usage on stderr and exits 2; a runtime error prints `tool: message` and exits 1,
 leaving no output file; a missing input file or `-` means stdin where a tool reads a
@@ -15,7 +15,8 @@ from conftest import run, tool, write_hdr
 from radpano.testbed import rle_const_row
 from pictures import PIX, complete_picture_bytes, const_picture, header, pic20
 
-TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat", "pixadd"]
+TOOLS = ["eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat", "pixadd",
+         "eq2fish"]
 
 
 @pytest.mark.parametrize("name", TOOLS)
@@ -51,6 +52,7 @@ BAD_VALUE = {
     "aamark": (["-x", "4", "-y", "4", "-t", "0", "l", "s"], "-t: '0' is out of range (> 0)"),
     "aasplat": (["-x", "4", "-y", "4", "-r", "20", "l", "s"], "-r: '20' is out of range"),
     "pixadd": ([], "no ADDITIONS file given"),
+    "eq2fish": (["-res", "15"], "-res: 15 is out of range (16..8192)"),
 }
 
 
@@ -96,6 +98,7 @@ MISSING = {
     "aamark": lambda miss, out: ["-x", "4", "-y", "4", miss, miss],
     "aasplat": lambda miss, out: ["-x", "4", "-y", "4", miss, miss],
     "pixadd": lambda miss, out: ["/dev/null", miss],
+    "eq2fish": lambda miss, out: [miss],
 }
 
 

@@ -11,7 +11,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bin"))
 import tools_graph  # noqa: E402
 
-COMMANDS = {"eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat", "pixadd"}
+COMMANDS = {"eqrays", "gaussfilt", "devtone", "hdrstack", "rgbecat", "aamark", "aasplat", "pixadd",
+            "eq2fish"}
 
 
 def test_commands_are_the_files_of_cmd_and_have_the_mains():

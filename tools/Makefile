@@ -1,4 +1,4 @@
-# radpano C tools: the eight commands (cmd/, one .c file each, the only files with a main
+# radpano C tools: the nine commands (cmd/, one .c file each, the only files with a main
 # and the only ones that exit) over a library in folders by part (every other .c file:
 # common/ cli/ pic/ rays/ filter/ tone/ adaptive/; docs/DESIGN.md, "The C library").
 # Includes name the part: #include "pic/rgbe.h", from this folder (-I.). The library is
@@ -18,7 +18,7 @@ BIN     := $(TOP)/build/bin
 ASANBIN := $(TOP)/build/asan/bin
 OBJ     := $(TOP)/build/obj
 ASANOBJ := $(TOP)/build/asan/obj
-TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat aamark aasplat pixadd
+TOOLS   := eqrays gaussfilt devtone hdrstack rgbecat aamark aasplat pixadd eq2fish
 # a command's extra system libraries go in EXTRA_LIBS_<tool>
 EXTRA_LIBS_devtone := -ltiff -lpthread
 LIBSRC  := $(filter-out cmd/%,$(wildcard */*.c))
