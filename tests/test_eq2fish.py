@@ -269,6 +269,9 @@ def test_the_view_line_exactly_and_the_viewpoint_recorded(tmp_path, rad_env, uni
     out = fish(uniform_pano, rad_env, tmp_path, ["-vp", "1", "2.5", "-3", "-res", "16"])
     views = [ln for ln in header_lines(out, rad_env) if ln.startswith("VIEW=")]
     assert views == ["VIEW= -vta -vp 1 2.5 -3 -vd 1 0 0 -vu 0 0 1 -vh 180 -vv 180"]
+    out = fish(uniform_pano, rad_env, tmp_path, ["-az", "-270", "-res", "16"])
+    views = [ln for ln in header_lines(out, rad_env) if ln.startswith("VIEW=")]
+    assert views == ["VIEW= -vta -vp 0 0 0 -vd 0 1 0 -vu 0 0 1 -vh 180 -vv 180"]
     out = fish(uniform_pano, rad_env, tmp_path, ["-az", "90", "-el", "90", "-res", "32"])
     views = [ln for ln in header_lines(out, rad_env) if ln.startswith("VIEW=")]
     assert views == ["VIEW= -vta -vp 0 0 0 -vd 0 0 1 -vu 1 0 0 -vh 180 -vv 180"]
@@ -276,6 +279,21 @@ def test_the_view_line_exactly_and_the_viewpoint_recorded(tmp_path, rad_env, uni
     data = out.read_bytes()
     assert data.split(b"\n-Y 32 +X 32\n", 1)[1][:4] == bytes([2, 2, 0, 32])
 
+
+
+def test_the_default_supersampling(tmp_path, rad_env):
+    """-ss by default: max(3, ceil(W/N)) (W = 256: 3 for N = 100, 16 for N = 16)."""
+    rng = np.random.default_rng(7)
+    grey = rng.uniform(0.1, 2, (256, 256))
+    pano = write_pano(tmp_path / "pano.hdr", grey[:128], grey[128:], rad_env)
+
+    def body(args):
+        return eq2fish([*args, "-az", 20, pano], rad_env).stdout.split(b"\n\n", 1)[1]
+
+    for n, s in ((100, 3), (16, 16)):
+        default = body(["-res", n])
+        assert default == body(["-res", n, "-ss", s]), (n, s)
+        assert default != body(["-res", n, "-ss", s - 1]), (n, s)
 
 
 def test_an_xyze_panorama_gives_an_xyze_fisheye(tmp_path, rad_env):

@@ -3,8 +3,7 @@
  * inside the circle is the mean of its S × S stratified subsamples, each the value of
  * the panorama cell its direction falls in, weighted by its solid angle in the angular
  * parameterisation (sin θ/θ per unit image area); subsamples beyond the circle (ρ > 1)
- * do not count, and a rim pixel left without any takes its centre's cell. A pixel whose
- * centre lies outside is black. Sums in double; the mean is divided by the panorama's
+ * do not count. A pixel whose centre lies outside is black. Sums in double; the mean is divided by the panorama's
  * EXPOSURE product (true radiance out), RGBE-encoded and written one run-length encoded
  * scanline at a time.
  */
@@ -31,9 +30,9 @@ static void add_cell(const fish_pano *p, const double dir[3], double azimuth_rad
 static void fish_pixel(const fish_view *v, const fish_pano *p, double azimuth_rad, int n,
                        int s, int x, int y, double rgb[3])
 {
-    double centre[3], dir[3], w;
+    double dir[3], w;
     rgb[0] = rgb[1] = rgb[2] = 0.0;
-    if (!fish_direction(v, 2.0 * (x + 0.5) / n - 1.0, 1.0 - 2.0 * (y + 0.5) / n, centre, &w))
+    if (!fish_direction(v, 2.0 * (x + 0.5) / n - 1.0, 1.0 - 2.0 * (y + 0.5) / n, dir, &w))
         return;                                  /* the centre is outside: no view ray */
     double sum[3] = {0.0, 0.0, 0.0}, wsum = 0.0;
     for (int j = 0; j < s; j++) {
@@ -44,8 +43,10 @@ static void fish_pixel(const fish_view *v, const fish_pano *p, double azimuth_ra
             add_cell(p, dir, azimuth_rad, w, sum, &wsum);
         }
     }
-    if (wsum == 0.0) add_cell(p, centre, azimuth_rad, 1.0, sum, &wsum);  /* a rim pixel */
-    for (int k = 0; k < 3; k++) rgb[k] = sum[k] / wsum;
+    /* never 0: when the centre is inside, so is the subsample nearest it on the side
+     * toward the circle's centre */
+    if (wsum > 0.0)
+        for (int k = 0; k < 3; k++) rgb[k] = sum[k] / wsum;
 }
 
 /* The output header: the panorama's provenance, the command line, the view. */
