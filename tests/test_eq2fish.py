@@ -282,7 +282,8 @@ def test_the_view_line_exactly_and_the_viewpoint_recorded(tmp_path, rad_env, uni
 
 
 def test_the_default_supersampling(tmp_path, rad_env):
-    """-ss by default: max(3, ceil(W/N)) (W = 256: 3 for N = 100, 16 for N = 16)."""
+    """-ss by default: max(3, ceil(W/N)) (W = 256: 3 for N = 200, where ceil(W/N) is 2;
+    16 for N = 16)."""
     rng = np.random.default_rng(7)
     grey = rng.uniform(0.1, 2, (256, 256))
     pano = write_pano(tmp_path / "pano.hdr", grey[:128], grey[128:], rad_env)
@@ -290,7 +291,7 @@ def test_the_default_supersampling(tmp_path, rad_env):
     def body(args):
         return eq2fish([*args, "-az", 20, pano], rad_env).stdout.split(b"\n\n", 1)[1]
 
-    for n, s in ((100, 3), (16, 16)):
+    for n, s in ((200, 3), (16, 16)):
         default = body(["-res", n])
         assert default == body(["-res", n, "-ss", s]), (n, s)
         assert default != body(["-res", n, "-ss", s - 1]), (n, s)
@@ -420,6 +421,8 @@ def test_each_eye_is_read_from_its_own_half(rad_env, eye_fisheyes, eye):
     found = disc_fluxes(f, rad_env)
     cap = L_DISC * cap_integrals(unit(0, 0), unit(0, 0))[0]
     flux, where_c, where = found[eye]
+    print(f"\neq2fish -eye {eye}: disc {flux / cap - 1:+.4%}, centroid "
+          f"{np.hypot(*(where_c - where)):.3f} px from vwrays'")
     assert abs(flux / cap - 1) < 0.01, (eye, flux / cap)
     assert np.hypot(*(where_c - where)) < 0.5
     assert found[other][0] == 0.0, f"the {other} eye's disc in the {eye} eye's fisheye"
