@@ -22,7 +22,9 @@
  * that their spacing at the centre, (π/N)/S, is at most half an input pixel, π/W), each
  * the value of the panorama cell its direction falls in and weighted by sin θ/θ, the
  * angular fisheye's solid angle per unit image area; subsamples beyond the circle do not
- * count. The hemisphere's flux Σ L·Ω is therefore kept to the supersampling's resolution.
+ * count. The hemisphere's flux Σ L·Ω is therefore kept to the supersampling's resolution
+ * (tests/test_eq2fish.py: a disc of 2° radius in a 1024² panorama within 0.2 % at the
+ * defaults, 1.2 % with S = 2).
  * The output is true radiance: the input divided by its EXPOSURE product, no EXPOSURE
  * line. Its header keeps the input's other lines (less VIEW and PIXASPECT), adds this
  * command line and VIEW= -vta -vp X Y Z -vd Dx Dy Dz -vu 0 0 1 -vh 180 -vv 180 (-vp only
