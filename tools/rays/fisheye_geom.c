@@ -85,7 +85,8 @@ void fish_cell(const double dir[3], int width, int half, double azimuth_rad, int
 {
     double az = atan2(dir[1], dir[0]);
     double alt = atan2(dir[2], sqrt(dir[0] * dir[0] + dir[1] * dir[1]));
-    /* pixel centres at integers: c = (W−1)/2 − (az − A)·W/2π, r = half − ½ − (alt/π + ½)·half */
+    /* pixel centres at integers: c = (W−1)/2 − (az − A)·W/2π and
+     * r = half − ½ − (alt/π + ½)·half (radpano/points.py direction_cells) */
     double c = (width - 1) / 2.0 - (az - azimuth_rad) * width / (2 * FISH_PI);
     double r = half - 0.5 - (alt / FISH_PI + 0.5) * half;
     long ci = (long)floor(c + 0.5) % width;   /* |c| < 3W: A within ±360 degrees */

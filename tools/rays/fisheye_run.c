@@ -3,9 +3,9 @@
  * inside the circle is the mean of its S × S stratified subsamples, each the value of
  * the panorama cell its direction falls in, weighted by its solid angle in the angular
  * parameterisation (sin θ/θ per unit image area); subsamples beyond the circle (ρ > 1)
- * do not count. A pixel whose centre lies outside is black. Sums in double; the mean is divided by the panorama's
- * EXPOSURE product (true radiance out), RGBE-encoded and written one run-length encoded
- * scanline at a time.
+ * do not count. A pixel whose centre lies outside is black. Sums in double; the mean is
+ * divided by the panorama's EXPOSURE product (true radiance out), RGBE-encoded and
+ * written one run-length encoded scanline at a time.
  */
 #include "rays/fisheye.h"
 
@@ -33,7 +33,7 @@ static void fish_pixel(const fish_view *v, const fish_pano *p, double azimuth_ra
     double dir[3], w;
     rgb[0] = rgb[1] = rgb[2] = 0.0;
     if (!fish_direction(v, 2.0 * (x + 0.5) / n - 1.0, 1.0 - 2.0 * (y + 0.5) / n, dir, &w))
-        return;                                  /* the centre is outside: no view ray */
+        return;                                  /* the centre beyond 90 degrees: black */
     double sum[3] = {0.0, 0.0, 0.0}, wsum = 0.0;
     for (int j = 0; j < s; j++) {
         for (int i = 0; i < s; i++) {
