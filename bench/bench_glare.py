@@ -4,7 +4,8 @@ by gaze direction"): for a finished run's gaze directions (glare.csv), the same 
 the eye's origin for that gaze, through the octree with its suns and lamps in view,
 3 x 3 rays a pixel averaged: one ray a pixel would miss a source smaller than a pixel)
 and evaluated by the same evalglare, beside what the workflow extracted (eq2fish of the
-glare stage, evalglare): DGP, Ev, the glare sources, and the time of each way.
+glare stage, evalglare): DGP, Ev (each against rtrace -I at the eye, which samples no
+picture), the glare sources, and the time of each way.
 
     python bench/bench_glare.py RESULTS_DIR [--azimuths 0 90 180] [--eye left]
 
@@ -49,8 +50,10 @@ def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, 
     cmd = (f"vwrays -ff {vw} -x {3 * size} -y {3 * size} | rtrace -ff -ffc "
            f"$(vwrays -d {vw} -x {3 * size} -y {3 * size}) -h+ {' '.join(opts)} "
            f"{run / 'scene/calibrated_visible.oct'} > {big}")
-    p = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True,
-                       cwd=run.parents[1] if (run.parents[1] / "results").exists() else None)
+    # from the run's work directory (the folder holding results/): the octree names its
+    # luminaires' data files relative to it
+    workdir = next(p.parent for p in run.parents if p.name == "results")
+    p = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, cwd=workdir)
     if p.returncode != 0:
         sys.exit(f"direct render failed: {p.stderr[-500:]}")
     q = subprocess.run(f"pfilt -1 -x /3 -y /3 {big} | getinfo -a 'VIEW= {vw}' > {fish}",
@@ -61,6 +64,23 @@ def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, 
     r = subprocess.run(["evalglare", "-d", *options, str(fish)], capture_output=True,
                        text=True, env=env, check=True)
     return glare.parse_evalglare(r.stdout), seconds, fish
+
+
+def rtrace_ev(run: Path, eye: str, az: float, el: float, cfg: dict, vp, env) -> float:
+    """rtrace -I (lx) at the eye's origin for that gaze, facing it, at the plan's options:
+    the vertical illuminance neither picture samples (a sun is a source it tests)."""
+    d = np.array(glare.direction(az, el))
+    view = cfg["view"]
+    o = eye_origin(math.radians(az), math.radians(el), d, vp, view["ipd"], view["ex"],
+                   view["ez"], eye, poles.pole_range(view))
+    plan = json.loads((run / "plan.json").read_text())
+    pmap = run / "pmap/calibrated.gpm" if plan["lighting"]["method"] == "photon_map" else None
+    workdir = next(p.parent for p in run.parents if p.name == "results")
+    out = subprocess.run(["rtrace", "-h", "-I", *plan_options(run / "plan.json", pmap),
+                          str(run / "scene/calibrated.oct")],
+                         input=" ".join(f"{x:.6f}" for x in (*o, *d)) + "\n",
+                         capture_output=True, text=True, env=env, check=True, cwd=workdir)
+    return float(out.stdout.split()[0]) * 179
 
 
 def main() -> None:
@@ -83,8 +103,8 @@ def main() -> None:
     vp, forward = doc["viewpoint"], float(doc["forward_deg"])
     print(f"{run}: stage {stage}, fisheye {size}², eye {a.eye}")
     print("| gaze azimuth | DGP extracted | DGP direct | Ev extracted (lx) | Ev direct (lx) | "
-          "sources extracted / direct | time extracted | time direct |")
-    print("|---|---|---|---|---|---|---|---|")
+          "Ev rtrace -I (lx) | sources extracted / direct | time extracted | time direct |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for az in a.azimuths:
         t = time.time()
         ext = glare.evaluate(run / f"{stage}.hdr", a.eye, az, 0.0, forward, size,
@@ -95,9 +115,11 @@ def main() -> None:
         ref = rows.get((a.eye, az, 0.0))
         if ref is not None and abs(ref["dgp"] - ext["dgp"]) > 1e-4:
             print(f"  (glare.csv's DGP {ref['dgp']:.4f} differs from this extraction's)")
-        print(f"| {az:g} | {ext['dgp']:.3f} | {m['dgp']:.3f} | {ext['ev_lx']:.4g} | "
-              f"{m['E_v']:.4g} ({ext['ev_lx'] / m['E_v'] - 1:+.1%}) | {ext['sources']} / "
-              f"{len(dres['sources'])} | {t_ext:.1f} s | {t_dir:.1f} s |")
+        ev = rtrace_ev(run, a.eye, az, 0.0, cfg, vp, env)
+        print(f"| {az:g} | {ext['dgp']:.3f} | {m['dgp']:.3f} | {ext['ev_lx']:.4g} "
+              f"({ext['ev_lx'] / ev - 1:+.1%}) | {m['E_v']:.4g} ({m['E_v'] / ev - 1:+.1%}) | "
+              f"{ev:.4g} | {ext['sources']} / {len(dres['sources'])} | {t_ext:.1f} s | "
+              f"{t_dir:.1f} s |")
 
 
 if __name__ == "__main__":

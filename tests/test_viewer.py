@@ -11,6 +11,7 @@ keep the screenshots (docs/viewer-*.png are the office scene's, taken the same w
 from a small run)."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -414,8 +415,11 @@ def test_workflow_viewer_opens_and_renders(tiny_all, browser):
     wd = tiny_all
     folder = wd / "results" / "office" / "viewer"
     assert sorted(p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")) == \
-        ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "T.png", "index.html", "viewer.js",
-         "viewer.json"]
+        ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "T.png", "glare.json", "index.html",
+         "viewer.js", "viewer.json"]
+    # the glare study's table, as the workflow made it (rules/glare.smk)
+    assert (folder / "glare.json").read_bytes() == (wd / "results/office/glare.json").read_bytes()
+    assert json.loads((folder / "viewer.json").read_text())["glare"] == "glare.json"
     # copies, byte for byte, of what the workflow made
     for s in "ABCDE":
         assert (folder / f"{s}.hdr").read_bytes() == (wd / "results/office" / f"{s}.hdr").read_bytes()
