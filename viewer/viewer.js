@@ -2,7 +2,9 @@
 // sphere round the viewer, one half per eye; the simulated luminance under a reticle from
 // the linear picture; false colour; the stages A–E beside the device mapping T; with the
 // manifest's "lighting" (issue 31), the luminaire groups' linear pictures composed on the GPU
-// under dimmer and CCT controls, on screen and in the headset, every change logged.
+// under dimmer and CCT controls, on screen and in the headset, every change logged; with
+// the manifest's "glare", the glare study's DGP and Ev for where one looks and its glare
+// sources outlined in false colour.
 //
 // Conventions (docs/DESIGN.md §D): column c faces azimuth 2π((W−1)/2 − c)/W from the
 // image centre, which is the panorama's forward direction; each half spans altitude
@@ -264,6 +266,7 @@ const manifest = await manifestResponse.json();
 const W = manifest.weights = manifest.luminance.weights;
 const LIGHT = manifest.lighting || null;     // issue 31: luminaire groups composed here
 const NG = LIGHT ? LIGHT.groups.length : 0;
+const GLARE_FILE = manifest.glare || null;   // the glare study's table (glare.json), if any
 const state = {
   stage: params.get('stage') || manifest.default, eye: 0, sbs: false, fc: false, ev: 0,
   yaw: 0, pitch: 0, pointer: null, loaded: {}, errors: [],
@@ -1038,6 +1041,273 @@ if (navigator.xr) {
   });
 }
 
+// ------------------------------------------------------------------ glare where one looks
+// With the manifest's "glare" (glare.json, the glare study: for a grid of gaze directions,
+// azimuth from the model's +X counter-clockwise and elevation, each eye's DGP, Ev and
+// glare sources from evalglare), a readout "DGP · Ev" for the gaze: the camera's forward
+// vector, its azimuth on the page (atan2(−d.x, −d.z), from the panorama's centre column)
+// plus the manifest's forward_azimuth_deg (the model's azimuth the centre column faces),
+// interpolated between the grid's directions, bilinearly in azimuth (wrapping at 360°)
+// and elevation (clamped to the grid's). The table read is the eye's shown on the desktop
+// (the left eye's, side by side); in the headset the left eye's only: one readout, under
+// the reticle's label, is enough there (the eyes' tables differ by what 6 cm of parallax
+// shows). "glare sources" (G; the thumbstick's press in the headset) outlines, in false
+// colour, the sources of the grid direction nearest the gaze: a ring round each source's
+// direction of its solid angle's angular radius acos(1 − ω/2π). Without "glare" none of
+// this exists.
+const mod360 = (a) => ((a % 360) + 360) % 360;
+
+/** A direction on the page (three.js, Y up, −Z the centre column) as the model's azimuth
+ *  (degrees from +X counter-clockwise, 0 ≤ az < 360) and elevation, the centre column
+ *  facing azimuth forwardDeg. */
+export function sceneAngles(d, forwardDeg) {
+  const n = Math.hypot(d.x, d.y, d.z);
+  return { az: mod360(Math.atan2(-d.x, -d.z) * 180 / Math.PI + forwardDeg),
+    el: Math.asin(Math.max(-1, Math.min(1, d.y / n))) * 180 / Math.PI };
+}
+
+/** The model's direction v = [x, y, z] (Radiance: Z up) on the page, a unit vector: turned
+ *  by −forwardDeg about Z, then its +X ahead (−Z), +Y to the left (−X), Z up (+Y). */
+export function pageDirection(v, forwardDeg) {
+  const a = forwardDeg * Math.PI / 180, c = Math.cos(a), s = Math.sin(a);
+  const x = c * v[0] + s * v[1], y = c * v[1] - s * v[0];
+  return new THREE.Vector3(-y, v[2], -x).normalize();
+}
+
+/** glare.json's eyes as grids: per eye its rows of one elevation, ascending, each row's
+ *  entries by azimuth (0 ≤ az < 360, ascending). Throws, naming the entry, on anything
+ *  the readout or the outlines could not use. */
+export function glareTable(doc) {
+  if (!doc || typeof doc !== 'object' || !doc.eyes || typeof doc.eyes !== 'object') {
+    throw new Error('no "eyes" in it');
+  }
+  const out = {};
+  for (const eye of ['left', 'right']) {
+    const list = doc.eyes[eye];
+    if (!Array.isArray(list) || !list.length) throw new Error(`no table for the ${eye} eye`);
+    const rows = new Map();
+    list.forEach((e, i) => {
+      const where = `the ${eye} eye's entry ${i}`;
+      const num = (v, what) => {
+        if (typeof v !== 'number' || !Number.isFinite(v)) throw new Error(`${where}: ${what} is ${JSON.stringify(v)}`);
+        return v;
+      };
+      if (!e || typeof e !== 'object') throw new Error(`${where} is ${JSON.stringify(e)}`);
+      const az = mod360(num(e.azimuth_deg, 'azimuth_deg')), el = num(e.elevation_deg, 'elevation_deg');
+      num(e.dgp, 'dgp');
+      num(e.ev_lx, 'ev_lx');
+      if (!Array.isArray(e.sources ?? [])) throw new Error(`${where}: sources is not a list`);
+      (e.sources ?? []).forEach((s, k) => {
+        const d = s && s.direction;
+        if (!Array.isArray(d) || d.length !== 3) throw new Error(`${where}: source ${k} has no direction [x, y, z]`);
+        d.forEach((x) => num(x, `source ${k}'s direction`));
+        if (!Math.hypot(...d)) throw new Error(`${where}: source ${k}'s direction is zero`);
+        const om = num(s.omega_sr, `source ${k}'s omega_sr`);
+        if (om < 0 || om > 4 * Math.PI) throw new Error(`${where}: source ${k}'s omega_sr ${om} is no solid angle`);
+      });
+      if (!rows.has(el)) rows.set(el, []);
+      rows.get(el).push({ az, e });
+    });
+    out[eye] = [...rows.keys()].sort((a, b) => a - b).map((el) => {
+      const row = rows.get(el).sort((a, b) => a.az - b.az);
+      row.forEach((x, k) => {
+        if (k && x.az === row[k - 1].az) throw new Error(`the ${eye} eye: azimuth ${x.az}° twice at elevation ${el}°`);
+      });
+      return { el, az: row.map((x) => x.az), entries: row.map((x) => x.e) };
+    });
+  }
+  return out;
+}
+
+/** The entries either side of azimuth x (0 ≤ x < 360) in a row's ascending azimuths,
+ *  across the 360° seam past the last: [i, j, t], t the weight of j. */
+function azimuthBracket(az, x) {
+  const n = az.length;
+  if (n === 1) return [0, 0, 0];
+  let j = az.findIndex((a) => a > x);
+  if (j < 0) j = 0;
+  const i = (j + n - 1) % n;
+  return [i, j, mod360(x - az[i]) / mod360(az[j] - az[i])];
+}
+
+/** DGP and Ev (lx) of a grid (glareTable's) at the model's azimuth and elevation: linear
+ *  in azimuth along the two rows of elevation either side, then linear between them, the
+ *  elevation clamped to the rows' (one row: azimuth alone). */
+export function glareAt(grid, azimuth, elevation) {
+  const x = mod360(azimuth), last = grid.length - 1;
+  const el = Math.min(grid[last].el, Math.max(grid[0].el, elevation));
+  let k = 0;
+  while (k < last - 1 && grid[k + 1].el <= el) k++;
+  const rows = last ? [grid[k], grid[k + 1]] : [grid[0]];
+  const s = last ? (el - rows[0].el) / (rows[1].el - rows[0].el) : 0;
+  const along = rows.map((row) => {
+    const [i, j, t] = azimuthBracket(row.az, x), a = row.entries[i], b = row.entries[j];
+    return { dgp: a.dgp * (1 - t) + b.dgp * t, ev_lx: a.ev_lx * (1 - t) + b.ev_lx * t };
+  });
+  if (!last) return along[0];
+  return { dgp: along[0].dgp * (1 - s) + along[1].dgp * s, ev_lx: along[0].ev_lx * (1 - s) + along[1].ev_lx * s };
+}
+
+/** The grid's entry whose direction is nearest (the largest cosine) to (azimuth, elevation). */
+function nearestEntry(grid, azimuth, elevation) {
+  const r = Math.PI / 180, dir = (az, el) => [Math.cos(el * r) * Math.cos(az * r), Math.cos(el * r) * Math.sin(az * r), Math.sin(el * r)];
+  const g = dir(azimuth, elevation);
+  let best = null, most = -Infinity;
+  for (const row of grid) {
+    row.az.forEach((az, i) => {
+      const d = dir(az, row.el), c = d[0] * g[0] + d[1] * g[1] + d[2] * g[2];
+      if (c > most) { most = c; best = row.entries[i]; }
+    });
+  }
+  return best;
+}
+
+const glare = { file: GLARE_FILE, grid: null, error: null, readout: null, marked: null, xrText: null };
+const GLARE_FORWARD = manifest.forward_azimuth_deg || 0;
+const MARK_DISTANCE = 40;          // m; inside the spheres (50 m)
+const MARK_OUTLINE = 0.35;         // degrees: the black ring outside the white one
+const MARK_LEAST = 0.25;           // degrees: the least ring drawn (a source of a pixel or two)
+const glareMarks = new THREE.Group();
+let glareEl = null, glareLabel = null, glareLabelCanvas = null, glareLabelTex = null, lastGlareText = '';
+
+/** A source's outline: a white ring at its angular radius and a black one just outside
+ *  (seen on every colour of the ramp), round its direction on the page, on both eyes'
+ *  layers; userData holds the source and its radius. */
+function sourceMark(src) {
+  const rho = Math.acos(Math.max(-1, 1 - src.omega_sr / (2 * Math.PI))) * 180 / Math.PI;
+  const mark = new THREE.Group();
+  for (const [deg, colour] of [[Math.max(rho, MARK_LEAST), 0xffffff], [Math.max(rho, MARK_LEAST) + MARK_OUTLINE, 0x000000]]) {
+    const a = deg * Math.PI / 180, R = MARK_DISTANCE;
+    const pts = Array.from({ length: 72 }, (_, k) => {
+      const t = 2 * Math.PI * k / 72;
+      return new THREE.Vector3(R * Math.sin(a) * Math.cos(t), R * Math.sin(a) * Math.sin(t), -R * Math.cos(a));
+    });
+    const loop = new THREE.LineLoop(new THREE.BufferGeometry().setFromPoints(pts),
+      new THREE.LineBasicMaterial({ color: colour, depthTest: false, depthWrite: false }));
+    loop.layers.set(1);              // both eyes' spheres' layers (three's XR cameras: 1 left, 2 right)
+    loop.layers.enable(2);
+    loop.renderOrder = 5;
+    mark.add(loop);
+  }
+  mark.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, -1), pageDirection(src.direction, GLARE_FORWARD));
+  mark.userData = { source: src, radius_deg: rho };
+  return mark;
+}
+
+/** The outlines for an entry (null: none), replacing those shown. */
+function markSources(entry) {
+  for (const m of glareMarks.children.slice()) {
+    for (const loop of m.children) { loop.geometry.dispose(); loop.material.dispose(); }
+    glareMarks.remove(m);
+  }
+  for (const src of (entry && entry.sources) || []) glareMarks.add(sourceMark(src));
+  glare.marked = entry;
+}
+
+/** The outlines as drawn, for the tests: each ring's centre direction on the page (the
+ *  mean of its white ring's points, from the eye) and its angular radius, measured from
+ *  the points. */
+function describeMarks() {
+  glareMarks.updateMatrixWorld(true);
+  return glareMarks.children.map((m) => {
+    const pos = m.children[0].geometry.attributes.position, p = new THREE.Vector3(), c = new THREE.Vector3();
+    const pts = [];
+    for (let k = 0; k < pos.count; k++) {
+      p.fromBufferAttribute(pos, k).applyMatrix4(m.children[0].matrixWorld).sub(glareMarks.position);
+      pts.push(p.clone());
+      c.add(p);
+    }
+    c.normalize();
+    const drawn = pts.reduce((s, q) => s + q.angleTo(c), 0) / pts.length * 180 / Math.PI;
+    return { direction: c.toArray(), drawn_deg: drawn, radius_deg: m.userData.radius_deg,
+      lum_cd_m2: m.userData.source.lum_cd_m2 ?? null };
+  });
+}
+
+/** The readout (and the outlines) for a camera's gaze, the table of eye (0 left, 1 right). */
+function updateGlare(cam, eye) {
+  if (!glare.grid) return;
+  const { az, el } = sceneAngles(cam.getWorldDirection(new THREE.Vector3()), GLARE_FORWARD);
+  const name = eye ? 'right' : 'left', grid = glare.grid[name], v = glareAt(grid, az, el);
+  const text = `DGP ${v.dgp.toFixed(2)} · Ev ${fmt(v.ev_lx)} lx`;
+  glare.readout = { azimuth_deg: az, elevation_deg: el, dgp: v.dgp, ev_lx: v.ev_lx, eye: name, text };
+  const want = state.glareSources && state.fc ? nearestEntry(grid, az, el) : null;
+  if (want !== glare.marked) markSources(want);
+  cam.getWorldPosition(glareMarks.position);           // with the spheres, head-locked
+  if (renderer.xr.isPresenting) {
+    glareLabel.visible = true;
+    const xrText = `${text}  ·  gaze, left eye`;
+    glare.xrText = xrText;
+    if (xrText === lastGlareText) return;
+    const g = board(glareLabelCanvas, 0.6);
+    g.font = '36px system-ui, sans-serif';
+    g.textAlign = 'center';
+    g.fillText(xrText, 256, 52);
+    glareLabelTex.needsUpdate = true;
+    lastGlareText = xrText;
+    return;
+  }
+  const line = `${text}  ·  gaze ${az.toFixed(1)}° from +X, el ${el.toFixed(1)}°, ${name} eye`;
+  if (glareEl.textContent !== line) glareEl.textContent = line;
+}
+
+function toggleGlareSources() {
+  state.glareSources = !state.glareSources;
+  $('glare-src').classList.toggle('on', state.glareSources);
+}
+
+/** The thumbstick's press (xr-standard button 3) on any controller toggles the outlines. */
+const glareButtons = {};
+function pollGlareInput() {
+  const session = renderer.xr.getSession();
+  if (!session) return;
+  for (const src of session.inputSources) {
+    const b = src.gamepad && src.gamepad.buttons[3], pressed = Boolean(b && b.pressed);
+    if (pressed && !glareButtons[src.handedness]) toggleGlareSources();
+    glareButtons[src.handedness] = pressed;
+  }
+}
+
+/** glare.json fetched and checked; a failure is kept in glare.error (and shown), the rest
+ *  of the viewer going on without the readout. */
+async function loadGlare() {
+  try {
+    const r = await fetch(GLARE_FILE);
+    if (!r.ok) throw new Error(`${r.status} ${r.statusText}`);
+    glare.grid = glareTable(await r.json());
+    glareEl.textContent = 'DGP …';
+  } catch (e) {
+    glare.error = `${GLARE_FILE}: ${e.message}`;
+    glareEl.textContent = `glare: error: ${glare.error}`;
+    glareEl.classList.add('error');
+  }
+}
+
+let glareLoading = null;
+if (GLARE_FILE) {
+  state.glareSources = false;
+  scene.add(glareMarks);
+  glareEl = Object.assign(document.createElement('div'), { id: 'glare', textContent: 'glare: loading…' });
+  document.body.appendChild(glareEl);
+  const b = Object.assign(document.createElement('button'), { id: 'glare-src', textContent: 'glare sources',
+    title: 'outline the glare sources of the grid direction nearest the gaze, in false colour (G)' });
+  b.addEventListener('click', toggleGlareSources);
+  $('fc').after(b);
+  window.addEventListener('keydown', (e) => { if (e.key === 'g' || e.key === 'G') toggleGlareSources(); });
+  // in the headset: a second label under the reticle's
+  glareLabelCanvas = Object.assign(document.createElement('canvas'), { width: 512, height: 72 });
+  glareLabelTex = new THREE.CanvasTexture(glareLabelCanvas);
+  glareLabel = new THREE.Mesh(new THREE.PlaneGeometry(0.32, 0.045),
+    new THREE.MeshBasicMaterial({ map: glareLabelTex, depthTest: false, transparent: true }));
+  glareLabel.position.set(0, -0.115, 0);
+  glareLabel.renderOrder = 10;
+  glareLabel.visible = false;
+  reticle.add(glareLabel);
+  window.radpano.glare = Object.assign(glare, { marks: describeMarks, toggleSources: toggleGlareSources,
+    glareAt, sceneAngles, pageDirection: (v, f) => pageDirection(v, f).toArray() });
+  glareLoading = loadGlare();
+}
+
 // ------------------------------------------------------------------ the loop
 renderer.setAnimationLoop((t, frame) => {
   if (renderer.xr.isPresenting) {
@@ -1045,12 +1315,14 @@ renderer.setAnimationLoop((t, frame) => {
     for (const s of spheres) s.position.setFromMatrixPosition(head.matrixWorld);   // head-locked
     updateReticle();
     if (LIGHT) { pollLightingInput(t); updatePanel(head); }
+    if (GLARE_FILE) { pollGlareInput(); updateGlare(head, 0); }     // the left eye's table
     if (frame) drawLayer(frame);
     renderer.render(scene, camera);
     return;
   }
   camera.rotation.set(THREE.MathUtils.degToRad(state.pitch), THREE.MathUtils.degToRad(state.yaw), 0);
   for (const s of spheres) s.position.set(0, 0, 0);
+  if (GLARE_FILE) updateGlare(camera, state.sbs ? 0 : state.eye);
   const w = window.innerWidth, h = window.innerHeight;
   if (state.sbs) {
     renderer.setScissorTest(true);
@@ -1072,6 +1344,10 @@ resize();
 drawLegend();
 try {
   await showStage(state.stage);
+  if (glareLoading) {
+    await glareLoading;
+    if (glare.error) $('status').textContent = `error: ${glare.error}`;
+  }
   window.radpano.ready = true;
   readout();
 } catch (e) {
