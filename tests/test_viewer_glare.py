@@ -8,7 +8,8 @@ here and "glare": "glare.json" added to its viewer.json (the shared run may make
 glare study of its own). The table: azimuths every 15° from +X counter-clockwise at
 elevation 0°, the left eye's DGP = 0.2 + 0.1 cos(az − 90°) and Ev = 1000 + 500 cos(az −
 90°) lx, the right eye's 0.05 and 20 % more; the grid directions within 90° of azimuth
-180° list one source, at the office's first ceiling panel seen from the viewpoint. Set
+180° list two sources: the office's first ceiling panel seen from the viewpoint, and a
+smaller one at azimuth 150°, elevation 20°. Set
 RADPANO_VIEWER_SHOTS=dir to keep the screenshot (docs/viewer-glare.png is it)."""
 from __future__ import annotations
 
@@ -32,8 +33,13 @@ IWER = NODE_MODULES / "iwer" / "build" / "iwer.js"
 STEP = 15.0
 # the office's first ceiling panel (centre 1.025 1.55 2.995) from the viewpoint 2.75 1.55 1.2
 PANEL = np.array([1.025 - 2.75, 0.0, 2.995 - 1.2])
-SOURCE = {"lum_cd_m2": 2.4e4, "omega_sr": 0.042, "direction": (PANEL / np.linalg.norm(PANEL)).tolist(),
-          "ev_direct_lx": 310.0}
+SOURCES = [{"lum_cd_m2": 2.4e4, "omega_sr": 0.042, "direction": (PANEL / np.linalg.norm(PANEL)).tolist(),
+            "ev_direct_lx": 310.0},
+           # and a smaller one off the model's XZ plane (azimuth 150°, elevation 20°)
+           {"lum_cd_m2": 3.0e3, "omega_sr": 0.005, "ev_direct_lx": 12.0,
+            "direction": [math.cos(math.radians(20)) * math.cos(math.radians(150)),
+                          math.cos(math.radians(20)) * math.sin(math.radians(150)),
+                          math.sin(math.radians(20))]}]
 
 
 def base(eye: str, az: float, el: float = 0.0) -> tuple[float, float]:
@@ -52,7 +58,7 @@ def glare_doc(elevations=(0.0,), forward: float = 0.0) -> dict:
         dgp, ev = base(eye, az, el)
         near = abs((az - 180 + 180) % 360 - 180) <= 90
         return {"azimuth_deg": az, "elevation_deg": el, "dgp": dgp, "ev_lx": ev, "ugr": 12.0,
-                "dgi": 5.0, "sources": [dict(SOURCE)] if near else []}
+                "dgi": 5.0, "sources": [dict(x) for x in SOURCES] if near else []}
     grid = [(i * STEP, el) for el in elevations for i in range(int(360 / STEP))]
     return {"stage": "E", "fisheye": 800, "metric": "evalglare -d", "forward_deg": forward,
             "viewpoint": [2.75, 1.55, 1.2],
@@ -126,13 +132,24 @@ def keep(page, name: str) -> None:
         page.screenshot(path=str(Path(shots) / name))
 
 
+def frames(page, n: int = 2) -> None:
+    """Wait for n frames of the page's loop (rather than a time: SwiftShader's frames are
+    slow on a loaded machine)."""
+    page.evaluate("(n) => new Promise((done) => { const f = (k) => k ? requestAnimationFrame("
+                  "() => f(k - 1)) : done(); f(n); })", n)
+
+
+def marked(page, n: int) -> list:
+    """Wait until n outlines are shown and drawn; they, as the page describes them."""
+    page.wait_for_function(f"window.radpano.glare.marks().length === {n}", timeout=10000)
+    frames(page)
+    return page.evaluate("window.radpano.glare.marks()")
+
+
 def look(page, yaw: float, pitch: float = 0.0) -> dict:
-    """Turn the desktop view (as test_viewer does) and read the glare readout a frame on."""
+    """Turn the desktop view (as test_viewer does) and read the glare readout two frames on."""
     page.evaluate(f"Object.assign(window.radpano.state, {{yaw: {yaw}, pitch: {pitch}}})")
-    page.wait_for_function(f"(() => {{ const r = window.radpano.glare.readout; return r && "
-                           f"Math.abs(((r.azimuth_deg - {yaw} - window.radpano.manifest."
-                           f"forward_azimuth_deg) % 360 + 540) % 360 - 180) < 1e-6 && "
-                           f"Math.abs(r.elevation_deg - {pitch}) < 1e-6; }})()")
+    frames(page)
     return page.evaluate("window.radpano.glare.readout")
 
 
@@ -166,6 +183,20 @@ def screen_xy(d, yaw: float, pitch: float, size, fov: float = 75.0) -> tuple[flo
     c = (ry @ rx).T @ np.asarray(d, float)
     f = (size[1] / 2) / math.tan(math.radians(fov / 2))
     return size[0] / 2 + f * c[0] / -c[2], size[1] / 2 - f * c[1] / -c[2]
+
+
+def ring_radius_px(d, rho: float, yaw: float, pitch: float, size) -> float:
+    """The mean distance on screen from d's projection to the projections of the circle
+    of angular radius rho (degrees) round d."""
+    d = np.asarray(d, float) / np.linalg.norm(d)
+    u = np.cross(d, [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(d, u)
+    a = math.radians(rho)
+    c = np.array(screen_xy(d, yaw, pitch, size))
+    return float(np.mean([np.hypot(*(np.array(screen_xy(
+        math.cos(a) * d + math.sin(a) * (math.cos(t) * u + math.sin(t) * v), yaw, pitch, size)) - c))
+        for t in np.linspace(0, 2 * math.pi, 72, endpoint=False)]))
 
 
 # ---------------------------------------------------------------- the readout
@@ -212,10 +243,8 @@ def test_forward_azimuth_turns_the_gaze_into_the_models_azimuth(office, browser,
         page.click("#fc")
         page.keyboard.press("g")
         look(page, 80, 40)
-        page.wait_for_timeout(200)
-        marks = page.evaluate("window.radpano.glare.marks()")
-        assert len(marks) == 1
-        assert angle_deg(marks[0]["direction"], page_direction(SOURCE["direction"], 100)) < 1.0
+        for got, src in zip(marked(page, 2), SOURCES):
+            assert angle_deg(got["direction"], page_direction(src["direction"], 100)) < 1.0
         assert page.errors == [], page.errors
         page.close()
 
@@ -262,58 +291,60 @@ def test_without_glare_the_page_is_as_before(office, browser, tmp_path):
 def test_sources_are_outlined_on_request_in_false_colour(site, browser):
     size = (960, 540)
     page = viewer_browser.open_page(browser, site["url"], size=size)
-    marks = "window.radpano.glare.marks()"
     yaw, pitch = 180, 30                 # toward the panel: azimuth 180°, elevation 46°
     look(page, yaw, pitch)
-    assert page.evaluate(marks) == [] and not page.evaluate("window.radpano.state.glareSources")
+    frames(page)
+    assert page.evaluate("window.radpano.glare.marks()") == []
+    assert not page.evaluate("window.radpano.state.glareSources")
     page.keyboard.press("g")             # on, but not in false colour: none yet
-    page.wait_for_timeout(150)
-    assert page.evaluate("window.radpano.state.glareSources") is True
+    page.wait_for_function("window.radpano.state.glareSources === true")
+    frames(page)
     assert page.locator("#glare-src").get_attribute("class") == "on"
-    assert page.evaluate(marks) == []
+    assert page.evaluate("window.radpano.glare.marks()") == []
     page.click("#fc")
     box = page.locator("#view").bounding_box()
-    page.mouse.move(box["x"] + 700, box["y"] + 330)   # the probe's readout too, for the picture
-    page.wait_for_timeout(200)
+    page.mouse.move(box["x"] + 250, box["y"] + 330)   # the probe's readout too, for the picture
+    got = marked(page, 2)
     before = canvas_rgb(page)            # false colour, outlined
     keep(page, "viewer-glare.png")
-    got = page.evaluate(marks)
-    assert len(got) == 1, got
-    want = page_direction(SOURCE["direction"], 0.0)
-    assert angle_deg(got[0]["direction"], want) < 1.0, (got, want)
-    rho = math.degrees(math.acos(1 - SOURCE["omega_sr"] / (2 * math.pi)))
-    assert got[0]["radius_deg"] == pytest.approx(rho, rel=1e-9)
-    assert got[0]["drawn_deg"] == pytest.approx(rho, abs=0.01)
-    # the ring on screen: the pixels the outline changes lie round the source's projection
     page.click("#glare-src")             # off
-    page.wait_for_timeout(200)
-    assert page.evaluate(marks) == []
+    marked(page, 0)
     after = canvas_rgb(page)
+    # the pixels the outlines change (but the bar's: the button's colour)
     diff = np.abs(before - after).max(axis=2) > 40
-    diff[:45] = False                    # the bar (the button's colour)
+    diff[:45] = False
     ys, xs = np.nonzero(diff)
-    assert len(xs) > 100, len(xs)
-    cx, cy = screen_xy(want, yaw, pitch, size)
     f = (size[1] / 2) / math.tan(math.radians(37.5))
     px_per_deg = f * math.pi / 180
-    r = np.hypot(xs - cx, ys - cy)
-    assert abs(xs.mean() - cx) < px_per_deg and abs(ys.mean() - cy) < px_per_deg, (
-        xs.mean(), ys.mean(), cx, cy)
-    # (the ring's radius on screen, a little more than rho near the centre of the view)
-    assert np.median(r) == pytest.approx(rho * px_per_deg, rel=0.2), (np.median(r), rho * px_per_deg)
+    covered = np.zeros(len(xs), bool)
+    for g, src in zip(got, SOURCES):
+        assert g["lum_cd_m2"] == src["lum_cd_m2"]
+        want = page_direction(src["direction"], 0.0)
+        assert angle_deg(g["direction"], want) < 1.0, (g, want)
+        rho = math.degrees(math.acos(1 - src["omega_sr"] / (2 * math.pi)))
+        assert g["radius_deg"] == pytest.approx(rho, rel=1e-9)
+        assert g["drawn_deg"] == pytest.approx(rho, abs=0.01)
+        # on screen: a ring round the source's projection, its radius the projection's of
+        # a circle rho round it (to half a degree more: the white ring's black edge)
+        cx, cy = screen_xy(want, yaw, pitch, size)
+        r = np.hypot(xs - cx, ys - cy)
+        near = r < (rho + 3) * px_per_deg
+        assert near.sum() > 6 * rho * px_per_deg, (near.sum(), rho)
+        assert abs(xs[near].mean() - cx) < px_per_deg and abs(ys[near].mean() - cy) < px_per_deg, (
+            xs[near].mean(), ys[near].mean(), cx, cy)
+        lo, hi = (ring_radius_px(want, a, yaw, pitch, size) for a in (rho, rho + 0.5))
+        assert 0.9 * lo < np.median(r[near]) < 1.1 * hi, (np.median(r[near]), lo, hi)
+        covered |= near
+    assert covered.all(), "the outlines changed pixels away from both sources"
     # on again, then looking ahead (+X): the nearest grid direction lists no source
     page.keyboard.press("G")
-    page.wait_for_timeout(150)
-    assert len(page.evaluate(marks)) == 1
+    marked(page, 2)
     look(page, 0, 0)
-    page.wait_for_timeout(150)
-    assert page.evaluate(marks) == []
-    look(page, 95, 0)                    # nearest: azimuth 90°, which lists it
-    page.wait_for_timeout(150)
-    assert len(page.evaluate(marks)) == 1
+    marked(page, 0)
+    look(page, 95, 0)                    # nearest: azimuth 90°, which lists them
+    marked(page, 2)
     page.click("#fc")                    # false colour off: gone
-    page.wait_for_timeout(150)
-    assert page.evaluate(marks) == []
+    marked(page, 0)
     assert page.errors == [], page.errors
     page.close()
 
