@@ -99,6 +99,9 @@ def folder(office: Path, dst: Path, glare=None, forward: float | None = None,
     is, None: no file) and the manifest's "glare" key (key) and forward_azimuth_deg."""
     out = copy_run(office, dst)
     manifest = json.loads((out / "viewer.json").read_text())
+    # the shared run's own glare study (rules/glare.smk) goes: this table is the test's
+    (out / "glare.json").unlink(missing_ok=True)
+    manifest.pop("glare", None)
     if glare is not None:
         (out / "glare.json").write_text(glare if isinstance(glare, str) else json.dumps(glare))
     if key:
