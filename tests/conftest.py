@@ -153,7 +153,7 @@ def pytest_collection_modifyitems(config, items):
 
 # measured (pytest --durations, 2 cores): the files that take a minute or more
 LONGEST_FIRST = ["test_slurm.py", "test_stages.py", "test_viewer.py", "test_presets.py",
-                 "test_viewer_lighting.py", "test_resume.py",
+                 "test_viewer_lighting.py", "test_viewer_glare.py", "test_resume.py",
                  "test_workflow.py", "test_daylight_closed_form.py", "test_lighting.py",
                  "test_accuracy.py"]
 
