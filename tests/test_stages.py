@@ -43,6 +43,8 @@ def test_dry_run_lists_exactly_the_jobs(tmp_path):
         "render_tile": 4 * tiles, "assemble": 4, "stage_unfiltered": 2, "filter": 3,
         "tonemap": 1, "export_png": 1, "export_exr": 1, "validate": 6, "trace_footprints": 6,
         "validation_summary": 1, "provenance": 1, "viewer_page": 1, "all": 1,
+        # the glare study of the final stage: one job an eye, the table
+        "glare_eye": 2, "glare_table": 1,
         # stage F: the first pass, 3 refinement passes, each traced in the tiles
         "adaptive_first": 1, "adaptive_mark": 3, "adaptive_trace": 4 * tiles,
         "adaptive_samples": 4, "adaptive_splat": 1, "stage_adaptive": 1,
@@ -95,7 +97,8 @@ def test_radius_change_reruns_only_e_and_what_follows(staged):
     # E's and F's footprints again (their Gaussian changed), no other stage's
     assert counts == {"filter": 1, "tonemap": 1, "export_png": 1, "export_exr": 1,
                       "validate": 2, "trace_footprints": 2, "validation_summary": 1, "provenance": 1,
-                      "viewer_page": 1, "all": 1, "adaptive_splat": 1, "stage_adaptive": 1}
+                      "viewer_page": 1, "all": 1, "adaptive_splat": 1, "stage_adaptive": 1,
+                      "glare_eye": 2, "glare_table": 1}      # the final stage F changed
     assert "results/office/E.hdr" in p.out and "results/office/D.hdr" not in \
         p.out.split("rule filter")[1].split("\n\n")[0]
 
