@@ -32,16 +32,26 @@ from radpano.footprint import eye_origin  # noqa: E402
 from radpano.plan import plan_options  # noqa: E402
 
 
-def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, env,
-           options: list[str]) -> tuple[dict, float, Path]:
-    """The directly rendered fisheye's evalglare row and the render's wall time."""
+def gaze_ray(run: Path, eye: str, az: float, el: float, cfg: dict, vp
+             ) -> tuple[np.ndarray, np.ndarray, list[str], Path]:
+    """The eye's origin for that gaze (eqrays' geometry, footprint.eye_origin), the gaze
+    direction, the run's plan options (its photon map, if planned) and its work directory
+    (the folder holding results/: the octree names its luminaires' data files relative to
+    it)."""
     d = np.array(glare.direction(az, el))
     view = cfg["view"]
     o = eye_origin(math.radians(az), math.radians(el), d, vp, view["ipd"], view["ex"],
                    view["ez"], eye, poles.pole_range(view))
     plan = json.loads((run / "plan.json").read_text())
     pmap = run / "pmap/calibrated.gpm" if plan["lighting"]["method"] == "photon_map" else None
-    opts = plan_options(run / "plan.json", pmap)
+    workdir = next(p.parent for p in run.parents if p.name == "results")
+    return o, d, plan_options(run / "plan.json", pmap), workdir
+
+
+def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, env,
+           options: list[str]) -> tuple[dict, float, Path]:
+    """The directly rendered fisheye's evalglare row and the render's wall time."""
+    o, d, opts, workdir = gaze_ray(run, eye, az, el, cfg, vp)
     vw = (f"-vta -vp {o[0]:.6f} {o[1]:.6f} {o[2]:.6f} -vd {d[0]:.6f} {d[1]:.6f} {d[2]:.6f} "
           "-vu 0 0 1 -vh 180 -vv 180")
     tmp = Path(tempfile.mkdtemp())
@@ -50,9 +60,6 @@ def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, 
     cmd = (f"vwrays -ff {vw} -x {3 * size} -y {3 * size} | rtrace -ff -ffc "
            f"$(vwrays -d {vw} -x {3 * size} -y {3 * size}) -h+ {' '.join(opts)} "
            f"{run / 'scene/calibrated_visible.oct'} > {big}")
-    # from the run's work directory (the folder holding results/): the octree names its
-    # luminaires' data files relative to it
-    workdir = next(p.parent for p in run.parents if p.name == "results")
     p = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, cwd=workdir)
     if p.returncode != 0:
         sys.exit(f"direct render failed: {p.stderr[-500:]}")
@@ -69,15 +76,8 @@ def direct(run: Path, eye: str, az: float, el: float, size: int, cfg: dict, vp, 
 def rtrace_ev(run: Path, eye: str, az: float, el: float, cfg: dict, vp, env) -> float:
     """rtrace -I (lx) at the eye's origin for that gaze, facing it, at the plan's options:
     the vertical illuminance neither picture samples (a sun is a source it tests)."""
-    d = np.array(glare.direction(az, el))
-    view = cfg["view"]
-    o = eye_origin(math.radians(az), math.radians(el), d, vp, view["ipd"], view["ex"],
-                   view["ez"], eye, poles.pole_range(view))
-    plan = json.loads((run / "plan.json").read_text())
-    pmap = run / "pmap/calibrated.gpm" if plan["lighting"]["method"] == "photon_map" else None
-    workdir = next(p.parent for p in run.parents if p.name == "results")
-    out = subprocess.run(["rtrace", "-h", "-I", *plan_options(run / "plan.json", pmap),
-                          str(run / "scene/calibrated.oct")],
+    o, d, opts, workdir = gaze_ray(run, eye, az, el, cfg, vp)
+    out = subprocess.run(["rtrace", "-h", "-I", *opts, str(run / "scene/calibrated.oct")],
                          input=" ".join(f"{x:.6f}" for x in (*o, *d)) + "\n",
                          capture_output=True, text=True, env=env, check=True, cwd=workdir)
     return float(out.stdout.split()[0]) * 179

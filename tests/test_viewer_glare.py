@@ -394,14 +394,8 @@ def test_a_malformed_glare_json_is_an_error_and_the_viewer_works(office, browser
 
 
 # ---------------------------------------------------------------- in the headset
-EMULATE = """
-(() => {
-  %s
-  const device = new IWER.XRDevice(IWER.metaQuest3, { stereoEnabled: true });
-  device.installRuntime({ forceInstall: true });
-  window.__xrdevice = device;
-})();
-"""
+# the emulated Quest 3 the lighting mode's headset tests install
+from test_viewer_lighting import EMULATE  # noqa: E402
 
 
 def test_headset_reads_the_left_eyes_table_for_the_head(site, browser):
