@@ -108,10 +108,12 @@ clean:
 # FUZZ_NEW=dir: new inputs go to dir/<harness>/ and the committed corpus is only read (CI).
 FUZZ_SECONDS ?= 60
 FUZZ_NEW ?=
+# harnesses fuzzed at once (each still for its FUZZ_SECONDS)
+FUZZ_JOBS ?= 2
 .PHONY: fuzz fuzz-build clang
 clang:
 	@bin/ensure-clang
 fuzz-build: libtiff clang
 	$(MAKE) -C fuzz all
 fuzz: fuzz-build
-	$(MAKE) -C fuzz run FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_NEW=$(abspath $(FUZZ_NEW))
+	$(MAKE) -C fuzz -j$(FUZZ_JOBS) run FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_NEW=$(abspath $(FUZZ_NEW))

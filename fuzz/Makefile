@@ -42,12 +42,16 @@ $(OUT)/fuzz_%: fuzz_%.c fuzzinput.h $(FUZZLIB)
 	$(CLANG) $(FFLAGS) -o $@ $< $(FUZZLIB) -lm $(LIBS_$*)
 LIBS_devtone := -ltiff -lpthread
 
-run: all
-	@mkdir -p artifacts
-	@for h in $(HARNESSES); do \
-	  mkdir -p corpus/$$h; \
-	  echo "== $$h: $(FUZZ_SECONDS) s"; \
-	  new=; if [ -n "$(FUZZ_NEW)" ]; then new=$(FUZZ_NEW)/$$h; mkdir -p $$new; fi; \
-	  $(OUT)/$$h $(FUZZ_FLAGS) -max_total_time=$(FUZZ_SECONDS) \
-	    -artifact_prefix=artifacts/$$h- $$(test -f dict/$$h.dict && echo -dict=dict/$$h.dict) $$new corpus/$$h || exit 1; \
-	done
+# Each harness is its own target (run-<harness>), so `make -j2 run` fuzzes two at a time,
+# each for its full FUZZ_SECONDS; libFuzzer's output goes to $(OUT)/logs/<harness>.log,
+# its final stats line is printed, and the log's tail where it finds a crash.
+run: $(addprefix run-,$(HARNESSES))
+run-%: $(OUT)/% | all
+	@mkdir -p artifacts corpus/$* $(OUT)/logs
+	@new=; if [ -n "$(FUZZ_NEW)" ]; then new=$(FUZZ_NEW)/$*; mkdir -p $$new; fi; \
+	  log=$(OUT)/logs/$*.log; echo "== $*: $(FUZZ_SECONDS) s (log: $$log)"; \
+	  if $(OUT)/$* $(FUZZ_FLAGS) -max_total_time=$(FUZZ_SECONDS) \
+	    -artifact_prefix=artifacts/$*- $$(test -f dict/$*.dict && echo -dict=dict/$*.dict) \
+	    $$new corpus/$* > $$log 2>&1; then \
+	    echo "== $*: done, $$(grep -h 'stat::number_of_executed_units' $$log | tr -s ' ')"; \
+	  else echo "== $*: FAILED (exit $$?), the end of $$log:"; tail -n 60 $$log; exit 1; fi
