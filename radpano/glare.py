@@ -16,9 +16,16 @@ Contract:
   finer than the panorama holds (an eye's 180° spans width/2 pixels) and never under 128;
 - `parse_evalglare(text)`: evalglare -d's output as {"metrics": {name: value},
   "sources": [{...}]}; anything else raises GlareError naming what it found;
-- `evaluate(pano, eye, azimuth, elevation, ...)`: one row (eq2fish, then evalglare);
+- `fisheye_additions(samples, eye, azimuth, elevation, size)`: what the suns and small
+  lamps the stages conserve (radpano/sunsplat.py's samples) add to each fisheye pixel,
+  each sample's light in the pixel its direction falls in, over the pixel's solid angle;
+- `evaluate(pano, eye, azimuth, elevation, ...)`: one row (eq2fish, with `samples` the
+  conserved sources added by pixadd at the fisheye's own resolution, then evalglare);
 - `write_table(rows, path)`, `read_table(path)`: glare.csv; `viewer_json(rows)`:
-  glare.json for the viewer; `polar_plot(rows, path)`: DGP and Ev against azimuth.
+  glare.json for the viewer; `polar_plot(rows, path)`: DGP and Ev against azimuth;
+- `source_rows(rows)`, `write_sources(rows, path)`: glare_sources.csv, one row a glare
+  source of a gaze direction and eye, with its world azimuth and elevation;
+  `source_map(rows, path)`: where the glare sources lie (world azimuth and elevation).
 """
 from __future__ import annotations
 
@@ -31,6 +38,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 COLUMNS = ["azimuth_deg", "elevation_deg", "eye", "dgp", "dgi", "ugr", "vcp", "ev_lx",
            "ev_direct_lx", "av_lum_cd_m2", "sources", "source_lum_cd_m2",
            "source_omega_sr"]
@@ -38,9 +47,19 @@ COLUMNS = ["azimuth_deg", "elevation_deg", "eye", "dgp", "dgi", "ugr", "vcp", "e
 SUMMARY = {"dgp": "dgp", "dgi": "dgi", "ugr": "ugr", "vcp": "vcp", "E_v": "ev_lx",
            "E_v_dir": "ev_direct_lx", "av_lum": "av_lum_cd_m2",
            "lum_sources": "source_lum_cd_m2", "omega_sources": "source_omega_sr"}
-SOURCE_FIELDS = ["no", "pixels", "x", "y", "lum_cd_m2", "omega_sr", "pos_index",
-                 "lum_background", "lum_task", "ev_lx", "ev_direct_lx", "max_lum",
-                 "sigma_deg", "xdir", "ydir", "zdir"]
+# evalglare -d's glare source table: its header's names → ours (a line a source). E_v,
+# Edir and Max_Lum there are the whole picture's, repeated on every line; Eglare is the
+# source's own illuminance at the eye, teta its angle from the view direction.
+SOURCE_NAMES = {"No": "no", "pixels": "pixels", "x-pos": "x", "y-pos": "y",
+                "L_s": "lum_cd_m2", "Omega_s": "omega_sr", "Posindx": "pos_index",
+                "L_b": "lum_background", "L_t": "lum_task", "E_v": "picture_ev_lx",
+                "Edir": "picture_ev_direct_lx", "Max_Lum": "picture_max_lum",
+                "Sigma": "sigma_deg", "xdir": "xdir", "ydir": "ydir", "zdir": "zdir",
+                "Eglare": "ev_lx", "Lveil_cie": "lveil_cie", "teta": "from_view_deg",
+                "glare_zone": "glare_zone", "r_contrast": "r_contrast", "r_dgp": "r_dgp"}
+SOURCE_NEEDED = ("lum_cd_m2", "omega_sr", "xdir", "ydir", "zdir", "ev_lx")
+SOURCE_COLUMNS = ["azimuth_deg", "elevation_deg", "eye", "source", "source_azimuth_deg",
+                  "source_elevation_deg", "from_gaze_deg", "lum_cd_m2", "omega_sr", "ev_lx"]
 EYES = ("left", "right")
 
 
@@ -90,7 +109,13 @@ def parse_evalglare(text: str) -> dict[str, Any]:
     sources: list[dict[str, float]] = []
     head = [i for i, ln in enumerate(lines) if "No pixels" in ln]
     if head:
-        count = int(float(lines[head[0]].split()[0]))
+        words = lines[head[0]].split()
+        count = int(float(words[0]))
+        fields = [SOURCE_NAMES.get(w, w) for w in words[1:]]
+        missing = [f for f in SOURCE_NEEDED if f not in fields]
+        if missing:
+            raise GlareError(f"evalglare's glare source header {lines[head[0]][:200]!r} "
+                             f"lacks {', '.join(missing)}")
         for ln in lines[head[0] + 1:head[0] + 1 + count]:
             if ":" in ln:
                 break
@@ -98,32 +123,127 @@ def parse_evalglare(text: str) -> dict[str, Any]:
                 w = [float(x) for x in ln.split()]
             except ValueError as exc:
                 raise GlareError(f"evalglare's glare source line {ln[:120]!r}: {exc}") from exc
-            sources.append(dict(zip(SOURCE_FIELDS, w)))
+            if len(w) != len(fields):
+                raise GlareError(f"evalglare's glare source line {ln[:120]!r} has {len(w)} "
+                                 f"values, its header {len(fields)} names")
+            sources.append(dict(zip(fields, w)))
         if len(sources) != count:
             raise GlareError(f"evalglare announced {count} glare source(s), listed "
                              f"{len(sources)}")
     return {"metrics": metrics, "sources": sources}
 
 
+def fisheye_pixel_solid_angles(size: int, sub: int = 8) -> np.ndarray:
+    """size x size: each angular fisheye pixel's solid angle inside the 180° circle,
+    (π/size)² times the mean over sub x sub stratified points of sin θ/θ (fisheye.h: the
+    solid angle of du dv is (π/2)² sin θ/θ du dv), points beyond the circle counting 0 —
+    the weights eq2fish averages its subsamples by."""
+    f = (np.arange(size * sub) + 0.5) / (size * sub) * 2 - 1
+    u, v = np.meshgrid(f, f)
+    theta = np.hypot(u, v) * math.pi / 2
+    w = np.where(theta <= math.pi / 2, np.sinc(theta / math.pi), 0.0)   # sin θ/θ
+    return (math.pi / size) ** 2 * w.reshape(size, sub, size, sub).mean(axis=(1, 3))
+
+
+def fisheye_additions(samples: Mapping[str, Any], eye: str, azimuth_deg: float,
+                      elevation_deg: float, size: int) -> dict[tuple[int, int], np.ndarray]:
+    """(row, col) of the size x size fisheye looking along (azimuth, elevation), up +Z →
+    the RGB radiance the conserved suns and small lamps add there: each of the eye's
+    samples (radpano/sunsplat.py: a direction, the light the source adds along it, none
+    below 0, and its solid angle) put in the fisheye pixel its direction falls in
+    (fisheye.h's mapping inverted), their sum over the pixel's solid angle. So a source
+    keeps its flux and its own size at the fisheye's resolution, as a direct render of the
+    fisheye holds it, not the panorama pixels' and the stage filter's spread of it, which
+    would lower its luminance and widen its solid angle (DGP's L²ω term)."""
+    if abs(elevation_deg) > 89.0:
+        raise GlareError(f"elevation {elevation_deg:g}: the conserved sources are added to "
+                         "fisheyes within ±89° of the horizon only")
+    d = np.array(direction(azimuth_deg, elevation_deg))
+    right = np.cross(d, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, d)
+    flux: dict[tuple[int, int], np.ndarray] = {}
+    sources = [(s["eyes"][eye], np.full(len(s["eyes"][eye]["directions"]), s["omega_sr"]))
+               for s in samples.get("suns", [])]
+    sources += [(s["eyes"][eye], np.asarray(s["eyes"][eye]["omega"], dtype=float))
+                for s in samples.get("lamps", [])]
+    for e, omega in sources:
+        w = np.asarray(e["directions"], dtype=float)
+        w = w / np.linalg.norm(w, axis=1, keepdims=True)
+        light = np.maximum(np.asarray(e["difference"], dtype=float), 0.0) * omega[:, None]
+        cos = np.clip(w @ d, -1.0, 1.0)
+        theta = np.arccos(cos)
+        x, y = w @ right, w @ up
+        lat = np.hypot(x, y)
+        rho = theta / (math.pi / 2)
+        ahead = (theta <= math.pi / 2) & (light.max(axis=1) > 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            uu = np.where(lat > 0, rho * x / lat, 0.0)
+            vv = np.where(lat > 0, rho * y / lat, 0.0)
+        cols = np.clip(np.floor((uu + 1) * size / 2).astype(int), 0, size - 1)
+        rows = np.clip(np.floor((1 - vv) * size / 2).astype(int), 0, size - 1)
+        for r, c, q in zip(rows[ahead], cols[ahead], light[ahead]):
+            key = (int(r), int(c))
+            flux[key] = flux.get(key, 0.0) + q
+    if not flux:
+        return {}
+    omega_px = fisheye_pixel_solid_angles(size)
+    out = {}
+    for (r, c), q in flux.items():
+        if omega_px[r, c] <= 0:
+            # a direction within 90° whose pixel's centre lies beyond the circle: give its
+            # light to the nearest pixel that holds some of the circle
+            r, c = _inside_pixel(r, c, size, omega_px)
+        out[(r, c)] = out.get((r, c), 0.0) + q / omega_px[r, c]
+    return out
+
+
+def _inside_pixel(r: int, c: int, size: int, omega_px: np.ndarray) -> tuple[int, int]:
+    """The pixel nearest (r, c), toward the centre, with some of the circle in it."""
+    cr = cc = (size - 1) / 2
+    for t in np.linspace(0.0, 1.0, 2 * size):
+        rr, c2 = int(round(r + (cr - r) * t)), int(round(c + (cc - c) * t))
+        if omega_px[rr, c2] > 0:
+            return rr, c2
+    raise GlareError(f"fisheye pixel ({r}, {c}) of {size}² has no pixel inside the circle")
+
+
 def evaluate(pano: Path | str, eye: str, azimuth_deg: float, elevation_deg: float,
              forward_deg: float, size: int, tools: Path | str, env: Mapping[str, str],
              viewpoint: Sequence[float] = (0.0, 0.0, 0.0), options: Sequence[str] = (),
-             keep: Path | str | None = None) -> dict[str, Any]:
+             keep: Path | str | None = None,
+             samples: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """One gaze direction of one eye: eq2fish's fisheye of `pano` (its centre column at
     forward_deg), evalglare -d on it; the row of glare.csv (and "source_list": the
-    sources, world directions). `keep`: where to keep the fisheye (else a temporary
-    file)."""
+    sources, world directions). `samples`: the conserved suns' and small lamps' samples
+    (suns/samples.json), added to the fisheye at its own resolution by pixadd
+    (fisheye_additions) — `pano` is then the stage without them (the nosun/ picture).
+    `keep`: where to keep the fisheye (else a temporary file)."""
     with tempfile.TemporaryDirectory() as tmp:
         fish = Path(keep) if keep else Path(tmp) / "fish.hdr"
+        raw = Path(tmp) / "raw.hdr" if samples else fish
         cmd = [str(Path(tools) / "eq2fish"), "-eye", eye, "-az", f"{azimuth_deg:g}",
                "-el", f"{elevation_deg:g}", "-azimuth", f"{forward_deg:g}", "-res", str(size),
                "-vp", *(f"{x:g}" for x in viewpoint), str(pano)]
-        with open(fish, "wb") as fo:
+        with open(raw, "wb") as fo:
             p = subprocess.run(cmd, stdout=fo, stderr=subprocess.PIPE, env=dict(env))
         if p.returncode != 0:
-            fish.unlink(missing_ok=True)
+            raw.unlink(missing_ok=True)
             raise GlareError(f"eq2fish ({eye}, azimuth {azimuth_deg:g}, elevation "
                              f"{elevation_deg:g}) failed: {p.stderr.decode().strip()}")
+        if samples:
+            adds = fisheye_additions(samples, eye, azimuth_deg, elevation_deg, size)
+            lst = Path(tmp) / "adds.txt"
+            lst.write_text("".join(f"{r} {c} {v[0]:.9g} {v[1]:.9g} {v[2]:.9g}\n"
+                                   for (r, c), v in sorted(adds.items())) or "# none\n")
+            with open(fish, "wb") as fo:
+                q = subprocess.run([str(Path(tools) / "pixadd"), str(lst), str(raw)],
+                                   stdout=fo, stderr=subprocess.PIPE, env=dict(env))
+            if q.returncode != 0:
+                fish.unlink(missing_ok=True)
+                raise GlareError(f"pixadd of the conserved sources to the {eye} eye's "
+                                 f"fisheye at azimuth {azimuth_deg:g} failed: "
+                                 f"{q.stderr.decode().strip()}")
         q = subprocess.run(["evalglare", "-d", *options, str(fish)], capture_output=True,
                            text=True, env=dict(env))
         if q.returncode != 0:
@@ -138,10 +258,16 @@ def evaluate(pano: Path | str, eye: str, azimuth_deg: float, elevation_deg: floa
         if name not in m:
             raise GlareError(f"evalglare's summary lacks {name}")
         row[col] = m[name]
-    row["source_list"] = [{"lum_cd_m2": s["lum_cd_m2"], "omega_sr": s["omega_sr"],
-                           "direction": [s["xdir"], s["ydir"], s["zdir"]],
-                           "ev_direct_lx": s["ev_direct_lx"]} for s in res["sources"]]
+    row["source_list"] = source_list(res["sources"])
     return row
+
+
+def source_list(sources: Sequence[Mapping[str, float]]) -> list[dict[str, Any]]:
+    """parse_evalglare's sources as rows and glare.json carry them: luminance, solid
+    angle, world direction and the source's own illuminance at the eye."""
+    return [{"lum_cd_m2": s["lum_cd_m2"], "omega_sr": s["omega_sr"],
+             "direction": [s["xdir"], s["ydir"], s["zdir"]], "ev_lx": s["ev_lx"]}
+            for s in sources]
 
 
 def write_table(rows: Sequence[Mapping[str, Any]], path: Path | str) -> None:
@@ -215,6 +341,92 @@ def polar_plot(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str) 
     axes[1].legend(loc="lower left", bbox_to_anchor=(-0.35, -0.2), fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
+    tmp = Path(path).with_name(Path(path).name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def source_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Every glare source of every gaze direction and eye (rows carry "source_list"): its
+    world azimuth (from +X, counter-clockwise, as the gaze's) and elevation, its angle from
+    the gaze, luminance, solid angle and its own illuminance at the eye."""
+    out = []
+    for r in rows:
+        g = direction(r["azimuth_deg"], r["elevation_deg"])
+        for i, s in enumerate(r.get("source_list", []), start=1):
+            x, y, z = s["direction"]
+            n = math.sqrt(x * x + y * y + z * z)
+            if n == 0:
+                raise GlareError(f"glare source {i} of azimuth {r['azimuth_deg']:g}, "
+                                 f"elevation {r['elevation_deg']:g} ({r['eye']} eye) has "
+                                 "no direction")
+            cos = (x * g[0] + y * g[1] + z * g[2]) / n
+            out.append({"azimuth_deg": r["azimuth_deg"], "elevation_deg": r["elevation_deg"],
+                        "eye": r["eye"], "source": i,
+                        "source_azimuth_deg": math.degrees(math.atan2(y, x)) % 360.0,
+                        "source_elevation_deg": math.degrees(math.asin(max(-1.0, min(
+                            1.0, z / n)))),
+                        "from_gaze_deg": math.degrees(math.acos(max(-1.0, min(1.0, cos)))),
+                        "lum_cd_m2": s["lum_cd_m2"], "omega_sr": s["omega_sr"],
+                        "ev_lx": s["ev_lx"]})
+    return out
+
+
+def write_sources(rows: Sequence[Mapping[str, Any]], path: Path | str) -> None:
+    """glare_sources.csv (SOURCE_COLUMNS) of source_rows(rows), written whole, renamed."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SOURCE_COLUMNS)
+        w.writeheader()
+        for r in source_rows(rows):
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    tmp.replace(path)
+
+
+def source_map(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str) -> None:
+    """Where the glare sources lie: each source of each gaze direction a disc at its world
+    azimuth (decreasing to the right, as the panorama is laid out: +X at 0, counter-
+    clockwise) and elevation, its area proportional to its solid angle, its colour its
+    luminance (log scale); one panel an eye. A source seen from several gazes is drawn
+    once for each, so its disc darkens with the number of gazes that count it."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    src = source_rows(rows)
+    eyes = sorted({r["eye"] for r in rows})
+    fig, axes = plt.subplots(len(eyes), 1, figsize=(10, 2.9 * len(eyes) + 0.6),
+                             squeeze=False)
+    lums = [s["lum_cd_m2"] for s in src if s["lum_cd_m2"] > 0]
+    norm = LogNorm(min(lums), max(max(lums), min(lums) * 1.01)) if lums else None
+    sc = None
+    for ax, eye in zip(axes[:, 0], eyes):
+        mine = [s for s in src if s["eye"] == eye]
+        if mine:
+            omega = [s["omega_sr"] for s in mine]
+            big = max(omega)
+            sc = ax.scatter([s["source_azimuth_deg"] for s in mine],
+                            [s["source_elevation_deg"] for s in mine],
+                            s=[8 + 300 * w / big for w in omega],
+                            c=[max(s["lum_cd_m2"], 1e-9) for s in mine], cmap="inferno",
+                            norm=norm, alpha=0.35, edgecolors="k", linewidths=0.3)
+        ax.set_xlim(360, 0)
+        ax.set_ylim(-90, 90)
+        ax.set_xticks(range(0, 361, 45))
+        ax.set_yticks(range(-90, 91, 45))
+        ax.grid(lw=0.3)
+        n_dirs = len({(r["azimuth_deg"], r["elevation_deg"]) for r in rows
+                      if r["eye"] == eye})
+        ax.set_title(f"{eye} eye: {len(mine)} glare source(s) over {n_dirs} gaze "
+                     "directions", fontsize=9)
+        ax.set_ylabel("elevation (°)")
+    axes[-1, 0].set_xlabel("azimuth (°, from +X counter-clockwise)")
+    if sc is not None:
+        fig.colorbar(sc, ax=axes[:, 0].tolist(), label="source luminance (cd/m²)")
+    fig.suptitle(title)
     tmp = Path(path).with_name(Path(path).name + ".tmp.png")
     fig.savefig(tmp, dpi=110)
     plt.close(fig)

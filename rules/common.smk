@@ -420,7 +420,8 @@ except glarelib.GlareError as exc:
     raise WorkflowError(str(exc))
 GLARE_SIZE = glarelib.fisheye_size(RUN.width, config["glare"]["resolution"])
 GLARE_EYES = list(config["glare"]["eyes"])
-GLARE_OUTPUTS = [f"{RES}/glare.csv", f"{RES}/glare.json", f"{RES}/glare.png"]
+GLARE_OUTPUTS = [f"{RES}/glare.csv", f"{RES}/glare.json", f"{RES}/glare.png",
+                 f"{RES}/glare_sources.csv", f"{RES}/glare_sources.png"]
 GLARE_DEFAULT = GLARE_OUTPUTS if config["glare"]["enabled"] else []
 # a sky sweep's other skies (SKIES): each one's results folder, and what `all` and
 # `study` ask of it (its own viewer is not made: this run's viewer switches between them)

@@ -1,9 +1,10 @@
-"""Rule script: glare.csv, glare.json and glare.png from each eye's rows
-(radpano/glare.py write_table, viewer_json, polar_plot).
+"""Rule script: glare.csv, glare.json, glare.png, glare_sources.csv and glare_sources.png
+from each eye's rows (radpano/glare.py write_table, viewer_json, polar_plot,
+write_sources, source_map).
 
 input: each eye's rows (JSON); params: stage, size (the fisheye's side), forward (the
-azimuth the centre column faces), viewpoint, title; output:
-csv, json, png; log: the worst direction of each eye.
+azimuth the centre column faces), viewpoint, title, map_title; output: csv, json, png,
+sources (glare_sources.csv), map (glare_sources.png); log: the worst direction of each eye.
 """
 import json
 import sys
@@ -20,6 +21,8 @@ def main(sm) -> None:
                                        float(sm.params.forward), sm.params.viewpoint),
                      sm.output.json)
     glare.polar_plot(rows, sm.output.png, sm.params.title)
+    glare.write_sources(rows, sm.output.sources)
+    glare.source_map(rows, sm.output.map, sm.params.map_title)
     with open(sm.log[0], "w") as log:
         for eye in sorted({r["eye"] for r in rows}):
             worst = max((r for r in rows if r["eye"] == eye), key=lambda r: r["dgp"])

@@ -3,6 +3,7 @@ output read, and the table of the tiny office's shared run (every direction and 
 plot, the viewer's JSON)."""
 from __future__ import annotations
 
+import csv
 import json
 import math
 import subprocess
@@ -63,6 +64,26 @@ def test_evalglares_output_is_read_whole(tmp_path, rad_env):
     # its solid angle: the disc's (radius 0.04 of the half-width: 3.6 deg)
     assert src[0]["omega_sr"] == pytest.approx(2 * math.pi * (1 - math.cos(
         math.radians(0.04 * 90))), rel=0.1)
+    # each source's own illuminance at the eye (Eglare), not the picture's E_v that every
+    # line repeats: L omega cos(theta), theta its angle from the view direction (+X)
+    for s in src:
+        cos = s["xdir"] / math.sqrt(s["xdir"] ** 2 + s["ydir"] ** 2 + s["zdir"] ** 2)
+        assert s["ev_lx"] == pytest.approx(s["lum_cd_m2"] * s["omega_sr"] * cos, rel=0.03)
+        assert s["picture_ev_lx"] == m["E_v"]
+    assert src[0]["ev_lx"] + src[1]["ev_lx"] < m["E_v"]
+    # and its world direction's azimuth and elevation in glare_sources.csv's rows: seen
+    # from the gaze at azimuth 0, elevation 0
+    rows = glare.source_rows([{"azimuth_deg": 0.0, "elevation_deg": 0.0, "eye": "left",
+                               "source_list": glare.source_list(src)}])
+    assert [r["source"] for r in rows] == [1, 2]
+    for r, s in zip(rows, src):
+        d = np.array([s["xdir"], s["ydir"], s["zdir"]])
+        d /= np.linalg.norm(d)
+        assert r["from_gaze_deg"] == pytest.approx(math.degrees(math.acos(d[0])), abs=1e-6)
+        assert r["from_gaze_deg"] == pytest.approx(s["from_view_deg"], abs=0.05)
+    # right of centre is -Y: an azimuth under 360 (the disc 27 deg off); left (+Y) over 0 (45)
+    assert 320 < rows[0]["source_azimuth_deg"] < 340 and 40 < rows[1]["source_azimuth_deg"] < 55
+    assert rows[0]["source_elevation_deg"] > 0 > rows[1]["source_elevation_deg"]
 
 
 def test_evalglare_output_that_is_not_evalglares_is_refused():
@@ -70,8 +91,25 @@ def test_evalglare_output_that_is_not_evalglares_is_refused():
         glare.parse_evalglare("error reading line 511\n")
     with pytest.raises(glare.GlareError, match="2 names and 1 values"):
         glare.parse_evalglare("dgp,E_v: 0.3\n")
+    head = ("2 No pixels x-pos y-pos L_s Omega_s Posindx L_b L_t E_v Edir Max_Lum Sigma "
+            "xdir ydir zdir Eglare")
+    line = " ".join(["1"] * 17)
     with pytest.raises(glare.GlareError, match="announced 2"):
-        glare.parse_evalglare("2 No pixels x-pos\n1 2 3\ndgp,E_v: 0.3 100\n")
+        glare.parse_evalglare(f"{head}\n{line}\ndgp,E_v: 0.3 100\n")
+    with pytest.raises(glare.GlareError, match="has 16 values, its header 17"):
+        glare.parse_evalglare(f"{head}\n{line[:-2]}\n{line}\ndgp,E_v: 0.3 100\n")
+    with pytest.raises(glare.GlareError, match="lacks ev_lx"):
+        glare.parse_evalglare(f"{head[:-7]}\ndgp,E_v: 0.3 100\n")
+    assert len(glare.parse_evalglare(f"{head}\n{line}\n{line}\ndgp,E_v: 0.3 100\n")
+               ["sources"]) == 2
+
+
+def test_a_source_without_a_direction_is_refused():
+    with pytest.raises(glare.GlareError, match="source 1 of azimuth 30, elevation 0 "
+                       r"\(right eye\) has no direction"):
+        glare.source_rows([{"azimuth_deg": 30.0, "elevation_deg": 0.0, "eye": "right",
+                            "source_list": [{"lum_cd_m2": 1.0, "omega_sr": 1.0,
+                                             "direction": [0, 0, 0], "ev_lx": 1.0}]}])
 
 
 def test_the_table_round_trips(tmp_path):
@@ -105,3 +143,64 @@ def test_the_tiny_office_has_glare_for_every_direction_and_eye(tiny_all):
     doc = json.loads((res / "glare.json").read_text())
     assert set(doc["eyes"]) == {"left", "right"} and doc["fisheye"] == 128
     assert (res / "glare.png").stat().st_size > 10_000
+    # every glare source of glare.json, one row each in glare_sources.csv, and the map
+    with open(res / "glare_sources.csv", newline="") as f:
+        src = list(csv.DictReader(f))
+    assert list(src[0]) == glare.SOURCE_COLUMNS if src else True
+    assert len(src) == sum(len(e["sources"]) for eye in doc["eyes"].values() for e in eye)
+    assert len(src) == sum(int(r["sources"]) for r in rows) > 0
+    for s in src:
+        assert 0 <= float(s["source_azimuth_deg"]) < 360 and float(s["omega_sr"]) > 0
+        assert float(s["from_gaze_deg"]) <= 90.0          # within the fisheye's 180 deg
+    assert (res / "glare_sources.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- conserved sources added
+def test_fisheye_pixels_cover_the_hemisphere():
+    om = glare.fisheye_pixel_solid_angles(64)
+    assert om.sum() == pytest.approx(2 * math.pi, rel=2e-4)
+    assert om[0, 0] == 0 and om[32, 32] == pytest.approx((math.pi / 64) ** 2, rel=1e-3)
+
+
+@pytest.mark.parametrize("az, el, sun_az, sun_el", [(0, 0, 20, 10), (90, 0, 170, 5),
+                                                     (200, 30, 150, 60), (0, -20, 0, -20)])
+def test_conserved_sources_land_in_radiances_own_fisheye_pixels(az, el, sun_az, sun_el,
+                                                                rad_env):
+    """A sun's samples added to a 64² fisheye: their flux kept exactly (Σ addition x pixel
+    solid angle), all of it in the pixels round the sun's direction, which Radiance's own
+    vwrays -vta puts within one pixel of it; a sun behind the gaze adds nothing."""
+    from test_suns import fake_samples
+    n = 64
+    sun = glare.direction(sun_az, sun_el)
+    samples = fake_samples(sun, [(1e6, 2e6, 3e6), (1e6, 2e6, 3e6)])
+    adds = glare.fisheye_additions(samples, "left", az, el, n)
+    om = glare.fisheye_pixel_solid_angles(n)
+    got = sum(np.asarray(v) * om[r, c] for (r, c), v in adds.items())
+    want = np.array([1e6, 2e6, 3e6]) * samples["suns"][0]["omega_sr"] * 400
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert 1 <= len(adds) <= 4
+    # the pixels' centres through vwrays (x from the left, y from the bottom)
+    d = glare.direction(az, el)
+    view = (f"-vta -vp 0 0 0 -vd {d[0]:.12f} {d[1]:.12f} {d[2]:.12f} -vu 0 0 1 "
+            "-vh 180 -vv 180").split()
+    pos = "".join(f"{c} {n - 1 - r}\n" for r, c in adds)
+    out = subprocess.run(["vwrays", "-i", "-fa", "-x", str(n), "-y", str(n), *view],
+                         input=pos, capture_output=True, text=True, env=rad_env,
+                         check=True).stdout.split()
+    rays = np.array(out, float).reshape(-1, 6)[:, 3:]
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    pixel_deg = 180 / n
+    for ray in rays:
+        assert math.degrees(math.acos(min(1.0, ray @ np.array(sun)))) < 1.5 * pixel_deg
+    behind = glare.fisheye_additions(samples, "left", sun_az + 180, -sun_el, n)
+    assert behind == {}
+
+
+def test_the_right_eyes_samples_are_the_right_eyes():
+    from test_suns import fake_samples
+    samples = fake_samples(glare.direction(10, 0), [(1.0, 1.0, 1.0), (5.0, 5.0, 5.0)])
+    left = glare.fisheye_additions(samples, "left", 0, 0, 64)
+    right = glare.fisheye_additions(samples, "right", 0, 0, 64)
+    assert left.keys() == right.keys()
+    for k in left:
+        np.testing.assert_allclose(right[k], 5 * np.asarray(left[k]))

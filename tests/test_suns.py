@@ -199,6 +199,34 @@ def test_sun_in_view_is_stable(sun_run, rad_env):
 
 
 @pytest.mark.workflow
+def test_glare_holds_the_sun_at_its_own_size(sun_run, rad_env):
+    """Glare by gaze direction looking at the window (+X): evalglare's Ev of the fisheye is
+    rtrace -I's at the viewpoint to 2 % in each eye, and the sun is one glare source at
+    its direction holding its flux (L_s ω_s cos θ, evalglare's own Eglare, within 3 % of
+    the traced samples') in a few of the 128² fisheye's pixels — not spread over the 32²
+    panorama's 11° pixel (0.037 sr) as the stage holds it: the fisheye is the stage
+    without the sun with the sun's samples added at its own resolution."""
+    from radpano import glare
+    ev = rtrace_illuminance(sun_run, "2 1.5 1.2 1 0 0", rad_env)
+    rows = {(r["eye"], r["azimuth_deg"]): r for r in glare.read_table(sun_run / "glare.csv")}
+    doc = json.loads((sun_run / "glare.json").read_text())
+    samples = json.loads((sun_run / "suns/samples.json").read_text())
+    sun = np.asarray(samples["suns"][0]["direction"], float)
+    sun /= np.linalg.norm(sun)
+    cos = float(sun @ np.array([1.0, 0.0, 0.0]))
+    flux = sunsplat.samples_flux(samples) @ LUM
+    pixel = (math.pi / doc["fisheye"]) ** 2
+    for i, eye in enumerate(("left", "right")):
+        assert rows[(eye, 0.0)]["ev_lx"] == pytest.approx(ev, rel=0.02), eye
+        ahead = next(d for d in doc["eyes"][eye] if d["azimuth_deg"] == 0.0)
+        near = [s for s in ahead["sources"] if np.degrees(np.arccos(min(1.0, float(
+            np.asarray(s["direction"]) @ sun / np.linalg.norm(s["direction"]))))) < 2.0]
+        assert len(near) == 1, ahead["sources"]
+        assert near[0]["ev_lx"] == pytest.approx(flux[i] * cos, rel=0.03), eye
+        assert near[0]["omega_sr"] <= 6 * pixel, (eye, near[0])
+
+
+@pytest.mark.workflow
 def test_a_model_with_an_illum_has_its_sun_conserved(tmp_path):
     """mkillum's `illum` windows stop the light groups (their light is the sky's and the
     sun's together), not the parse: the suns and small lamps are read past them (before,

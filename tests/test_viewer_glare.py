@@ -34,9 +34,9 @@ STEP = 15.0
 # the office's first ceiling panel (centre 1.025 1.55 2.995) from the viewpoint 2.75 1.55 1.2
 PANEL = np.array([1.025 - 2.75, 0.0, 2.995 - 1.2])
 SOURCES = [{"lum_cd_m2": 2.4e4, "omega_sr": 0.042, "direction": (PANEL / np.linalg.norm(PANEL)).tolist(),
-            "ev_direct_lx": 310.0},
+            "ev_lx": 310.0},
            # and a smaller one off the model's XZ plane (azimuth 150°, elevation 20°)
-           {"lum_cd_m2": 3.0e3, "omega_sr": 0.005, "ev_direct_lx": 12.0,
+           {"lum_cd_m2": 3.0e3, "omega_sr": 0.005, "ev_lx": 12.0,
             "direction": [math.cos(math.radians(20)) * math.cos(math.radians(150)),
                           math.cos(math.radians(20)) * math.sin(math.radians(150)),
                           math.sin(math.radians(20))]}]
