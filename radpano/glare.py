@@ -385,12 +385,15 @@ def write_sources(rows: Sequence[Mapping[str, Any]], path: Path | str) -> None:
     tmp.replace(path)
 
 
-def source_map(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str) -> None:
+def source_map(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str,
+               forward_deg: float = 0.0) -> None:
     """Where the glare sources lie: each source of each gaze direction a disc at its world
-    azimuth (decreasing to the right, as the panorama is laid out: +X at 0, counter-
-    clockwise) and elevation, its area proportional to its solid angle, its colour its
-    luminance (log scale); one panel an eye. A source seen from several gazes is drawn
-    once for each, so its disc darkens with the number of gazes that count it."""
+    azimuth (decreasing to the right, as the panorama is laid out: forward_deg, the
+    azimuth its centre column faces, in the middle; azimuths from +X counter-clockwise)
+    and elevation, its area growing with the log of its solid angle (a sun's
+    1e-4 sr beside a window's 0.5 sr), its colour its luminance (log scale); one panel an
+    eye, the brightest drawn on top. A source seen from several gazes is drawn once for
+    each."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -402,26 +405,31 @@ def source_map(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str) 
                              squeeze=False)
     lums = [s["lum_cd_m2"] for s in src if s["lum_cd_m2"] > 0]
     norm = LogNorm(min(lums), max(max(lums), min(lums) * 1.01)) if lums else None
+    omegas = [s["omega_sr"] for s in src if s["omega_sr"] > 0]
+    lo_w = math.log10(min(omegas)) if omegas else 0.0
+    span_w = max(math.log10(max(omegas)) - lo_w, 1e-9) if omegas else 1.0
     sc = None
     for ax, eye in zip(axes[:, 0], eyes):
-        mine = [s for s in src if s["eye"] == eye]
+        # the brightest drawn last, on top
+        mine = sorted((s for s in src if s["eye"] == eye), key=lambda s: s["lum_cd_m2"])
         if mine:
-            omega = [s["omega_sr"] for s in mine]
-            big = max(omega)
-            sc = ax.scatter([s["source_azimuth_deg"] for s in mine],
-                            [s["source_elevation_deg"] for s in mine],
-                            s=[8 + 300 * w / big for w in omega],
-                            c=[max(s["lum_cd_m2"], 1e-9) for s in mine], cmap="inferno",
-                            norm=norm, alpha=0.35, edgecolors="k", linewidths=0.3)
-        ax.set_xlim(360, 0)
+            size = [20 + 280 * (math.log10(max(s["omega_sr"], 1e-30)) - lo_w) / span_w
+                    for s in mine]
+            sc = ax.scatter([(s["source_azimuth_deg"] - forward_deg + 180) % 360 - 180
+                             for s in mine],
+                            [s["source_elevation_deg"] for s in mine], s=size,
+                            c=[max(s["lum_cd_m2"], 1e-9) for s in mine], cmap="plasma",
+                            norm=norm, alpha=0.7, edgecolors="k", linewidths=0.4)
+        ax.set_xlim(180, -180)
         ax.set_ylim(-90, 90)
-        ax.set_xticks(range(0, 361, 45))
+        ax.set_xticks(range(-180, 181, 45))
+        ax.set_xticklabels([f"{(forward_deg + t) % 360:g}" for t in range(-180, 181, 45)])
         ax.set_yticks(range(-90, 91, 45))
         ax.grid(lw=0.3)
         n_dirs = len({(r["azimuth_deg"], r["elevation_deg"]) for r in rows
                       if r["eye"] == eye})
         ax.set_title(f"{eye} eye: {len(mine)} glare source(s) over {n_dirs} gaze "
-                     "directions", fontsize=9)
+                     "directions (disc area: log solid angle)", fontsize=9)
         ax.set_ylabel("elevation (°)")
     axes[-1, 0].set_xlabel("azimuth (°, from +X counter-clockwise)")
     if sc is not None:

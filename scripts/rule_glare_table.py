@@ -22,7 +22,7 @@ def main(sm) -> None:
                      sm.output.json)
     glare.polar_plot(rows, sm.output.png, sm.params.title)
     glare.write_sources(rows, sm.output.sources)
-    glare.source_map(rows, sm.output.map, sm.params.map_title)
+    glare.source_map(rows, sm.output.map, sm.params.map_title, float(sm.params.forward))
     with open(sm.log[0], "w") as log:
         for eye in sorted({r["eye"] for r in rows}):
             worst = max((r for r in rows if r["eye"] == eye), key=lambda r: r["dgp"])
