@@ -127,7 +127,9 @@ def rtrace_ev(run: Path, eye: str, az: float, el: float, cfg: dict, vp, env) -> 
     out = subprocess.run(["rtrace", "-h", "-I", *opts, str(run / "scene/calibrated.oct")],
                          input=" ".join(f"{x:.6f}" for x in (*o, *d)) + "\n",
                          capture_output=True, text=True, env=env, check=True, cwd=workdir)
-    return float(out.stdout.split()[0]) * 179
+    # the illuminance of the RGB irradiance (179 times the luminance weights): the red
+    # channel alone reads a warm luminaire's light 15 % high (the office's)
+    return float(hdrio.luminance(np.array([float(x) for x in out.stdout.split()[:3]])))
 
 
 def main() -> None:

@@ -98,13 +98,14 @@ def read_hdr(path: Path, env: dict[str, str]) -> np.ndarray:
 
 def rtrace_illuminance(run: Path, ray: str, env: dict[str, str]) -> float:
     """rtrace -I (lx) of a finished run's calibrated octree with its plan's options, from
-    the run's work directory: `ray` "x y z dx dy dz"."""
+    the run's work directory: `ray` "x y z dx dy dz"; the illuminance of its RGB
+    irradiance (179 times the luminance weights), not its red channel's."""
     from radpano.plan import plan_options
     opts = plan_options(run / "plan.json", None)
     out = subprocess.run(["rtrace", "-h", "-I", *opts, str(run / "scene/calibrated.oct")],
                          input=ray + "\n", capture_output=True, text=True, env=env,
                          check=True, cwd=run.parents[2]).stdout
-    return float(out.split()[0]) * hdrio.EFFICACY
+    return float(hdrio.luminance(np.array([float(x) for x in out.split()[:3]])))
 
 
 def forward_illuminance(lum: np.ndarray) -> list[float]:
