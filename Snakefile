@@ -115,6 +115,7 @@ rule report_inputs:
         expand(f"{RES}/preview/{{stage}}.png", stage=[*STAGES, "reference"]),
         f"{RES}/report/validation.csv",
         f"{RES}/report/timings.csv",
+        GLARE_DEFAULT,
 
 
 # ---------------------------------------------------------------- the headset target

@@ -326,7 +326,7 @@ def test_report_has_the_plots(reported):
     assert p.returncode == 0, p.out[-3000:]
     html = (reported / "report.html").read_text(errors="replace")
     for name in ("accuracy.png", "lighting.png", "figure8.png", "validation.csv",
-                 "timings.csv"):
+                 "timings.csv", "glare.png", "glare_sources.png"):
         assert name in html, name
 
 
@@ -334,7 +334,8 @@ def test_report_has_the_plots(reported):
 def test_report_renders_in_chromium(reported):
     """The report as a reader opens it: Snakemake's page renders in Chromium without a
     script error, and each study's figure opens from its category (Results > Accuracy >
-    error vs CPU time, Results > Lighting > lighting error vs CPU time) as a picture."""
+    error vs CPU time, Results > Lighting > lighting error vs CPU time, Results > Glare >
+    both glare figures) as a picture."""
     from test_viewer import chromium
     sync_api = pytest.importorskip("playwright.sync_api")
     report = reported / "report.html"
@@ -351,7 +352,11 @@ def test_report_renders_in_chromium(reported):
         page.wait_for_timeout(1500)
         for category, caption, name in (("Accuracy", "error vs CPU time", "accuracy.png"),
                                         ("Lighting", "lighting error vs CPU time",
-                                         "lighting.png")):
+                                         "lighting.png"),
+                                        ("Glare", "DGP and Ev by gaze direction",
+                                         "glare.png"),
+                                        ("Glare", "Where the glare sources lie",
+                                         "glare_sources.png")):
             page.get_by_text("Results", exact=True).first.click()
             page.get_by_text(category, exact=True).first.click()
             row = page.locator("tr").filter(has_text=caption).first

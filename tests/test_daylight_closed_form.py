@@ -135,8 +135,10 @@ def test_the_scenes_numbers_and_a_bad_scene(tmp_path):
 def run_all(tmp: Path, scene: str) -> Path:
     """`snakemake all` on the scene with the planner's own options (no rtrace pin)."""
     n = SIZES[scene]
+    # glare off: the closed forms check the stages (test_suns and test_lamps check glare
+    # with a sun and lamps in view)
     cfg = {"scene": f"hard/{scene}", "output": {"width": n, "height": n},
-           "radiance": "pyradiance", "tiles": 2}
+           "radiance": "pyradiance", "tiles": 2, "glare": {"enabled": False}}
     (tmp / "config.yaml").write_text(yaml.safe_dump(cfg))
     r = subprocess.run([SNAKEMAKE, "all", "-s", str(ROOT / "Snakefile"), "-d", str(tmp),
                         "--cores", "2", "--configfile", str(tmp / "config.yaml")],

@@ -237,7 +237,9 @@ def sphere_config(tmp: Path, size: int = 32, tiles: int = 2, per_m2: int = 10000
            # hidden and added afterwards, radpano/lamps.py, checked by test_lamps.py): the
            # closed-form checks follow the renders' own rays through the lamp, and C-E's
            # through their Gaussian, which is what checks the filters' width near it
-           "small_lamps": {"conserve": False, "max_pixels": 1.0}}
+           "small_lamps": {"conserve": False, "max_pixels": 1.0},
+           # glare off: the sphere's checks are the stages'
+           "glare": {"enabled": False}}
     path = tmp / "config.yaml"
     path.write_text(yaml.safe_dump(cfg))
     return path

@@ -26,8 +26,9 @@ from wfutil import SNAKEMAKE, kill_when, merged, reap, smk
 
 # 32 x 32, three tiles per render (A, os1, os2, os3: twelve tile jobs)
 # not calibrated: the model reads too dark (stage V's model check, not what is tested here)
+# glare off: these runs test resuming, and the glare study's 48 fisheyes add ~10 s to each
 CFG = merged(tiles=3, calibration={"enabled": False, "samples": 1},
-             validation={"max_rmse": 1000.0})
+             validation={"max_rmse": 1000.0}, glare={"enabled": False})
 RES = "results/office"
 FINAL = ["A.hdr", "B.hdr", "C.hdr", "D.hdr", "E.hdr", "F.hdr", "E.exr"]
 # the pictures' date (the workflow's default is the project's last commit time, which moves

@@ -843,6 +843,15 @@ function board(canvas, alpha) {
   g.fillStyle = '#fff';
   return g;
 }
+// one centred line on a 512-wide board (the reticle's cd/m² label, the headset's glare
+// label), its texture marked for upload
+function boardText(canvas, tex, text, fontPx, y) {
+  const g = board(canvas, 0.6);
+  g.font = `${fontPx}px system-ui, sans-serif`;
+  g.textAlign = 'center';
+  g.fillText(text, canvas.width / 2, y);
+  tex.needsUpdate = true;
+}
 const labelCanvas = Object.assign(document.createElement('canvas'), { width: 512, height: 96 });
 const labelTex = new THREE.CanvasTexture(labelCanvas);
 const label = new THREE.Mesh(new THREE.PlaneGeometry(0.32, 0.06),
@@ -889,11 +898,7 @@ function updateReticle() {
   const p = luminanceAt(dir, 0);
   const text = `${fmt(p.L)} cd/m²  ·  ${state.stage}${state.fc ? ' · false colour' : ''}`;
   if (text !== lastLabel) {
-    const g = board(labelCanvas, 0.6);
-    g.font = '44px system-ui, sans-serif';
-    g.textAlign = 'center';
-    g.fillText(text, 256, 64);
-    labelTex.needsUpdate = true;
+    boardText(labelCanvas, labelTex, text, 44, 64);
     lastLabel = text;
   }
   window.radpano.xrReadout = p;
@@ -1239,11 +1244,7 @@ function updateGlare(cam, eye) {
     const xrText = `${text}  ·  gaze, left eye`;
     glare.xrText = xrText;
     if (xrText === lastGlareText) return;
-    const g = board(glareLabelCanvas, 0.6);
-    g.font = '36px system-ui, sans-serif';
-    g.textAlign = 'center';
-    g.fillText(xrText, 256, 52);
-    glareLabelTex.needsUpdate = true;
+    boardText(glareLabelCanvas, glareLabelTex, xrText, 36, 52);
     lastGlareText = xrText;
     return;
   }
