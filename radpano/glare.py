@@ -133,16 +133,24 @@ def parse_evalglare(text: str) -> dict[str, Any]:
     return {"metrics": metrics, "sources": sources}
 
 
-def fisheye_pixel_solid_angles(size: int, sub: int = 8) -> np.ndarray:
-    """size x size: each angular fisheye pixel's solid angle inside the 180° circle,
-    (π/size)² times the mean over sub x sub stratified points of sin θ/θ (fisheye.h: the
-    solid angle of du dv is (π/2)² sin θ/θ du dv), points beyond the circle counting 0 —
-    the weights eq2fish averages its subsamples by."""
-    f = (np.arange(size * sub) + 0.5) / (size * sub) * 2 - 1
-    u, v = np.meshgrid(f, f)
+def fisheye_pixel_solid_angles(size: int, rows: np.ndarray | None = None,
+                               cols: np.ndarray | None = None, sub: int = 8) -> np.ndarray:
+    """Angular fisheye pixels' solid angles inside the 180° circle: (π/size)² times the
+    mean over sub x sub stratified points of sin θ/θ (fisheye.h: the solid angle of du dv
+    is (π/2)² sin θ/θ du dv), points beyond the circle counting 0 — the weights eq2fish
+    averages its subsamples by. For the pixels (rows, cols) given (arrays of one shape),
+    else the whole size x size picture; sub² points a pixel either way, so the memory is
+    the pixels asked for times sub², never the whole picture's at a fine grid."""
+    if rows is None or cols is None:
+        rows, cols = np.mgrid[0:size, 0:size]
+    rows, cols = np.asarray(rows), np.asarray(cols)
+    f = (np.arange(sub) + 0.5) / sub
+    dc, dr = np.meshgrid(f, f)
+    u = (cols[..., None, None] + dc) * 2 / size - 1
+    v = 1 - (rows[..., None, None] + dr) * 2 / size
     theta = np.hypot(u, v) * math.pi / 2
     w = np.where(theta <= math.pi / 2, np.sinc(theta / math.pi), 0.0)   # sin θ/θ
-    return (math.pi / size) ** 2 * w.reshape(size, sub, size, sub).mean(axis=(1, 3))
+    return (math.pi / size) ** 2 * w.mean(axis=(-2, -1))
 
 
 def fisheye_additions(samples: Mapping[str, Any], eye: str, azimuth_deg: float,
@@ -187,24 +195,30 @@ def fisheye_additions(samples: Mapping[str, Any], eye: str, azimuth_deg: float,
             flux[key] = flux.get(key, 0.0) + q
     if not flux:
         return {}
-    omega_px = fisheye_pixel_solid_angles(size)
-    out = {}
-    for (r, c), q in flux.items():
-        if omega_px[r, c] <= 0:
-            # a direction within 90° whose pixel's centre lies beyond the circle: give its
-            # light to the nearest pixel that holds some of the circle
-            r, c = _inside_pixel(r, c, size, omega_px)
-        out[(r, c)] = out.get((r, c), 0.0) + q / omega_px[r, c]
+    keys = list(flux)
+    om = fisheye_pixel_solid_angles(size, np.array([k[0] for k in keys]),
+                                    np.array([k[1] for k in keys]))
+    out: dict[tuple[int, int], np.ndarray] = {}
+    for (r, c), o in zip(keys, om):
+        q = flux[(r, c)]
+        if o <= 0:
+            # a direction within 90° whose pixel holds only a sliver of the circle, too
+            # thin for its sub x sub points: its light goes to the nearest pixel toward
+            # the centre that holds some
+            r, c, o = _inside_pixel(r, c, size)
+        out[(r, c)] = out.get((r, c), 0.0) + q / o
     return out
 
 
-def _inside_pixel(r: int, c: int, size: int, omega_px: np.ndarray) -> tuple[int, int]:
-    """The pixel nearest (r, c), toward the centre, with some of the circle in it."""
-    cr = cc = (size - 1) / 2
+def _inside_pixel(r: int, c: int, size: int) -> tuple[int, int, float]:
+    """The pixel nearest (r, c) toward the centre with some of the circle in it, and its
+    solid angle."""
+    centre = (size - 1) / 2
     for t in np.linspace(0.0, 1.0, 2 * size):
-        rr, c2 = int(round(r + (cr - r) * t)), int(round(c + (cc - c) * t))
-        if omega_px[rr, c2] > 0:
-            return rr, c2
+        rr, cc = int(round(r + (centre - r) * t)), int(round(c + (centre - c) * t))
+        o = float(fisheye_pixel_solid_angles(size, np.array(rr), np.array(cc)))
+        if o > 0:
+            return rr, cc, o
     raise GlareError(f"fisheye pixel ({r}, {c}) of {size}² has no pixel inside the circle")
 
 
