@@ -204,3 +204,22 @@ def test_the_right_eyes_samples_are_the_right_eyes():
     assert left.keys() == right.keys()
     for k in left:
         np.testing.assert_allclose(right[k], 5 * np.asarray(left[k]))
+
+
+def test_a_direction_in_a_sliver_of_the_rim_keeps_its_light():
+    """A direction just inside the 180° circle whose pixel holds too thin a sliver of it
+    for the solid angle's 8 x 8 points (pixel (52, 127) of 128²): its light goes to the
+    nearest pixel toward the centre that holds some, the flux unchanged."""
+    n, phi = 128, 0.1727561800209027
+    theta = math.pi / 2 * (1 - 1e-9)
+    d, r_, u_ = np.array([1.0, 0, 0]), np.array([0, -1.0, 0]), np.array([0, 0, 1.0])
+    w = math.cos(theta) * d + math.sin(theta) * (math.cos(phi) * r_ + math.sin(phi) * u_)
+    assert glare.fisheye_pixel_solid_angles(n, np.array(52), np.array(127)) == 0
+    samples = {"suns": [{"omega_sr": 1e-4, "eyes": {"left": {
+        "directions": [w.tolist()], "difference": [[3.0, 2.0, 1.0]]}}}]}
+    adds = glare.fisheye_additions(samples, "left", 0, 0, n)
+    assert len(adds) == 1
+    (r, c), v = next(iter(adds.items()))
+    assert abs(r - 52) <= 2 and abs(c - 127) <= 2 and (r, c) != (52, 127)
+    om = glare.fisheye_pixel_solid_angles(n, np.array(r), np.array(c))
+    np.testing.assert_allclose(np.asarray(v) * om, [3e-4, 2e-4, 1e-4], rtol=1e-12)
