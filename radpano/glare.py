@@ -418,7 +418,13 @@ def source_map(rows: Sequence[Mapping[str, Any]], path: Path | str, title: str,
     fig, axes = plt.subplots(len(eyes), 1, figsize=(10, 2.9 * len(eyes) + 0.6),
                              squeeze=False)
     lums = [s["lum_cd_m2"] for s in src if s["lum_cd_m2"] > 0]
-    norm = LogNorm(min(lums), max(max(lums), min(lums) * 1.01)) if lums else None
+    norm = None
+    if lums:
+        # a decade at least, centred on the range, so that a scene whose sources all
+        # have one luminance (the office's panels, 2 025–2 045 cd/m²) gets readable ticks
+        lo, hi = min(lums), max(lums)
+        pad = math.sqrt(max(1.0, 10.0 * lo / hi))
+        norm = LogNorm(lo / pad, hi * pad)
     omegas = [s["omega_sr"] for s in src if s["omega_sr"] > 0]
     lo_w = math.log10(min(omegas)) if omegas else 0.0
     span_w = max(math.log10(max(omegas)) - lo_w, 1e-9) if omegas else 1.0
