@@ -1,10 +1,10 @@
 """Rule script: one eye's glare by gaze direction (radpano/glare.py evaluate).
 
 input: pano (the glare stage; without its conserved suns and lamps where it has some),
-tool (eq2fish), samples (those sources' samples, suns/samples.json, when any); params: grid ((azimuth, elevation) pairs),
-size (the fisheye's side), forward (the azimuth the centre column faces), viewpoint,
-options (evalglare's extra options), tools; output: the eye's rows (JSON); log: each
-direction's DGP and Ev.
+tool (eq2fish), samples (those sources' samples, suns/samples.json, when any); params:
+grid ((azimuth, elevation) pairs), size (the fisheye's side), forward (the azimuth the
+centre column faces), viewpoint, options (evalglare's extra options), tools; output: the
+eye's rows (JSON); log: each direction's DGP and Ev.
 """
 import json
 import os
