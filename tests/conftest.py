@@ -172,6 +172,18 @@ def _refuse_snakemake() -> None:
     subprocess.Popen.__init__ = init
 
 
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium (radpano.viewer_browser), one per module; skipped without it.
+    test_viewer.py has its own (the Chromium its `chromium()` installs)."""
+    pytest.importorskip("playwright.sync_api")
+    from radpano import viewer_browser
+    if viewer_browser.find_chromium() is None:
+        pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
+    with viewer_browser.launch_browser() as b:
+        yield b
+
+
 @pytest.fixture(scope="session")
 def tiny_all(tmp_path_factory) -> Path:
     """`snakemake all` on the tiny office (wfutil.TINY), once per session, for every module

@@ -119,15 +119,6 @@ def site(office, tmp_path_factory):
         yield {"url": url, "dir": out}
 
 
-@pytest.fixture(scope="module")
-def browser():
-    pytest.importorskip("playwright.sync_api")
-    if viewer_browser.find_chromium() is None:
-        pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
-    with viewer_browser.launch_browser() as b:
-        yield b
-
-
 def keep(page, name: str) -> None:
     shots = os.environ.get("RADPANO_VIEWER_SHOTS")
     if shots:

@@ -146,15 +146,6 @@ def site(built):
         yield {**built, "url": url}
 
 
-@pytest.fixture(scope="module")
-def browser():
-    pytest.importorskip("playwright.sync_api")
-    if viewer_browser.find_chromium() is None:
-        pytest.skip("chromium is missing: run bin/ensure-chromium (make test does)")
-    with viewer_browser.launch_browser() as b:
-        yield b
-
-
 def open_lighting(browser, url: str, query: str = "", **kw):
     page = viewer_browser.open_page(browser, url + "?stage=lighting" + query, **kw)
     page.wait_for_function("window.radpano.state.stage === 'lighting'")
