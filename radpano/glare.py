@@ -40,6 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from radpano import sunsplat
+
 COLUMNS = ["azimuth_deg", "elevation_deg", "eye", "dgp", "dgi", "ugr", "vcp", "ev_lx",
            "ev_direct_lx", "av_lum_cd_m2", "sources", "source_lum_cd_m2",
            "source_omega_sr"]
@@ -248,8 +250,8 @@ def evaluate(pano: Path | str, eye: str, azimuth_deg: float, elevation_deg: floa
         if samples:
             adds = fisheye_additions(samples, eye, azimuth_deg, elevation_deg, size)
             lst = Path(tmp) / "adds.txt"
-            lst.write_text("".join(f"{r} {c} {v[0]:.9g} {v[1]:.9g} {v[2]:.9g}\n"
-                                   for (r, c), v in sorted(adds.items())) or "# none\n")
+            sunsplat.write_additions(lst, adds, f"{eye} eye, azimuth {azimuth_deg:g}, "
+                                     f"elevation {elevation_deg:g}: the conserved sources")
             with open(fish, "wb") as fo:
                 q = subprocess.run([str(Path(tools) / "pixadd"), str(lst), str(raw)],
                                    stdout=fo, stderr=subprocess.PIPE, env=dict(env))
