@@ -181,11 +181,11 @@ def main() -> None:
               f"{len(directions(ext['source_list']))} / "
               f"{len(directions(glare.source_list(dres['sources'])))}) | {t_ext:.1f} s | "
               f"{t_dir:.1f} s ({refined} subpixels refined) |")
-        gaze = glare.direction(az, 0.0)
         for label, srcs in (("extracted", ext["source_list"]),
                             ("direct", glare.source_list(dres["sources"]))):
-            for s in srcs:
-                notes.append(f"at {az:g}°, {label} source: {describe(s, gaze)}")
+            for s in glare.source_rows([{"azimuth_deg": az, "elevation_deg": 0.0,
+                                         "eye": a.eye, "source_list": srcs}]):
+                notes.append(f"at {az:g}°, {label} source: {describe(s)}")
     for n in notes:
         print(n)
 
@@ -203,17 +203,13 @@ def directions(sources: list[dict], within_deg: float = 3.0) -> list[np.ndarray]
     return groups
 
 
-def describe(source: dict, gaze) -> str:
-    """A glare source's world azimuth and elevation, its angle from the gaze, luminance,
-    solid angle and its own illuminance at the eye."""
-    x, y, z = source["direction"]
-    r = math.sqrt(x * x + y * y + z * z)
-    off = math.degrees(math.acos(max(-1.0, min(1.0, (x * gaze[0] + y * gaze[1] + z * gaze[2])
-                                                / r))))
-    return (f"azimuth {math.degrees(math.atan2(y, x)):.1f}°, elevation "
-            f"{math.degrees(math.asin(z / r)):.1f}° ({off:.1f}° from the gaze), "
-            f"{source['lum_cd_m2']:.4g} cd/m², {source['omega_sr']:.3g} sr, "
-            f"its Ev {source['ev_lx']:.4g} lx")
+def describe(row: dict) -> str:
+    """A glare source (a glare.source_rows row): its world azimuth and elevation, its angle
+    from the gaze, luminance, solid angle and its own illuminance at the eye."""
+    return (f"azimuth {row['source_azimuth_deg']:.1f}°, elevation "
+            f"{row['source_elevation_deg']:.1f}° ({row['from_gaze_deg']:.1f}° from the "
+            f"gaze), {row['lum_cd_m2']:.4g} cd/m², {row['omega_sr']:.3g} sr, "
+            f"its Ev {row['ev_lx']:.4g} lx")
 
 if __name__ == "__main__":
     main()
